@@ -1,0 +1,187 @@
+//! Impact bench: one bonded rock dropped onto a rigid plate at a given speed. Reports the
+//! energy balance (kinetic in + gravity's work = kinetic out + elastic + dissipated by bond
+//! laws, contacts and internal damping), the fragments and the speed in cell-steps per second.
+
+use super::{cell_steps_per_s, dem_err, template};
+use crate::dem::walls::Wall;
+use crate::dem::{Engine, EngineConfig, Material};
+use crate::geom::V3;
+use crate::rng::Rng;
+use crate::rock::fragments::fragments;
+use crate::rock::HullSpec;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Settings of the impact bench.
+#[derive(Clone, Debug)]
+pub struct ImpactOptions {
+    /// Voronoi cells in the rock.
+    pub cells: usize,
+    /// Impact speed, m/s.
+    pub speed: f64,
+    /// Seed for the shape, the tessellation and the orientation.
+    pub seed: u64,
+    /// Bond law name.
+    pub law: String,
+    /// Intermediate diameter of the rock, m.
+    pub size: f64,
+    /// Rock material.
+    pub material: Material,
+    /// Simulated time after first touch, s (`None`: 40 wave transits of the rock).
+    pub duration: Option<f64>,
+    /// Time-step safety fraction.
+    pub safety: f64,
+    /// Folder for before/after VTK snapshots, if any.
+    pub out: Option<PathBuf>,
+}
+
+impl Default for ImpactOptions {
+    fn default() -> Self {
+        ImpactOptions {
+            cells: 200,
+            speed: 5.0,
+            seed: 1,
+            law: "linear-softening".into(),
+            size: 0.1,
+            material: Material::granite(),
+            duration: None,
+            safety: 0.5,
+            out: None,
+        }
+    }
+}
+
+/// What the impact bench measured. Energies in J, times in s.
+#[derive(Clone, Debug, Serialize)]
+pub struct ImpactReport {
+    /// Cells in the rock.
+    pub cells: usize,
+    /// Face bonds at the start.
+    pub bonds: usize,
+    /// Bond nodes at the start.
+    pub bond_nodes: usize,
+    /// Bond law.
+    pub law: String,
+    /// Steps taken.
+    pub steps: u64,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Estimated critical time step, s.
+    pub dt_crit_s: f64,
+    /// Wall-clock time of the stepping, s.
+    pub wall_s: f64,
+    /// Cells × steps / wall second.
+    pub cell_steps_per_s: f64,
+    /// Kinetic energy at release, J.
+    pub kinetic_in_j: f64,
+    /// Work done by gravity during the run, J.
+    pub gravity_work_j: f64,
+    /// Kinetic energy at the end, J.
+    pub kinetic_out_j: f64,
+    /// Elastic energy in bonds and contacts at the end, J.
+    pub elastic_j: f64,
+    /// Energy dissipated by bonds, J.
+    pub dissipated_bond_j: f64,
+    /// Energy dissipated by contacts (dashpots and friction), J.
+    pub dissipated_contact_j: f64,
+    /// Energy dissipated by the bonds' internal damping, J.
+    pub dissipated_damping_j: f64,
+    /// |in − out| / kinetic in.
+    pub energy_error_rel: f64,
+    /// Number of fragments at the end.
+    pub fragments: usize,
+    /// Mass of the largest fragment / rock mass.
+    pub largest_fragment_mass_fraction: f64,
+    /// |Σ cell volumes − hull volume| / hull volume of the tessellation.
+    pub volume_error_rel: f64,
+    /// Bond nodes broken.
+    pub broken_nodes: usize,
+}
+
+/// Run the impact bench.
+pub fn run_impact(o: &ImpactOptions) -> Result<ImpactReport, String> {
+    if !(o.speed.is_finite() && o.speed >= 0.0) {
+        return Err(format!("impact speed must be ≥ 0 m/s, got {}", o.speed));
+    }
+    if !(o.size.is_finite() && o.size > 0.0) {
+        return Err(format!("rock size must be positive, got {} m", o.size));
+    }
+    let t = template(&HullSpec::irregular(o.size), o.cells, o.seed)?;
+    let cfg = EngineConfig {
+        law: o.law.clone(),
+        safety: o.safety,
+        ..EngineConfig::default()
+    };
+    let mut e = Engine::new(o.material.clone(), cfg).map_err(dem_err)?;
+    let first = e.register_template(&t);
+    let mut rng = Rng::new(o.seed ^ 0x5eed);
+    let rot = rng.rotation();
+    // Lowest point of the rotated hull 1% of the size above the plate.
+    let low = t
+        .hull
+        .vertices
+        .iter()
+        .map(|v| (rot * v).z)
+        .fold(f64::INFINITY, f64::min);
+    let gap = 0.01 * o.size;
+    let pos = V3::new(0.0, 0.0, gap - low);
+    e.spawn_rock(
+        &t,
+        first,
+        pos,
+        rot,
+        1.0,
+        V3::new(0.0, 0.0, -o.speed),
+        V3::zeros(),
+        &mut rng,
+    )
+    .map_err(dem_err)?;
+    e.add_wall(Wall::plane("plate", V3::zeros(), V3::z()));
+    e.prepare().map_err(dem_err)?;
+    if let Some(dir) = &o.out {
+        crate::io::vtk::write_vtu(&e, &dir.join("impact_0000.vtu"))?;
+    }
+    let kinetic_in = e.energy.kinetic;
+    let wave = o.size / (o.material.youngs_modulus / o.material.density).sqrt();
+    let approach = if o.speed > 0.0 { gap / o.speed } else { 0.0 };
+    let t_end = approach + o.duration.unwrap_or(40.0 * wave);
+    let faces = e.bonds.face_count();
+    let nodes = e.bonds.len();
+    let start = Instant::now();
+    e.run_until(t_end).map_err(dem_err)?;
+    let wall_s = start.elapsed().as_secs_f64();
+    if let Some(dir) = &o.out {
+        crate::io::vtk::write_vtu(&e, &dir.join("impact_0001.vtu"))?;
+    }
+    let frags = fragments(&e.bodies, &e.bonds, &e.shapes);
+    let total_mass: f64 = e.bodies.mass.iter().sum();
+    let largest = frags.iter().map(|f| f.mass).fold(0.0, f64::max);
+    let en = e.energy;
+    let gravity_work = -en.potential;
+    let e_in = kinetic_in + gravity_work;
+    let e_out = en.kinetic + en.bond_elastic + en.contact_elastic + en.dissipated();
+    Ok(ImpactReport {
+        cells: e.bodies.len(),
+        bonds: faces,
+        bond_nodes: nodes,
+        law: e.law_name().to_string(),
+        steps: e.steps,
+        dt_s: e.dt(),
+        dt_crit_s: e.dt_crit(),
+        wall_s,
+        cell_steps_per_s: cell_steps_per_s(&e, wall_s),
+        kinetic_in_j: kinetic_in,
+        gravity_work_j: gravity_work,
+        kinetic_out_j: en.kinetic,
+        elastic_j: en.bond_elastic + en.contact_elastic,
+        dissipated_bond_j: en.bond_dissipated,
+        dissipated_contact_j: en.contact_dissipated,
+        dissipated_damping_j: en.damping_dissipated,
+        energy_error_rel: (e_in - e_out).abs() / kinetic_in.max(f64::MIN_POSITIVE),
+        fragments: frags.len(),
+        largest_fragment_mass_fraction: largest / total_mass,
+        volume_error_rel: t.volume_error_rel,
+        broken_nodes: e.bonds.broken_nodes(),
+    })
+}

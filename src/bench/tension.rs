@@ -1,0 +1,224 @@
+//! Direct tension bench: a prismatic specimen tessellated into Voronoi cells, its end cells
+//! held by two grips. The bottom grip is fixed; the top grip moves up at the strain rate ×
+//! length, ramped in over five wave transits to keep the load quasi-static. Force is the
+//! reaction on the top grip; the apparent Young's modulus is the least-squares slope of
+//! stress against grip strain between 10% and 50% of the peak (gauge length: the distance
+//! between the grips' mean cell centroids); the fracture energy is the energy the bonds
+//! dissipated divided by the cross-section. The run ends when no chain of intact bonds joins
+//! the two grips (the fragments ring on afterwards, so a force threshold would not do).
+
+use super::{dem_err, template};
+use crate::dem::state::Motion;
+use crate::dem::{Engine, EngineConfig, Material};
+use crate::geom::V3;
+use crate::rng::Rng;
+use crate::rock::HullSpec;
+use nalgebra::UnitQuaternion;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Settings of the tension bench.
+#[derive(Clone, Debug)]
+pub struct TensionOptions {
+    /// Voronoi cells in the specimen.
+    pub cells: usize,
+    /// Seed of the tessellation.
+    pub seed: u64,
+    /// Bond law name.
+    pub law: String,
+    /// Strain rate, 1/s.
+    pub rate: f64,
+    /// Specimen edges (x, y, z), m; pulled along z.
+    pub size: V3,
+    /// Rock material.
+    pub material: Material,
+    /// Time-step safety fraction.
+    pub safety: f64,
+    /// Where to write the force–displacement curve, if anywhere.
+    pub csv: Option<PathBuf>,
+}
+
+impl Default for TensionOptions {
+    fn default() -> Self {
+        TensionOptions {
+            cells: 200,
+            seed: 1,
+            law: "linear-softening".into(),
+            rate: 1.0,
+            size: V3::new(0.02, 0.02, 0.04),
+            material: Material::granite(),
+            safety: 0.5,
+            csv: None,
+        }
+    }
+}
+
+/// What the tension bench measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct TensionReport {
+    /// Cells in the specimen.
+    pub cells: usize,
+    /// Bond law.
+    pub law: String,
+    /// Peak nominal stress, Pa.
+    pub peak_stress_pa: f64,
+    /// Apparent Young's modulus, Pa.
+    pub youngs_modulus_pa: f64,
+    /// Energy dissipated by the bonds, J.
+    pub dissipated_j: f64,
+    /// Cross-section area, m².
+    pub area_m2: f64,
+    /// Dissipated energy per cross-section area, J/m².
+    pub fracture_energy_j_per_m2: f64,
+    /// Grip displacement at the peak, m.
+    pub displacement_at_peak_m: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Whether the specimen separated (no chain of intact bonds joins the grips).
+    pub separated: bool,
+    /// Wall-clock time, s.
+    pub wall_s: f64,
+    /// |Σ cell volumes − hull volume| / hull volume.
+    pub volume_error_rel: f64,
+}
+
+/// Run the tension bench.
+pub fn run_tension(o: &TensionOptions) -> Result<TensionReport, String> {
+    if !(o.rate.is_finite() && o.rate > 0.0) {
+        return Err(format!("strain rate must be positive, got {} 1/s", o.rate));
+    }
+    let t = template(&HullSpec::Box { size: o.size }, o.cells, o.seed)?;
+    let cfg = EngineConfig {
+        law: o.law.clone(),
+        safety: o.safety,
+        gravity: V3::zeros(),
+        ..EngineConfig::default()
+    };
+    let mut e = Engine::new(o.material.clone(), cfg).map_err(dem_err)?;
+    let first = e.register_template(&t);
+    let mut rng = Rng::new(o.seed ^ 0x7e55);
+    e.spawn_rock(
+        &t,
+        first,
+        V3::zeros(),
+        UnitQuaternion::identity(),
+        1.0,
+        V3::zeros(),
+        V3::zeros(),
+        &mut rng,
+    )
+    .map_err(dem_err)?;
+    let (zlo, zhi) = (-0.5 * o.size.z, 0.5 * o.size.z);
+    let tol = 1e-9 * o.size.norm();
+    let mut top = Vec::new();
+    let mut bottom = Vec::new();
+    for (k, c) in t.cells.iter().enumerate() {
+        let zs = c
+            .shape
+            .vertices
+            .iter()
+            .map(|v| (c.position + c.orientation * v).z);
+        let (lo, hi) = zs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| {
+            (a.min(z), b.max(z))
+        });
+        if lo < zlo + tol {
+            bottom.push(k);
+        } else if hi > zhi - tol {
+            top.push(k);
+        }
+    }
+    if top.is_empty() || bottom.is_empty() {
+        return Err("specimen too coarse: no separate grip cells at both ends".into());
+    }
+    for &k in &bottom {
+        e.bodies.motion[k] = Motion::Fixed;
+    }
+    for &k in &top {
+        e.bodies.motion[k] = Motion::Kinematic;
+    }
+    let mean_z =
+        |ids: &[usize]| ids.iter().map(|&k| e.bodies.pos[k].z).sum::<f64>() / ids.len() as f64;
+    let gauge = mean_z(&top) - mean_z(&bottom);
+    let area = o.size.x * o.size.y;
+    let m = &o.material;
+    let v_max = o.rate * o.size.z;
+    let wave = o.size.z / (m.youngs_modulus / m.density).sqrt();
+    let ramp = 5.0 * wave;
+    let u_peak_est = m.tensile_strength / m.youngs_modulus * o.size.z;
+    let u_f = 2.0 * m.fracture_energy_i.max(m.g_ii()) / m.tensile_strength;
+    let u_max = 20.0 * u_peak_est + 20.0 * u_f;
+    e.prepare().map_err(dem_err)?;
+    let mut curve: Vec<Vec<f64>> = Vec::new();
+    let mut disp = 0.0;
+    let mut peak: f64 = 0.0;
+    let mut u_at_peak = 0.0;
+    let mut separated = false;
+    let start = Instant::now();
+    while disp < u_max {
+        let v = v_max * (e.time / ramp).min(1.0);
+        for &k in &top {
+            e.bodies.vel[k] = V3::new(0.0, 0.0, v);
+        }
+        e.step().map_err(dem_err)?;
+        disp += v * e.dt();
+        let force: f64 = -top.iter().map(|&k| e.bodies.force[k].z).sum::<f64>();
+        if force > peak {
+            peak = force;
+            u_at_peak = disp;
+        }
+        if e.steps % 10 == 0 {
+            curve.push(vec![e.time, disp, force, force / area]);
+        }
+        if e.steps % 50 == 0 && disp > u_at_peak && split(&e, &top, &bottom) {
+            separated = true;
+            break;
+        }
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    if let Some(path) = &o.csv {
+        crate::io::csv::write_csv(
+            path,
+            &["time_s", "displacement_m", "force_n", "stress_pa"],
+            &curve,
+        )?;
+    }
+    // Apparent modulus: least squares σ = E ε over the pre-peak points between 10% and 50%.
+    let (mut sxx, mut sxy) = (0.0, 0.0);
+    for r in &curve {
+        if r[1] <= u_at_peak && r[2] >= 0.1 * peak && r[2] <= 0.5 * peak {
+            let eps = r[1] / gauge;
+            sxx += eps * eps;
+            sxy += eps * r[3];
+        }
+    }
+    let youngs = if sxx > 0.0 { sxy / sxx } else { f64::NAN };
+    let dissipated = e.energy.bond_dissipated;
+    Ok(TensionReport {
+        cells: e.bodies.len(),
+        law: e.law_name().to_string(),
+        peak_stress_pa: peak / area,
+        youngs_modulus_pa: youngs,
+        dissipated_j: dissipated,
+        area_m2: area,
+        fracture_energy_j_per_m2: dissipated / area,
+        displacement_at_peak_m: u_at_peak,
+        steps: e.steps,
+        dt_s: e.dt(),
+        separated,
+        wall_s,
+        volume_error_rel: t.volume_error_rel,
+    })
+}
+
+/// True when no fragment holds cells of both grips.
+fn split(e: &Engine, top: &[usize], bottom: &[usize]) -> bool {
+    let label = crate::rock::fragments::labels(e.bodies.len(), &e.bonds);
+    let mut top_labels: Vec<usize> = top.iter().map(|&k| label[k]).collect();
+    top_labels.sort_unstable();
+    bottom
+        .iter()
+        .all(|&k| top_labels.binary_search(&label[k]).is_err())
+}

@@ -1,0 +1,53 @@
+//! Mixed-mode effective quantities shared by the bond laws (section 3.1.2).
+
+use super::{BondInput, BondMaterial};
+
+/// Effective opening, onset and fracture energy of one node's current loading direction.
+#[derive(Clone, Copy, Debug)]
+pub struct Effective {
+    /// Normal penalty K_n = k_n / l, Pa/m.
+    pub kn: f64,
+    /// Tangential penalty K_t = k_t / l, Pa/m.
+    pub kt: f64,
+    /// Effective opening δ = √(⟨u_n⟩² + (K_t/K_n) u_t²), m.
+    pub delta: f64,
+    /// Effective opening at damage onset, m (∞ when the node is unloaded).
+    pub delta_0: f64,
+    /// Mixed-mode fracture energy, J/m².
+    pub g_c: f64,
+}
+
+/// The effective quantities for `input`. Onset: the scale λ at which the elastic tractions of
+/// this loading direction meet (σ/σ̄)² + (τ/τ̄)² = 1. Energy: 1/G_c = (1−β)/G_I + β/G_II with
+/// β the shear share of the elastic energy.
+pub fn effective(m: &BondMaterial, input: &BondInput) -> Effective {
+    let kn = m.k_n / input.length;
+    let kt = m.k_t / input.length;
+    let un = input.u_n.max(0.0);
+    let ut = input.u_t;
+    let delta = (un * un + (kt / kn) * ut * ut).sqrt();
+    let sig = kn * un;
+    let tau = kt * ut;
+    let ratio = ((sig / input.strength_n).powi(2) + (tau / input.strength_t).powi(2)).sqrt();
+    let delta_0 = if ratio > 0.0 {
+        delta / ratio
+    } else {
+        f64::INFINITY
+    };
+    let en = kn * un * un;
+    let et = kt * ut * ut;
+    let beta = if en + et > 0.0 { et / (en + et) } else { 0.0 };
+    let g_c = 1.0 / ((1.0 - beta) / m.g_i + beta / m.g_ii);
+    Effective {
+        kn,
+        kt,
+        delta,
+        delta_0,
+        g_c,
+    }
+}
+
+/// Elastic energy per area of the undamaged spring at these openings, J/m².
+pub fn elastic_energy(e: &Effective, input: &BondInput) -> f64 {
+    0.5 * e.kn * input.u_n * input.u_n + 0.5 * e.kt * input.u_t * input.u_t
+}

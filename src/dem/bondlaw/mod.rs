@@ -1,0 +1,157 @@
+//! Bond laws behind one trait. A law maps a node's openings (normal u_n and tangential u_t,
+//! metres) to tractions (σ, τ, Pa) and updates the node's history. Adding a law is one file
+//! here plus one line in [`LAWS`].
+//!
+//! Mixed mode (section 3.1.2) works through effective quantities, see [`mixed`]: the effective
+//! opening δ = √(⟨u_n⟩² + (K_t/K_n) u_t²) makes ½K_n δ² the elastic energy, onset follows the
+//! quadratic criterion (σ/σ̄)² + (τ/τ̄)² = 1, and the fracture energy interpolates between G_I
+//! and G_II by the energy mode mixity. Closing (u_n < 0) is always elastic and undamaged, and
+//! after a node breaks the engine keeps it as a frictionless crack-closure spring (compression
+//! only) until the whole face has failed and contact takes over.
+
+pub mod brittle;
+pub mod linear_softening;
+pub mod mixed;
+
+use super::bonds::NodeState;
+
+/// Elastic and fracture parameters shared by all nodes of a material.
+#[derive(Clone, Copy, Debug)]
+pub struct BondMaterial {
+    /// Normal material stiffness k_n (σ = k_n ε), Pa.
+    pub k_n: f64,
+    /// Tangential material stiffness k_t (τ = k_t γ), Pa.
+    pub k_t: f64,
+    /// Mode I fracture energy, J/m².
+    pub g_i: f64,
+    /// Mode II fracture energy, J/m².
+    pub g_ii: f64,
+}
+
+/// One node's kinematics for this step.
+#[derive(Clone, Copy, Debug)]
+pub struct BondInput {
+    /// Normal opening u_n = d·n, m (positive opens).
+    pub u_n: f64,
+    /// Tangential opening |d − (d·n)n|, m.
+    pub u_t: f64,
+    /// Reference length l, m.
+    pub length: f64,
+    /// Tensile strength σ̄, Pa.
+    pub strength_n: f64,
+    /// Shear strength τ̄, Pa.
+    pub strength_t: f64,
+    /// Time step, s (for rate-dependent laws).
+    pub dt: f64,
+}
+
+/// A law's answer for one node.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BondOutput {
+    /// Normal traction σ, Pa (positive = tension).
+    pub sigma: f64,
+    /// Shear traction τ ≥ 0 along the tangential opening, Pa.
+    pub tau: f64,
+    /// Elastic energy stored per unit bond area, J/m².
+    pub energy: f64,
+}
+
+/// A bond law: tractions from openings, with irreversible history in [`NodeState`]. The law
+/// adds what it dissipates to `state.dissipated` (J/m²) and sets `state.broken` when the node
+/// can carry no traction again.
+pub trait BondLaw: Send + Sync {
+    /// The name used on the CLI and in scene files.
+    fn name(&self) -> &'static str;
+    /// Tractions for this step's openings; updates the history.
+    fn respond(&self, m: &BondMaterial, input: &BondInput, state: &mut NodeState) -> BondOutput;
+}
+
+/// Makes a law.
+pub type LawMaker = fn() -> Box<dyn BondLaw>;
+
+/// The registered laws, by CLI name.
+pub const LAWS: &[(&str, LawMaker)] = &[
+    ("brittle", || Box::new(brittle::Brittle)),
+    ("linear-softening", || {
+        Box::new(linear_softening::LinearSoftening)
+    }),
+];
+
+/// The law registered under `name`, or an error listing the known names.
+pub fn law_by_name(name: &str) -> Result<Box<dyn BondLaw>, String> {
+    LAWS.iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, make)| make())
+        .ok_or_else(|| {
+            let names: Vec<&str> = LAWS.iter().map(|(n, _)| *n).collect();
+            format!("unknown bond law '{name}' (known: {})", names.join(", "))
+        })
+}
+
+#[cfg(test)]
+pub(crate) mod test_support {
+    use super::*;
+
+    /// Drive one node in pure mode I from zero to `u_max` and back to zero in `steps` steps
+    /// each way; returns (opening, traction) pairs and the final state.
+    pub fn mode_i_cycle(
+        law: &dyn BondLaw,
+        m: &BondMaterial,
+        l: f64,
+        sn: f64,
+        u_max: f64,
+        steps: usize,
+    ) -> (Vec<(f64, f64)>, NodeState) {
+        let mut st = NodeState::default();
+        let mut out = Vec::new();
+        for k in (0..=steps).chain((0..steps).rev()) {
+            let u = u_max * k as f64 / steps as f64;
+            let r = law.respond(
+                m,
+                &BondInput {
+                    u_n: u,
+                    u_t: 0.0,
+                    length: l,
+                    strength_n: sn,
+                    strength_t: 3.0 * sn,
+                    dt: 1e-7,
+                },
+                &mut st,
+            );
+            out.push((u, r.sigma));
+        }
+        (out, st)
+    }
+
+    /// Trapezoid area under a loading path, J/m².
+    pub fn area(path: &[(f64, f64)]) -> f64 {
+        path.windows(2)
+            .map(|w| 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0))
+            .sum()
+    }
+
+    /// A granite-like bond material.
+    pub fn material() -> BondMaterial {
+        BondMaterial {
+            k_n: 1.0e11,
+            k_t: 1.5e10,
+            g_i: 50.0,
+            g_ii: 250.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn registry_knows_the_engine_laws_and_rejects_others() {
+        for (name, make) in LAWS {
+            assert_eq!(make().name(), *name);
+        }
+        assert!(law_by_name("linear-softening").is_ok());
+        let err = law_by_name("glue").err().unwrap();
+        assert!(err.contains("brittle") && err.contains("glue"));
+    }
+}

@@ -1,0 +1,165 @@
+//! Nodal bonds (Fig. 5, eqs 6–9) as flat arrays: one node per vertex of every shared face,
+//! carrying the area A/n and the reference length l = l_i + l_j. Nodes are grouped by face; a
+//! face bond is intact while any of its nodes is, and the two cells it joins do not touch by
+//! contact until every node has failed.
+
+use crate::geom::V3;
+
+/// History of one bond node, updated by its bond law. The meaning of `kappa` and `aux` is the
+/// law's own while the node is intact (for the damage laws, kappa is the largest effective
+/// opening reached, m); once it is broken, `aux` holds the crack-closure slip (see
+/// [`super::closure`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NodeState {
+    /// Damage D ∈ [0, 1] (1 = no traction left).
+    pub damage: f64,
+    /// Largest effective opening reached, m (or the law's own history variable).
+    pub kappa: f64,
+    /// History slots for laws that need them (displacement jump α, softening β, …); after
+    /// failure, the closure slip in body i's frame, m.
+    pub aux: [f64; 3],
+    /// Energy dissipated so far per unit bond area, J/m².
+    pub dissipated: f64,
+    /// The node carries no cohesive traction any more and never will.
+    pub broken: bool,
+    /// The law could not dissipate its fracture energy because the cell is too coarse
+    /// (snap-back); it failed like a brittle bond.
+    pub coarse: bool,
+}
+
+/// All bond nodes (struct of arrays) and the faces they belong to.
+#[derive(Clone, Debug, Default)]
+pub struct Bonds {
+    /// First body of each node (the face owner), index into the body arrays.
+    pub body_i: Vec<u32>,
+    /// Second body of each node.
+    pub body_j: Vec<u32>,
+    /// Node position relative to body i's centroid, in i's body frame, m.
+    pub anchor_i: Vec<V3>,
+    /// Node position relative to body j's centroid, in j's body frame, m.
+    pub anchor_j: Vec<V3>,
+    /// Outward face normal of body i, in i's body frame.
+    pub normal_i: Vec<V3>,
+    /// Outward face normal of body j, in j's body frame.
+    pub normal_j: Vec<V3>,
+    /// Area carried by the node, A/n, m².
+    pub area: Vec<f64>,
+    /// Reference length l = l_i + l_j, m.
+    pub length: Vec<f64>,
+    /// Tensile strength of the node, Pa.
+    pub strength_n: Vec<f64>,
+    /// Shear strength of the node, Pa.
+    pub strength_t: Vec<f64>,
+    /// Law history of the node.
+    pub state: Vec<NodeState>,
+    /// Face index of the node.
+    pub face: Vec<u32>,
+    /// For each face: the two bodies (i, j).
+    pub face_bodies: Vec<(u32, u32)>,
+    /// For each face: the range of its nodes.
+    pub face_nodes: Vec<(u32, u32)>,
+    /// For each face: nodes not yet broken.
+    pub face_intact: Vec<u32>,
+    /// For each face: its area A, m².
+    pub face_area: Vec<f64>,
+    /// For each face: every node has failed and the crack has opened or slid, so contact (not
+    /// crack closure) now acts between the two cells.
+    pub face_contact: Vec<bool>,
+}
+
+/// The data needed to add one face bond.
+#[derive(Clone, Debug)]
+pub struct FaceBond {
+    /// First body.
+    pub i: u32,
+    /// Second body.
+    pub j: u32,
+    /// Face area, m².
+    pub area: f64,
+    /// Reference length l_i + l_j, m.
+    pub length: f64,
+    /// Face normal in i's body frame.
+    pub normal_i: V3,
+    /// Face normal in j's body frame.
+    pub normal_j: V3,
+    /// (anchor in i's frame, anchor in j's frame) per node, m.
+    pub nodes: Vec<(V3, V3)>,
+    /// Tensile strength, Pa.
+    pub strength_n: f64,
+    /// Shear strength, Pa.
+    pub strength_t: f64,
+}
+
+impl Bonds {
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.body_i.len()
+    }
+
+    /// True when there are no nodes.
+    pub fn is_empty(&self) -> bool {
+        self.body_i.is_empty()
+    }
+
+    /// Number of faces.
+    pub fn face_count(&self) -> usize {
+        self.face_bodies.len()
+    }
+
+    /// Add a face bond; its area is split evenly over its nodes.
+    pub fn add_face(&mut self, f: &FaceBond) {
+        let face = self.face_bodies.len() as u32;
+        let start = self.len() as u32;
+        let n = f.nodes.len().max(1) as f64;
+        for (ai, aj) in &f.nodes {
+            self.body_i.push(f.i);
+            self.body_j.push(f.j);
+            self.anchor_i.push(*ai);
+            self.anchor_j.push(*aj);
+            self.normal_i.push(f.normal_i);
+            self.normal_j.push(f.normal_j);
+            self.area.push(f.area / n);
+            self.length.push(f.length);
+            self.strength_n.push(f.strength_n);
+            self.strength_t.push(f.strength_t);
+            self.state.push(NodeState::default());
+            self.face.push(face);
+        }
+        self.face_bodies.push((f.i, f.j));
+        self.face_nodes.push((start, f.nodes.len() as u32));
+        self.face_intact.push(f.nodes.len() as u32);
+        self.face_area.push(f.area);
+        self.face_contact.push(false);
+    }
+
+    /// Faces still intact (at least one node unbroken).
+    pub fn intact_faces(&self) -> usize {
+        self.face_intact.iter().filter(|&&c| c > 0).count()
+    }
+
+    /// Nodes broken so far.
+    pub fn broken_nodes(&self) -> usize {
+        self.state.iter().filter(|s| s.broken).count()
+    }
+
+    /// Mean damage of the nodes touching each body (0 for a body with no nodes).
+    pub fn damage_per_body(&self, n_bodies: usize) -> Vec<f64> {
+        let mut sum = vec![0.0; n_bodies];
+        let mut cnt = vec![0u32; n_bodies];
+        for k in 0..self.len() {
+            let d = if self.state[k].broken {
+                1.0
+            } else {
+                self.state[k].damage
+            };
+            for b in [self.body_i[k] as usize, self.body_j[k] as usize] {
+                sum[b] += d;
+                cnt[b] += 1;
+            }
+        }
+        sum.iter()
+            .zip(&cnt)
+            .map(|(s, &c)| if c > 0 { s / c as f64 } else { 0.0 })
+            .collect()
+    }
+}

@@ -1,0 +1,103 @@
+//! Broad phase: a hashed uniform grid built by counting sort, O(N). Each body is binned by its
+//! centroid in cells of edge ≥ twice the largest bounding radius, so candidates lie in the 27
+//! surrounding cells. Output pairs (i < j) come sorted, whatever the thread count.
+
+use crate::geom::V3;
+use rayon::prelude::*;
+
+fn hash(c: [i64; 3], mask: usize) -> usize {
+    let h = (c[0].wrapping_mul(73_856_093))
+        ^ (c[1].wrapping_mul(19_349_663))
+        ^ (c[2].wrapping_mul(83_492_791));
+    (h as u64 as usize) & mask
+}
+
+/// Pairs (i, j), i < j, whose bounding spheres overlap, sorted by (i, j).
+pub fn sphere_pairs(pos: &[V3], radius: &[f64]) -> Vec<(u32, u32)> {
+    let n = pos.len();
+    if n < 2 {
+        return Vec::new();
+    }
+    let rmax = radius.iter().cloned().fold(0.0, f64::max);
+    let h = (2.0 * rmax).max(f64::MIN_POSITIVE);
+    let cell: Vec<[i64; 3]> = pos
+        .iter()
+        .map(|p| {
+            [
+                (p.x / h).floor() as i64,
+                (p.y / h).floor() as i64,
+                (p.z / h).floor() as i64,
+            ]
+        })
+        .collect();
+    let size = (2 * n).next_power_of_two();
+    let mask = size - 1;
+    let mut start = vec![0u32; size + 1];
+    for c in &cell {
+        start[hash(*c, mask) + 1] += 1;
+    }
+    for k in 0..size {
+        start[k + 1] += start[k];
+    }
+    let mut fill = start.clone();
+    let mut sorted = vec![0u32; n];
+    for (i, c) in cell.iter().enumerate() {
+        let b = hash(*c, mask);
+        sorted[fill[b] as usize] = i as u32;
+        fill[b] += 1;
+    }
+    let per_body: Vec<Vec<(u32, u32)>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let mut out = Vec::new();
+            let c = cell[i];
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let nc = [c[0] + dx, c[1] + dy, c[2] + dz];
+                        let b = hash(nc, mask);
+                        for &j in &sorted[start[b] as usize..start[b + 1] as usize] {
+                            let ju = j as usize;
+                            if ju <= i || cell[ju] != nc {
+                                continue;
+                            }
+                            let r = radius[i] + radius[ju];
+                            if (pos[i] - pos[ju]).norm_squared() <= r * r {
+                                out.push((i as u32, j));
+                            }
+                        }
+                    }
+                }
+            }
+            out.sort_unstable();
+            out
+        })
+        .collect();
+    per_body.into_iter().flatten().collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    #[test]
+    fn grid_finds_exactly_the_brute_force_pairs() {
+        let mut rng = Rng::new(11);
+        let n = 500;
+        let pos: Vec<V3> = (0..n)
+            .map(|_| V3::new(rng.uniform(), rng.uniform(), rng.uniform()))
+            .collect();
+        let rad: Vec<f64> = (0..n).map(|_| rng.range(0.01, 0.05)).collect();
+        let got = sphere_pairs(&pos, &rad);
+        let mut want = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                if (pos[i] - pos[j]).norm() <= rad[i] + rad[j] {
+                    want.push((i as u32, j as u32));
+                }
+            }
+        }
+        assert_eq!(got, want);
+    }
+}

@@ -1,0 +1,986 @@
+//! The engine: bodies, shapes, bonds, walls and contact history, advanced by
+//! [`Engine::step`], which reads as its stages: half kick and drift → broad phase → narrow
+//! phase → bond forces → contact forces → half kick → sensors and guard. Each stage is timed
+//! into [`StageTimes`], which the benchmarks print.
+
+use super::bondlaw::{law_by_name, BondInput, BondLaw, BondMaterial, BondOutput};
+use super::bonds::{Bonds, FaceBond};
+use super::broadphase::sphere_pairs;
+use super::closure::{self, ClosureParams};
+use super::contact::narrow::{separating_axis, Placed};
+use super::contact::{
+    contact_force, narrow, restitution, ContactGeometry, ContactOutput, ContactParams, WorldPoly,
+};
+use super::energy::EnergyLedger;
+use super::error::DemError;
+use super::integrate;
+use super::material::Material;
+use super::shapes::{Shape, ShapeTable};
+use super::state::{Bodies, Motion};
+use super::timestep::{critical_time_step, Limit};
+use super::walls::{Wall, WallShape};
+use crate::geom::{M3, V3};
+use crate::rng::Rng;
+use crate::rock::RockTemplate;
+use nalgebra::UnitQuaternion;
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::time::Instant;
+
+/// Settings of the engine.
+#[derive(Clone, Debug)]
+pub struct EngineConfig {
+    /// Fixed time step, s; `None` runs at `safety` × the critical estimate.
+    pub dt: Option<f64>,
+    /// Fraction of the critical time step used when `dt` is `None`.
+    pub safety: f64,
+    /// Gravitational acceleration, m/s².
+    pub gravity: V3,
+    /// Bond law name (see [`super::bondlaw::LAWS`]).
+    pub law: String,
+    /// Relative energy gain that counts as an instability. Velocity Verlet's energy error is
+    /// bounded by O(ω dt) of the run's energy scale (a few per cent to ~15% mid-contact at the
+    /// default step), whereas an unstable step grows without bound, so 0.2 separates the two.
+    pub energy_tolerance: f64,
+    /// Accept a `dt` above the critical estimate (only for testing the runtime guard).
+    pub allow_unstable_dt: bool,
+}
+
+impl Default for EngineConfig {
+    fn default() -> Self {
+        EngineConfig {
+            dt: None,
+            safety: 0.5,
+            gravity: V3::new(0.0, 0.0, -9.81),
+            law: "linear-softening".into(),
+            energy_tolerance: 0.2,
+            allow_unstable_dt: false,
+        }
+    }
+}
+
+/// Wall-clock seconds spent in each stage since the engine was made.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StageTimes {
+    /// Integration (both half kicks and the drift), s.
+    pub integrate: f64,
+    /// Broad phase, s.
+    pub broad: f64,
+    /// Narrow phase and contact law, s.
+    pub contacts: f64,
+    /// Bond kinematics and laws, s.
+    pub bonds: f64,
+    /// Sensors, energy ledger and guard, s.
+    pub guard: f64,
+}
+
+/// Mean distance from a Voronoi cell's centroid to a shared face over its volume-equivalent
+/// radius (measured on relaxed tessellations: (l_i + l_j)/(r_i + r_j) averages 0.956, 0.970 and
+/// 0.974 for 50, 200 and 800 cells; the test `lever_ratio_matches_tessellated_cells` keeps it).
+pub const LEVER_RATIO: f64 = 0.96;
+
+/// One bond node's contribution in a step.
+#[derive(Clone, Copy, Debug, Default)]
+struct NodeForce {
+    /// Force on body i (its opposite acts on j), N.
+    f_i: V3,
+    /// The dashpot part of `f_i`, N.
+    f_d: V3,
+    /// Lever of the node from body i's centroid (world frame), m.
+    arm_i: V3,
+    /// Lever of the node from body j's centroid (world frame), m.
+    arm_j: V3,
+    /// Elastic energy stored, J.
+    energy: f64,
+    /// Energy the law dissipated this step, J.
+    dissipated: f64,
+    /// The node broke this step.
+    broke: bool,
+    /// The node is broken and holds its crack shut (compressed, not slid far).
+    closed: bool,
+}
+
+/// What a contact's body `a` touches.
+#[derive(Clone, Copy, Debug)]
+enum Partner {
+    Body(usize),
+    Wall(usize),
+}
+
+/// Key of a body–body contact (i < j) or of a wall contact (top bit set).
+fn pair_key(i: u32, j: u32) -> u64 {
+    ((i as u64) << 32) | j as u64
+}
+fn wall_key(w: usize, i: u32) -> u64 {
+    (1u64 << 63) | ((w as u64) << 32) | i as u64
+}
+
+/// The DEM engine.
+pub struct Engine {
+    /// Body state.
+    pub bodies: Bodies,
+    /// Cell shapes.
+    pub shapes: ShapeTable,
+    /// Bond nodes and faces.
+    pub bonds: Bonds,
+    /// Analytic walls.
+    pub walls: Vec<Wall>,
+    /// The rock material.
+    pub material: Material,
+    /// Settings.
+    pub config: EngineConfig,
+    /// Energies of the run.
+    pub energy: EnergyLedger,
+    /// Stage timers.
+    pub times: StageTimes,
+    /// Simulated time, s.
+    pub time: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Contacts active after the last step.
+    pub active_contacts: usize,
+    law: Box<dyn BondLaw>,
+    bond_material: BondMaterial,
+    zeta: f64,
+    contacts: Vec<(u64, V3)>,
+    settle: Vec<(usize, Partner, V3, ContactOutput)>,
+    separations: Vec<(u64, V3)>,
+    node_out: Vec<NodeForce>,
+    bonded: HashMap<u64, u32>,
+    dt: f64,
+    dt_crit: f64,
+    ready: bool,
+    potential_ref: f64,
+    external_power: f64,
+    rocks: u32,
+}
+
+impl Engine {
+    /// An empty engine for `material`.
+    pub fn new(material: Material, config: EngineConfig) -> Result<Self, DemError> {
+        material.validate()?;
+        if !(config.safety > 0.0 && config.safety.is_finite()) {
+            return Err(DemError::Invalid(format!(
+                "time-step safety fraction must be positive, got {}",
+                config.safety
+            )));
+        }
+        if let Some(dt) = config.dt {
+            if !(dt > 0.0 && dt.is_finite()) {
+                return Err(DemError::Invalid(format!(
+                    "time step must be positive, got {dt}"
+                )));
+            }
+        }
+        let law = law_by_name(&config.law)?;
+        let (k_n, k_t) = material.bond_stiffness();
+        let bond_material = BondMaterial {
+            k_n,
+            k_t,
+            g_i: material.fracture_energy_i,
+            g_ii: material.g_ii(),
+        };
+        let zeta = restitution::damping_ratio_for(material.restitution);
+        Ok(Engine {
+            bodies: Bodies::default(),
+            shapes: ShapeTable::default(),
+            bonds: Bonds::default(),
+            walls: Vec::new(),
+            material,
+            config,
+            energy: EnergyLedger::default(),
+            times: StageTimes::default(),
+            time: 0.0,
+            steps: 0,
+            active_contacts: 0,
+            law,
+            bond_material,
+            zeta,
+            contacts: Vec::new(),
+            settle: Vec::new(),
+            separations: Vec::new(),
+            node_out: Vec::new(),
+            bonded: HashMap::new(),
+            dt: 0.0,
+            dt_crit: 0.0,
+            ready: false,
+            potential_ref: 0.0,
+            external_power: 0.0,
+            rocks: 0,
+        })
+    }
+
+    /// The bond material derived from the rock material.
+    pub fn bond_material(&self) -> BondMaterial {
+        self.bond_material
+    }
+
+    /// The bond law in use.
+    pub fn law_name(&self) -> &'static str {
+        self.law.name()
+    }
+
+    /// Add a template's cell shapes to the shape table; returns the index of its first shape.
+    pub fn register_template(&mut self, t: &RockTemplate) -> u32 {
+        let first = self.shapes.shapes.len() as u32;
+        for c in &t.cells {
+            self.shapes.add(Shape::new(c.shape.clone()));
+        }
+        first
+    }
+
+    /// Place one instance of template `t` (shapes registered at `first_shape`) with its
+    /// centroid at `pos`, rotated by `rot`, scaled by `scale`, moving with `vel` (m/s) and
+    /// spinning with `angvel` (rad/s). Bond strengths get the material's Weibull scatter from
+    /// `rng`. Returns the rock id.
+    #[allow(clippy::too_many_arguments)]
+    pub fn spawn_rock(
+        &mut self,
+        t: &RockTemplate,
+        first_shape: u32,
+        pos: V3,
+        rot: UnitQuaternion<f64>,
+        scale: f64,
+        vel: V3,
+        angvel: V3,
+        rng: &mut Rng,
+    ) -> Result<u32, DemError> {
+        if !(scale > 0.0 && scale.is_finite()) {
+            return Err(DemError::Invalid(format!(
+                "rock scale must be positive, got {scale}"
+            )));
+        }
+        let rock = self.rocks;
+        self.rocks += 1;
+        let base = self.bodies.len() as u32;
+        let rho = self.material.density;
+        for (k, c) in t.cells.iter().enumerate() {
+            let p = pos + rot * (c.position * scale);
+            let idx = self.bodies.push(
+                p,
+                rot * c.orientation,
+                rho * c.volume * scale.powi(3),
+                c.principal_inertia * (rho * scale.powi(5)),
+                first_shape + k as u32,
+                scale,
+                rock,
+                Motion::Dynamic,
+            );
+            self.bodies.vel[idx] = vel + angvel.cross(&(p - pos));
+            self.bodies.angvel[idx] = angvel;
+        }
+        let weibull = self.material.weibull_modulus;
+        for f in &t.bonds {
+            let factor = match weibull {
+                Some(m) => rng.weibull(m) / gamma_1p(1.0 / m),
+                None => 1.0,
+            };
+            let (i, j) = (base + f.i as u32, base + f.j as u32);
+            self.add_face_bond(&FaceBond {
+                i,
+                j,
+                area: f.area * scale * scale,
+                length: (f.l_i + f.l_j) * scale,
+                normal_i: f.normal_i,
+                normal_j: f.normal_j,
+                nodes: f
+                    .nodes
+                    .iter()
+                    .map(|n| (n.anchor_i * scale, n.anchor_j * scale))
+                    .collect(),
+                strength_n: self.material.tensile_strength * factor,
+                strength_t: self.material.shear_strength * factor,
+            });
+        }
+        self.ready = false;
+        Ok(rock)
+    }
+
+    /// Add a single unbonded body with shape `shape` (already in the table).
+    pub fn add_body(
+        &mut self,
+        shape: u32,
+        pos: V3,
+        rot: UnitQuaternion<f64>,
+        scale: f64,
+        motion: Motion,
+    ) -> usize {
+        let s = &self.shapes.shapes[shape as usize];
+        let rho = self.material.density;
+        let rock = self.rocks;
+        self.rocks += 1;
+        self.ready = false;
+        self.bodies.push(
+            pos,
+            rot,
+            rho * s.volume * scale.powi(3),
+            s.principal_inertia * (rho * scale.powi(5)),
+            shape,
+            scale,
+            rock,
+            motion,
+        )
+    }
+
+    /// Add a face bond between two bodies.
+    pub fn add_face_bond(&mut self, f: &FaceBond) {
+        let key = pair_key(f.i.min(f.j), f.i.max(f.j));
+        self.bonded.insert(key, self.bonds.face_count() as u32);
+        self.bonds.add_face(f);
+        self.ready = false;
+    }
+
+    /// Add a wall; returns its index.
+    pub fn add_wall(&mut self, w: Wall) -> usize {
+        self.walls.push(w);
+        self.walls.len() - 1
+    }
+
+    /// The time step in use (s); fixed at the first step.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The estimated critical time step (s).
+    pub fn dt_crit(&self) -> f64 {
+        self.dt_crit
+    }
+
+    /// Contact normal material stiffness s·k_n, Pa.
+    fn contact_modulus(&self) -> f64 {
+        self.bond_material.k_n * self.material.contact_stiffness_scale
+    }
+
+    /// Estimate the critical step, the body setting it and the mechanism.
+    pub fn critical_time_step(&self) -> (f64, usize, Limit) {
+        critical_time_step(
+            &self.bodies,
+            &self.bonds,
+            &self.shapes,
+            &self.bond_material,
+            self.contact_modulus(),
+        )
+    }
+
+    /// Fix the time step and evaluate the initial forces. Called by the first [`Engine::step`];
+    /// call it yourself to learn `dt` or to get the step-size error early.
+    pub fn prepare(&mut self) -> Result<(), DemError> {
+        let (crit, _, _) = self.critical_time_step();
+        self.dt_crit = crit;
+        self.dt = match self.config.dt {
+            Some(dt) => {
+                if dt > crit && !self.config.allow_unstable_dt {
+                    return Err(DemError::UnstableTimeStep { dt, dt_crit: crit });
+                }
+                dt
+            }
+            None => {
+                if !crit.is_finite() {
+                    return Err(DemError::Invalid(
+                        "no dynamic bodies: cannot choose a time step".into(),
+                    ));
+                }
+                self.config.safety * crit
+            }
+        };
+        self.compute_forces()?;
+        self.potential_ref = self.potential_raw();
+        self.energy.kinetic = self.kinetic();
+        self.energy.potential = 0.0;
+        self.energy.initial = self.energy.balance();
+        self.energy.update_scale();
+        self.external_power = self.external_power_now();
+        self.ready = true;
+        Ok(())
+    }
+
+    /// Advance by one time step.
+    pub fn step(&mut self) -> Result<(), DemError> {
+        if !self.ready {
+            self.prepare()?;
+        }
+        let dt = self.dt;
+        let t0 = Instant::now();
+        integrate::kick(&mut self.bodies, 0.5 * dt);
+        integrate::drift(&mut self.bodies, dt);
+        for w in &mut self.walls {
+            w.advance(dt);
+        }
+        if let Some((body, quantity)) = integrate::first_non_finite(&self.bodies) {
+            return Err(DemError::NonFinite {
+                body,
+                quantity,
+                step: self.steps,
+            });
+        }
+        self.times.integrate += t0.elapsed().as_secs_f64();
+        self.compute_forces()?;
+        let t1 = Instant::now();
+        integrate::kick(&mut self.bodies, 0.5 * dt);
+        self.times.integrate += t1.elapsed().as_secs_f64();
+        let t2 = Instant::now();
+        self.settle_contacts();
+        self.settle_bond_damping();
+        self.time += dt;
+        self.steps += 1;
+        let p = self.external_power_now();
+        self.energy.external_work += 0.5 * (p + self.external_power) * dt;
+        self.external_power = p;
+        self.energy.kinetic = self.kinetic();
+        self.energy.potential = self.potential_raw() - self.potential_ref;
+        self.energy.update_scale();
+        let r = self.guard();
+        self.times.guard += t2.elapsed().as_secs_f64();
+        r
+    }
+
+    /// Take `n` steps.
+    pub fn run_steps(&mut self, n: u64) -> Result<(), DemError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Step until the simulated time reaches `t` (s).
+    pub fn run_until(&mut self, t: f64) -> Result<(), DemError> {
+        if !self.ready {
+            self.prepare()?;
+        }
+        while self.time + 0.5 * self.dt < t {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    fn guard(&self) -> Result<(), DemError> {
+        if let Some((body, quantity)) = integrate::first_non_finite(&self.bodies) {
+            return Err(DemError::NonFinite {
+                body,
+                quantity,
+                step: self.steps,
+            });
+        }
+        let gain = self.energy.gain();
+        let floor = 1e-9 * self.bodies.len() as f64;
+        let scale = self.energy.scale + floor;
+        if !gain.is_finite() || gain > self.config.energy_tolerance * scale {
+            let body = (0..self.bodies.len())
+                .filter(|&i| self.bodies.motion[i] == Motion::Dynamic)
+                .max_by(|&a, &b| {
+                    self.bodies
+                        .kinetic_energy(a)
+                        .total_cmp(&self.bodies.kinetic_energy(b))
+                })
+                .unwrap_or(0);
+            return Err(DemError::EnergyGrowth {
+                body,
+                gain_j: gain,
+                reference_j: scale,
+                step: self.steps,
+                dt: self.dt,
+                dt_crit: self.dt_crit,
+            });
+        }
+        Ok(())
+    }
+
+    /// Kinetic energy of the dynamic bodies, J.
+    pub fn kinetic(&self) -> f64 {
+        (0..self.bodies.len())
+            .filter(|&i| self.bodies.motion[i] == Motion::Dynamic)
+            .map(|i| self.bodies.kinetic_energy(i))
+            .sum()
+    }
+
+    fn potential_raw(&self) -> f64 {
+        let g = self.config.gravity;
+        (0..self.bodies.len())
+            .filter(|&i| self.bodies.motion[i] == Motion::Dynamic)
+            .map(|i| -self.bodies.mass[i] * g.dot(&self.bodies.pos[i]))
+            .sum()
+    }
+
+    /// Power put in by kinematic bodies and moving walls at the last evaluation, W.
+    fn external_power_now(&self) -> f64 {
+        let b = &self.bodies;
+        let mut p = 0.0;
+        for i in 0..b.len() {
+            if b.motion[i] == Motion::Kinematic {
+                p -= b.force[i].dot(&b.vel[i]) + b.torque[i].dot(&b.angvel[i]);
+            }
+        }
+        for w in &self.walls {
+            p -= w.force.dot(&w.velocity);
+        }
+        p
+    }
+
+    /// Evaluate all forces and torques at the present positions (and half-step velocities).
+    fn compute_forces(&mut self) -> Result<(), DemError> {
+        let n = self.bodies.len();
+        let g = self.config.gravity;
+        for i in 0..n {
+            self.bodies.force[i] = if self.bodies.motion[i] == Motion::Dynamic {
+                g * self.bodies.mass[i]
+            } else {
+                V3::zeros()
+            };
+            self.bodies.torque[i] = V3::zeros();
+        }
+        let rot = self.bodies.rotations();
+        // Candidates first, so that a face failing in this step's bond stage hands over to
+        // contact in the next step, never carrying load twice.
+        let t0 = Instant::now();
+        let pairs = self.candidate_pairs();
+        let t1 = Instant::now();
+        self.times.broad += (t1 - t0).as_secs_f64();
+        self.bond_forces(&rot);
+        let t2 = Instant::now();
+        self.times.bonds += (t2 - t1).as_secs_f64();
+        self.contact_forces(&rot, &pairs);
+        self.times.contacts += t2.elapsed().as_secs_f64();
+        for i in 0..n {
+            if !(self.bodies.force[i].iter().all(|x| x.is_finite())
+                && self.bodies.torque[i].iter().all(|x| x.is_finite()))
+            {
+                return Err(DemError::NonFinite {
+                    body: i,
+                    quantity: "force",
+                    step: self.steps,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Bond stage: kinematics of every node (eqs 6–9), the law, and the forces.
+    fn bond_forces(&mut self, rot: &[M3]) {
+        let law = &*self.law;
+        let bm = self.bond_material;
+        let dt = self.dt;
+        let bodies = &self.bodies;
+        let Bonds {
+            body_i,
+            body_j,
+            anchor_i,
+            anchor_j,
+            normal_i,
+            normal_j,
+            area,
+            length,
+            strength_n,
+            strength_t,
+            state,
+            face,
+            face_contact,
+            face_area,
+            ..
+        } = &mut self.bonds;
+        let face = &*face;
+        let face_contact = &*face_contact;
+        let face_area = &*face_area;
+        let closure_params = |k: usize| ClosureParams {
+            kn: bm.k_n / length[k],
+            kt: bm.k_t / length[k],
+            friction: self.material.friction,
+        };
+        let zeta_b = self.material.bond_damping_ratio;
+        let mass_eff = |i: usize, j: usize| {
+            let m = |k: usize| {
+                if bodies.motion[k] == Motion::Dynamic {
+                    bodies.mass[k]
+                } else {
+                    f64::INFINITY
+                }
+            };
+            let (a, b) = (m(i), m(j));
+            if a.is_infinite() {
+                b
+            } else if b.is_infinite() {
+                a
+            } else {
+                a * b / (a + b)
+            }
+        };
+        let mut out = std::mem::take(&mut self.node_out);
+        state
+            .par_iter_mut()
+            .enumerate()
+            .map(|(k, st)| {
+                let none = NodeForce::default();
+                if st.broken && face_contact[face[k] as usize] {
+                    return none;
+                }
+                let (i, j) = (body_i[k] as usize, body_j[k] as usize);
+                let arm_i = rot[i] * anchor_i[k];
+                let arm_j = rot[j] * anchor_j[k];
+                // Opening of j relative to i, formed from relative quantities only.
+                let d = (bodies.pos[j] - bodies.pos[i]) + (arm_j - arm_i);
+                let nn = rot[i] * normal_i[k] - rot[j] * normal_j[k];
+                let nrm = nn / nn.norm();
+                let u_n = d.dot(&nrm);
+                let dt_vec = d - nrm * u_n;
+                let u_t = dt_vec.norm();
+                let was_broken = st.broken;
+                let before = st.dissipated;
+                let mut r = if was_broken {
+                    BondOutput::default()
+                } else {
+                    law.respond(
+                        &bm,
+                        &BondInput {
+                            u_n,
+                            u_t,
+                            length: length[k],
+                            strength_n: strength_n[k],
+                            strength_t: strength_t[k],
+                            dt,
+                        },
+                        st,
+                    )
+                };
+                let mut traction = nrm * r.sigma
+                    + if u_t > 0.0 {
+                        dt_vec * (r.tau / u_t)
+                    } else {
+                        V3::zeros()
+                    };
+                let mut dissipated = st.dissipated - before;
+                if st.broken {
+                    if !was_broken {
+                        st.aux = closure::slip_at_break(&dt_vec, &rot[i]);
+                    }
+                    let c =
+                        closure::respond(&closure_params(k), u_n, &dt_vec, &rot[i], &mut st.aux);
+                    traction = nrm * c.sigma + c.tau;
+                    r.energy = c.energy;
+                    dissipated += c.dissipated;
+                }
+                // Internal damping: a dashpot on the node's relative velocity (intact nodes).
+                let mut f_d = V3::zeros();
+                if zeta_b > 0.0 && !st.broken {
+                    let m = mass_eff(i, j);
+                    if m.is_finite() {
+                        let kk = bm.k_n * area[k] / length[k];
+                        let v_rel = (bodies.vel[j] + bodies.angvel[j].cross(&arm_j))
+                            - (bodies.vel[i] + bodies.angvel[i].cross(&arm_i));
+                        f_d = v_rel * (2.0 * zeta_b * (m * kk).sqrt());
+                    }
+                }
+                NodeForce {
+                    f_i: traction * area[k] + f_d,
+                    f_d,
+                    arm_i,
+                    arm_j,
+                    energy: r.energy * area[k],
+                    dissipated: dissipated * area[k],
+                    broke: st.broken && !was_broken,
+                    closed: st.broken
+                        && u_n < 0.0
+                        && u_t < 0.25 * face_area[face[k] as usize].sqrt(),
+                }
+            })
+            .collect_into_vec(&mut out);
+        let mut elastic = 0.0;
+        for (k, o) in out.iter().enumerate() {
+            let (i, j) = (self.bonds.body_i[k] as usize, self.bonds.body_j[k] as usize);
+            self.bodies.force[i] += o.f_i;
+            self.bodies.force[j] -= o.f_i;
+            self.bodies.torque[i] += o.arm_i.cross(&o.f_i);
+            self.bodies.torque[j] -= o.arm_j.cross(&o.f_i);
+            elastic += o.energy;
+            self.energy.bond_dissipated += o.dissipated;
+            if o.broke {
+                let f = self.bonds.face[k] as usize;
+                self.bonds.face_intact[f] = self.bonds.face_intact[f].saturating_sub(1);
+            }
+        }
+        self.energy.bond_elastic = elastic;
+        // A failed face hands over to contact once no node holds the crack shut.
+        for f in 0..self.bonds.face_count() {
+            if self.bonds.face_intact[f] == 0 && !self.bonds.face_contact[f] {
+                let (start, n) = self.bonds.face_nodes[f];
+                let held = out[start as usize..(start + n) as usize]
+                    .iter()
+                    .any(|o| o.closed);
+                self.bonds.face_contact[f] = !held;
+            }
+        }
+        self.node_out = out;
+    }
+
+    /// Book the energy the bond dashpots dissipated this step, with full-step velocities.
+    fn settle_bond_damping(&mut self) {
+        if self.material.bond_damping_ratio == 0.0 {
+            return;
+        }
+        let b = &self.bodies;
+        let bi = &self.bonds.body_i;
+        let bj = &self.bonds.body_j;
+        let d: f64 = self
+            .node_out
+            .par_iter()
+            .enumerate()
+            .map(|(k, o)| {
+                let (i, j) = (bi[k] as usize, bj[k] as usize);
+                let v_rel = (b.vel[j] + b.angvel[j].cross(&o.arm_j))
+                    - (b.vel[i] + b.angvel[i].cross(&o.arm_i));
+                o.f_d.dot(&v_rel)
+            })
+            .collect::<Vec<f64>>()
+            .iter()
+            .sum();
+        self.energy.damping_dissipated += d * self.dt;
+    }
+
+    /// Broad phase: sphere-overlapping pairs that may touch (not both non-dynamic, not joined
+    /// by an intact bond).
+    fn candidate_pairs(&self) -> Vec<(u32, u32)> {
+        let b = &self.bodies;
+        let radius: Vec<f64> = (0..b.len())
+            .map(|i| self.shapes.shapes[b.shape[i] as usize].radius * b.scale[i])
+            .collect();
+        sphere_pairs(&b.pos, &radius)
+            .into_iter()
+            .filter(|&(i, j)| {
+                if b.motion[i as usize] != Motion::Dynamic
+                    && b.motion[j as usize] != Motion::Dynamic
+                {
+                    return false;
+                }
+                match self.bonded.get(&pair_key(i, j)) {
+                    Some(&f) => self.bonds.face_contact[f as usize],
+                    None => true,
+                }
+            })
+            .collect()
+    }
+
+    /// Parameters of the pair (a, b); `b = None` for a wall. The normal stiffness is that of
+    /// the bond the two cells would have across a face, k_v = s·k_n / (l_a + l_b), with the
+    /// lever l = LEVER_RATIO × the cell's volume-equivalent radius (only l_a against a rigid
+    /// wall) and s the material's contact stiffness scale. It is constant for a pair, so the
+    /// wall spring stays exactly conservative, and a face that fails in compression hands its
+    /// load to contact with nearly the bond's own stiffness.
+    fn contact_params(&self, a: usize, b: Option<usize>) -> ContactParams {
+        let bo = &self.bodies;
+        let lever =
+            |i: usize| LEVER_RATIO * self.shapes.shapes[bo.shape[i] as usize].r_eq * bo.scale[i];
+        let radius = |i: usize| self.shapes.shapes[bo.shape[i] as usize].r_eq * bo.scale[i];
+        let dyn_mass = |i: usize| {
+            if bo.motion[i] == Motion::Dynamic {
+                bo.mass[i]
+            } else {
+                f64::INFINITY
+            }
+        };
+        let (l, m_eff, r_ref) = match b {
+            Some(b) => {
+                let (ma, mb) = (dyn_mass(a), dyn_mass(b));
+                let m = if ma.is_infinite() {
+                    mb
+                } else if mb.is_infinite() {
+                    ma
+                } else {
+                    ma * mb / (ma + mb)
+                };
+                (
+                    lever(a) + lever(b),
+                    m,
+                    2.0 * radius(a) * radius(b) / (radius(a) + radius(b)),
+                )
+            }
+            None => (lever(a), bo.mass[a], radius(a)),
+        };
+        let nu = self.material.poisson_ratio;
+        let k_v = self.material.contact_stiffness_scale * self.bond_material.k_n / l;
+        ContactParams {
+            k_v,
+            zeta: self.zeta,
+            k_t: 2.0 * (1.0 - nu) / (2.0 - nu) * k_v * std::f64::consts::PI * r_ref * r_ref,
+            friction: self.material.friction,
+            m_eff,
+        }
+    }
+
+    /// Narrow phase and contact law for body pairs and wall contacts, then the forces.
+    fn contact_forces(&mut self, rot: &[M3], pairs: &[(u32, u32)]) {
+        let dt = self.dt;
+        let b = &self.bodies;
+        let old = &self.contacts;
+        let history = |key: u64| match old.binary_search_by_key(&key, |c| c.0) {
+            Ok(k) => old[k].1,
+            Err(_) => V3::zeros(),
+        };
+        let world = |i: usize| {
+            WorldPoly::new(
+                &self.shapes.shapes[b.shape[i] as usize],
+                &b.pos[i],
+                &rot[i],
+                b.scale[i],
+            )
+        };
+        let vel_at = |i: usize, p: &V3| b.vel[i] + b.angvel[i].cross(&(p - b.pos[i]));
+        type Hit = (
+            u64,
+            usize,
+            Option<usize>,
+            ContactGeometry,
+            ContactOutput,
+            V3,
+        );
+        let seps = &self.separations;
+        let placed = |i: usize| Placed {
+            shape: &self.shapes.shapes[b.shape[i] as usize],
+            pos: b.pos[i],
+            rot: rot[i],
+            scale: b.scale[i],
+        };
+        type Outcome = (Option<Hit>, Option<(u64, V3)>);
+        let outcomes: Vec<Outcome> = pairs
+            .par_iter()
+            .map(|&(i, j)| {
+                let (iu, ju) = (i as usize, j as usize);
+                let key = pair_key(i, j);
+                let hint = seps
+                    .binary_search_by_key(&key, |c| c.0)
+                    .ok()
+                    .map(|k| rot[iu] * seps[k].1);
+                if let Some(axis) = separating_axis(&placed(iu), &placed(ju), hint) {
+                    return (None, Some((key, rot[iu].transpose() * axis)));
+                }
+                let Some(g) = narrow::poly_poly(&world(iu), &world(ju)) else {
+                    return (None, None);
+                };
+                let mut ft = history(key);
+                let v_rel = vel_at(ju, &g.point) - vel_at(iu, &g.point);
+                let out =
+                    contact_force(&g, &self.contact_params(iu, Some(ju)), &v_rel, &mut ft, dt);
+                (Some((key, iu, Some(ju), g, out, ft)), None)
+            })
+            .collect();
+        let mut separations = Vec::new();
+        let mut body_hits: Vec<Option<Hit>> = Vec::with_capacity(outcomes.len());
+        for (hit, sep) in outcomes {
+            body_hits.push(hit);
+            if let Some(s) = sep {
+                separations.push(s);
+            }
+        }
+        self.separations = separations;
+        let b = &self.bodies;
+        let mut wall_hits: Vec<Option<Hit>> = Vec::new();
+        for (w, wall) in self.walls.iter().enumerate() {
+            let hits: Vec<Option<Hit>> = (0..b.len())
+                .into_par_iter()
+                .map(|i| {
+                    if b.motion[i] != Motion::Dynamic {
+                        return None;
+                    }
+                    let r = self.shapes.shapes[b.shape[i] as usize].radius * b.scale[i];
+                    if wall.distance(&b.pos[i]) > r {
+                        return None;
+                    }
+                    let g = match &wall.shape {
+                        WallShape::HalfSpace { point, normal } => {
+                            narrow::poly_halfspace(&world(i), point, normal)?
+                        }
+                    };
+                    let key = wall_key(w, i as u32);
+                    let mut ft = history(key);
+                    let v_rel = vel_at(i, &g.point) - wall.velocity;
+                    let out = contact_force(&g, &self.contact_params(i, None), &v_rel, &mut ft, dt);
+                    Some((key, i, None, g, out, ft))
+                })
+                .collect();
+            wall_hits.extend(hits);
+        }
+        let mut contacts = Vec::new();
+        let mut settle = Vec::new();
+        let mut elastic = 0.0;
+        let mut wall_force = vec![V3::zeros(); self.walls.len()];
+        for (key, a, bb, g, out, xi) in body_hits.into_iter().chain(wall_hits).flatten() {
+            match bb {
+                Some(bj) => {
+                    self.bodies.force[bj] += out.force;
+                    self.bodies.force[a] -= out.force;
+                    let arm_j = g.point - self.bodies.pos[bj];
+                    let arm_a = g.point - self.bodies.pos[a];
+                    self.bodies.torque[bj] += arm_j.cross(&out.force);
+                    self.bodies.torque[a] -= arm_a.cross(&out.force);
+                }
+                None => {
+                    let w = ((key >> 32) & 0x7fff_ffff) as usize;
+                    self.bodies.force[a] += out.force;
+                    let arm = g.point - self.bodies.pos[a];
+                    self.bodies.torque[a] += arm.cross(&out.force);
+                    wall_force[w] -= out.force;
+                }
+            }
+            elastic += out.elastic;
+            let partner = match bb {
+                Some(j) => Partner::Body(j),
+                None => Partner::Wall(((key >> 32) & 0x7fff_ffff) as usize),
+            };
+            settle.push((a, partner, g.point, out));
+            contacts.push((key, xi));
+        }
+        for (w, f) in self.walls.iter_mut().zip(wall_force) {
+            w.force = f;
+        }
+        self.active_contacts = contacts.len();
+        self.energy.contact_elastic = elastic;
+        self.contacts = contacts;
+        self.settle = settle;
+    }
+
+    /// Book the energy the contacts of this step dissipated, with the full-step velocities.
+    fn settle_contacts(&mut self) {
+        let b = &self.bodies;
+        let vel_at = |i: usize, p: &V3| b.vel[i] + b.angvel[i].cross(&(p - b.pos[i]));
+        let mut d = 0.0;
+        for (a, partner, point, out) in &self.settle {
+            let v_rel = match partner {
+                Partner::Body(j) => vel_at(*j, point) - vel_at(*a, point),
+                Partner::Wall(w) => vel_at(*a, point) - self.walls[*w].velocity,
+            };
+            d += out.dissipated(&v_rel, self.dt);
+        }
+        self.energy.contact_dissipated += d;
+    }
+}
+
+/// Γ(1 + x) for 0 < x ≤ 1 (Lanczos), used to keep Weibull strengths' mean at the nominal one.
+fn gamma_1p(x: f64) -> f64 {
+    const G: f64 = 7.0;
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    let z = x; // Γ(1 + x) = Γ(z + 1) with the Lanczos form for Γ(z + 1).
+    let mut a = C[0];
+    let t = z + G + 0.5;
+    for (k, c) in C.iter().enumerate().skip(1) {
+        a += c / (z + k as f64);
+    }
+    (2.0 * std::f64::consts::PI).sqrt() * t.powf(z + 0.5) * (-t).exp() * a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::gamma_1p;
+
+    #[test]
+    fn gamma_matches_known_values() {
+        assert!((gamma_1p(1.0) - 1.0).abs() < 1e-12);
+        assert!((gamma_1p(0.5) - std::f64::consts::PI.sqrt() / 2.0).abs() < 1e-12);
+    }
+}

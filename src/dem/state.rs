@@ -1,0 +1,137 @@
+//! Body state as flat arrays (struct of arrays), one entry per rigid cell. A GPU buffer can
+//! mirror each array one to one.
+
+use crate::geom::{M3, V3};
+use nalgebra::UnitQuaternion;
+
+/// How a body moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Motion {
+    /// Integrated from forces and torques.
+    Dynamic,
+    /// Never moves.
+    Fixed,
+    /// Moves with its prescribed velocity and angular velocity, whatever the forces.
+    Kinematic,
+}
+
+/// All bodies. Positions are centroids (m), orientations rotate body → world, velocities in
+/// m/s, angular velocities in rad/s (world frame), masses in kg, principal inertias in kg·m².
+#[derive(Clone, Debug, Default)]
+pub struct Bodies {
+    /// Centroid positions, m.
+    pub pos: Vec<V3>,
+    /// Linear velocities, m/s.
+    pub vel: Vec<V3>,
+    /// Orientations, body → world.
+    pub quat: Vec<UnitQuaternion<f64>>,
+    /// Angular velocities in the world frame, rad/s.
+    pub angvel: Vec<V3>,
+    /// Masses, kg.
+    pub mass: Vec<f64>,
+    /// Principal moments of inertia (body frame), kg·m².
+    pub inertia: Vec<V3>,
+    /// Index into the shape table.
+    pub shape: Vec<u32>,
+    /// Uniform scale applied to the shape (1 = as tessellated).
+    pub scale: Vec<f64>,
+    /// Which rock the body was born in.
+    pub rock: Vec<u32>,
+    /// How the body moves.
+    pub motion: Vec<Motion>,
+    /// Total force of the last evaluation, N.
+    pub force: Vec<V3>,
+    /// Total torque of the last evaluation (world frame), N·m.
+    pub torque: Vec<V3>,
+}
+
+impl Bodies {
+    /// Number of bodies.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// True when there are no bodies.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Append a body at rest and return its index.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(
+        &mut self,
+        pos: V3,
+        quat: UnitQuaternion<f64>,
+        mass: f64,
+        inertia: V3,
+        shape: u32,
+        scale: f64,
+        rock: u32,
+        motion: Motion,
+    ) -> usize {
+        self.pos.push(pos);
+        self.vel.push(V3::zeros());
+        self.quat.push(quat);
+        self.angvel.push(V3::zeros());
+        self.mass.push(mass);
+        self.inertia.push(inertia);
+        self.shape.push(shape);
+        self.scale.push(scale);
+        self.rock.push(rock);
+        self.motion.push(motion);
+        self.force.push(V3::zeros());
+        self.torque.push(V3::zeros());
+        self.pos.len() - 1
+    }
+
+    /// Rotation matrices (body → world) of every body.
+    pub fn rotations(&self) -> Vec<M3> {
+        self.quat
+            .iter()
+            .map(|q| q.to_rotation_matrix().into_inner())
+            .collect()
+    }
+
+    /// Kinetic energy of body `i` (translation + rotation), J.
+    pub fn kinetic_energy(&self, i: usize) -> f64 {
+        let wb = self.quat[i].inverse_transform_vector(&self.angvel[i]);
+        0.5 * self.mass[i] * self.vel[i].norm_squared()
+            + 0.5 * wb.component_mul(&wb).dot(&self.inertia[i])
+    }
+
+    /// World-frame angular momentum of body `i` about its centroid, kg·m²/s.
+    pub fn angular_momentum(&self, i: usize) -> V3 {
+        let wb = self.quat[i].inverse_transform_vector(&self.angvel[i]);
+        self.quat[i].transform_vector(&wb.component_mul(&self.inertia[i]))
+    }
+
+    /// Drop every body for which `keep` is false, keeping the order of the rest; returns the
+    /// map from old index to new index (None for removed bodies).
+    pub fn retain(&mut self, keep: &[bool]) -> Vec<Option<usize>> {
+        let mut map = vec![None; self.len()];
+        let mut n = 0;
+        for (i, k) in keep.iter().enumerate() {
+            if *k {
+                map[i] = Some(n);
+                n += 1;
+            }
+        }
+        fn filt<T: Clone>(v: &mut Vec<T>, keep: &[bool]) {
+            let mut k = keep.iter();
+            v.retain(|_| *k.next().unwrap_or(&false));
+        }
+        filt(&mut self.pos, keep);
+        filt(&mut self.vel, keep);
+        filt(&mut self.quat, keep);
+        filt(&mut self.angvel, keep);
+        filt(&mut self.mass, keep);
+        filt(&mut self.inertia, keep);
+        filt(&mut self.shape, keep);
+        filt(&mut self.scale, keep);
+        filt(&mut self.rock, keep);
+        filt(&mut self.motion, keep);
+        filt(&mut self.force, keep);
+        filt(&mut self.torque, keep);
+        map
+    }
+}

@@ -1,0 +1,71 @@
+//! Critical time step of the explicit scheme. For a body tied by springs of total stiffness
+//! ΣK, Gershgorin's bound on the stiffest mode gives ω² ≤ 2ΣK/m, so dt_crit = 2/ω =
+//! √(2m/ΣK); the rotational analogue uses ΣK|a|² and the smallest principal inertia. Bond
+//! springs are K = k_n (A/n) / l per node. A contact is bounded by a wall spring over the
+//! cell's equivalent cross-section, K = s k_n π r² / (LEVER_RATIO r). The engine runs at a safety fraction of the
+//! smallest of these.
+
+use super::bondlaw::BondMaterial;
+use super::bonds::Bonds;
+use super::shapes::ShapeTable;
+use super::state::{Bodies, Motion};
+
+/// Which mechanism limits the step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Limit {
+    /// Bond springs on translation.
+    BondTranslation,
+    /// Bond springs on rotation.
+    BondRotation,
+    /// Contact springs.
+    Contact,
+    /// Nothing (no dynamic bodies).
+    None,
+}
+
+/// The estimated critical time step (s), the body that sets it and the mechanism.
+pub fn critical_time_step(
+    b: &Bodies,
+    bonds: &Bonds,
+    shapes: &ShapeTable,
+    bm: &BondMaterial,
+    contact_modulus: f64,
+) -> (f64, usize, Limit) {
+    // contact_modulus: s·k_n, Pa.
+    let n = b.len();
+    let mut k_sum = vec![0.0; n];
+    let mut k_rot = vec![0.0; n];
+    for k in 0..bonds.len() {
+        let kk = bm.k_n * bonds.area[k] / bonds.length[k];
+        let (i, j) = (bonds.body_i[k] as usize, bonds.body_j[k] as usize);
+        k_sum[i] += kk;
+        k_sum[j] += kk;
+        k_rot[i] += kk * bonds.anchor_i[k].norm_squared();
+        k_rot[j] += kk * bonds.anchor_j[k].norm_squared();
+    }
+    let mut best = (f64::INFINITY, 0usize, Limit::None);
+    for i in 0..n {
+        if b.motion[i] != Motion::Dynamic {
+            continue;
+        }
+        let m = b.mass[i];
+        let mut consider = |dt: f64, lim: Limit| {
+            if dt < best.0 {
+                best = (dt, i, lim);
+            }
+        };
+        if k_sum[i] > 0.0 {
+            consider((2.0 * m / k_sum[i]).sqrt(), Limit::BondTranslation);
+        }
+        if k_rot[i] > 0.0 {
+            consider(
+                (2.0 * b.inertia[i].min() / k_rot[i]).sqrt(),
+                Limit::BondRotation,
+            );
+        }
+        let r = shapes.shapes[b.shape[i] as usize].r_eq * b.scale[i];
+        let kc = contact_modulus * std::f64::consts::PI * r / super::engine::LEVER_RATIO;
+        consider(2.0 * (m / kc).sqrt(), Limit::Contact);
+    }
+    best
+}

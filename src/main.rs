@@ -1,0 +1,206 @@
+//! `conecrusher`: the command-line front end. `conecrusher bench impact|tension [flags]`.
+
+use conecrusher::bench::impact::{run_impact, ImpactOptions};
+use conecrusher::bench::tension::{run_tension, TensionOptions};
+use conecrusher::dem::Material;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+const USAGE: &str = "usage:
+  conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--json]
+  conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
+laws: brittle, linear-softening";
+
+/// Parsed flags: `--name value` pairs and bare `--switch`es.
+struct Flags {
+    pairs: Vec<(String, String)>,
+    switches: Vec<String>,
+}
+
+impl Flags {
+    fn parse(args: &[String], switches: &[&str]) -> Result<Self, String> {
+        let mut f = Flags {
+            pairs: Vec::new(),
+            switches: Vec::new(),
+        };
+        let mut it = args.iter();
+        while let Some(a) = it.next() {
+            let Some(name) = a.strip_prefix("--") else {
+                return Err(format!("unexpected argument '{a}'"));
+            };
+            if switches.contains(&name) {
+                f.switches.push(name.to_string());
+            } else {
+                let v = it
+                    .next()
+                    .ok_or_else(|| format!("flag --{name} needs a value"))?;
+                f.pairs.push((name.to_string(), v.clone()));
+            }
+        }
+        Ok(f)
+    }
+
+    fn check_known(&self, known: &[&str]) -> Result<(), String> {
+        for (k, _) in &self.pairs {
+            if !known.contains(&k.as_str()) {
+                return Err(format!("unknown flag --{k}"));
+            }
+        }
+        Ok(())
+    }
+
+    fn get<T: std::str::FromStr>(&self, name: &str) -> Result<Option<T>, String> {
+        match self.pairs.iter().rev().find(|(k, _)| k == name) {
+            None => Ok(None),
+            Some((_, v)) => v
+                .parse::<T>()
+                .map(Some)
+                .map_err(|_| format!("flag --{name}: cannot read '{v}'")),
+        }
+    }
+
+    fn has(&self, name: &str) -> bool {
+        self.switches.iter().any(|s| s == name)
+    }
+}
+
+fn positive(name: &str, v: f64) -> Result<f64, String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("--{name} must be a positive number, got {v}"))
+    }
+}
+
+fn material(f: &Flags) -> Result<Material, String> {
+    match f.get::<String>("material")? {
+        Some(p) => Material::from_file(&PathBuf::from(p)),
+        None => Ok(Material::granite()),
+    }
+}
+
+fn cells(f: &Flags, default: usize) -> Result<usize, String> {
+    let n = f.get::<usize>("cells")?.unwrap_or(default);
+    if n == 0 || n > 1_000_000 {
+        return Err(format!("--cells must be between 1 and 1000000, got {n}"));
+    }
+    Ok(n)
+}
+
+fn bench(args: &[String]) -> Result<(), String> {
+    let (kind, rest) = args
+        .split_first()
+        .ok_or("bench needs a name: impact or tension")?;
+    let f = Flags::parse(rest, &["json"])?;
+    let json = f.has("json");
+    match kind.as_str() {
+        "impact" => {
+            f.check_known(&[
+                "cells", "speed", "size", "seed", "law", "material", "out", "safety",
+            ])?;
+            let mut o = ImpactOptions {
+                material: material(&f)?,
+                ..ImpactOptions::default()
+            };
+            o.cells = cells(&f, o.cells)?;
+            if let Some(v) = f.get::<f64>("speed")? {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(format!("--speed must be ≥ 0 m/s, got {v}"));
+                }
+                o.speed = v;
+            }
+            if let Some(v) = f.get::<f64>("size")? {
+                o.size = positive("size", v)? * 1e-3;
+            }
+            if let Some(v) = f.get::<f64>("safety")? {
+                o.safety = positive("safety", v)?;
+            }
+            o.seed = f.get("seed")?.unwrap_or(o.seed);
+            o.law = f.get("law")?.unwrap_or(o.law);
+            o.out = f.get::<String>("out")?.map(PathBuf::from);
+            let r = run_impact(&o)?;
+            if json {
+                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+            } else {
+                println!(
+                    "impact: {} cells, {} bonds, {} steps of {:.3e} s in {:.2} s ({:.3e} cell-steps/s)\n\
+                     energy in {:.4e} J (kinetic) + {:.3e} J (gravity); out: kinetic {:.4e}, elastic {:.3e}, bond {:.4e}, contact {:.4e}, damping {:.4e}; error {:.2e}\n\
+                     {} fragments, largest {:.1}% of the mass",
+                    r.cells,
+                    r.bonds,
+                    r.steps,
+                    r.dt_s,
+                    r.wall_s,
+                    r.cell_steps_per_s,
+                    r.kinetic_in_j,
+                    r.gravity_work_j,
+                    r.kinetic_out_j,
+                    r.elastic_j,
+                    r.dissipated_bond_j,
+                    r.dissipated_contact_j,
+                    r.dissipated_damping_j,
+                    r.energy_error_rel,
+                    r.fragments,
+                    100.0 * r.largest_fragment_mass_fraction
+                );
+            }
+            Ok(())
+        }
+        "tension" => {
+            f.check_known(&["cells", "rate", "seed", "law", "material", "csv", "safety"])?;
+            let mut o = TensionOptions {
+                material: material(&f)?,
+                ..TensionOptions::default()
+            };
+            o.cells = cells(&f, o.cells)?;
+            if let Some(v) = f.get::<f64>("rate")? {
+                o.rate = positive("rate", v)?;
+            }
+            if let Some(v) = f.get::<f64>("safety")? {
+                o.safety = positive("safety", v)?;
+            }
+            o.seed = f.get("seed")?.unwrap_or(o.seed);
+            o.law = f.get("law")?.unwrap_or(o.law);
+            o.csv = f.get::<String>("csv")?.map(PathBuf::from);
+            let r = run_tension(&o)?;
+            if json {
+                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+            } else {
+                println!(
+                    "tension ({}): {} cells, peak {:.3} MPa, E {:.2} GPa, dissipated {:.4e} J over {:.3e} m² = {:.2} J/m², {} steps in {:.2} s",
+                    r.law,
+                    r.cells,
+                    r.peak_stress_pa / 1e6,
+                    r.youngs_modulus_pa / 1e9,
+                    r.dissipated_j,
+                    r.area_m2,
+                    r.fracture_energy_j_per_m2,
+                    r.steps,
+                    r.wall_s
+                );
+            }
+            Ok(())
+        }
+        other => Err(format!("unknown bench '{other}' (impact or tension)")),
+    }
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
+        Some("bench") => bench(&args[1..]),
+        Some("--help") | Some("-h") | Some("help") => {
+            println!("{USAGE}");
+            Ok(())
+        }
+        Some(other) => Err(format!("unknown command '{other}'\n{USAGE}")),
+        None => Err(USAGE.to_string()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

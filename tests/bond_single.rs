@@ -1,0 +1,123 @@
+//! One face bond between two rigid cubes pulled apart in pure mode I: the engine's
+//! force–opening curve must follow the law, and its area must be the law's fracture energy.
+
+use conecrusher::dem::bonds::FaceBond;
+use conecrusher::dem::shapes::Shape;
+use conecrusher::dem::{Engine, EngineConfig, Material, Motion};
+use conecrusher::geom::{Polyhedron, V3};
+use nalgebra::UnitQuaternion;
+
+const H: f64 = 0.005;
+
+/// Pull at `speed` (m/s) until `u_end`; returns (opening, force) samples and the engine.
+fn pull(law: &str, speed: f64, u_end: f64) -> (Vec<(f64, f64)>, Engine) {
+    let cfg = EngineConfig {
+        gravity: V3::zeros(),
+        law: law.into(),
+        dt: Some(1e-7),
+        ..EngineConfig::default()
+    };
+    let mut e = Engine::new(Material::granite(), cfg).unwrap();
+    let s = e.shapes.add(Shape::new(Polyhedron::cuboid(
+        -V3::repeat(H),
+        V3::repeat(H),
+        0,
+    )));
+    let a = e.add_body(
+        s,
+        V3::new(-H, 0.0, 0.0),
+        UnitQuaternion::identity(),
+        1.0,
+        Motion::Fixed,
+    );
+    let b = e.add_body(
+        s,
+        V3::new(H, 0.0, 0.0),
+        UnitQuaternion::identity(),
+        1.0,
+        Motion::Kinematic,
+    );
+    let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
+    e.add_face_bond(&FaceBond {
+        i: a as u32,
+        j: b as u32,
+        area: 4.0 * H * H,
+        length: 2.0 * H,
+        normal_i: V3::x(),
+        normal_j: -V3::x(),
+        nodes: corners
+            .iter()
+            .map(|&(y, z)| (V3::new(H, y * H, z * H), V3::new(-H, y * H, z * H)))
+            .collect(),
+        strength_n: e.material.tensile_strength,
+        strength_t: e.material.shear_strength,
+    });
+    e.bodies.vel[b] = V3::new(speed, 0.0, 0.0);
+    e.prepare().unwrap();
+    let mut curve = vec![(0.0, 0.0)];
+    while e.bodies.pos[b].x - H < u_end {
+        e.step().unwrap();
+        curve.push((e.bodies.pos[b].x - H, -e.bodies.force[b].x));
+    }
+    (curve, e)
+}
+
+fn area(c: &[(f64, f64)]) -> f64 {
+    c.windows(2)
+        .map(|w| 0.5 * (w[0].1 + w[1].1) * (w[1].0 - w[0].0))
+        .sum()
+}
+
+#[test]
+fn linear_softening_bond_follows_its_law_and_dissipates_g_i_times_area() {
+    let m = Material::granite();
+    let (kn, _) = m.bond_stiffness();
+    let a = 4.0 * H * H;
+    let l = 2.0 * H;
+    let u0 = m.tensile_strength * l / kn;
+    let uf = 2.0 * m.fracture_energy_i / m.tensile_strength;
+    let (curve, e) = pull("linear-softening", 0.02, 1.05 * uf);
+    for &(u, f) in &curve {
+        // Fig. 6: rising at k_n A / l to the peak σ̄A at u₀, then straight down to zero at u_f.
+        let want = if u <= u0 {
+            kn * a / l * u
+        } else if u < uf {
+            m.tensile_strength * a * (uf - u) / (uf - u0)
+        } else {
+            0.0
+        };
+        assert!(
+            (f - want).abs() <= 2e-3 * m.tensile_strength * a,
+            "u={u:e}: {f} vs {want}"
+        );
+    }
+    let g = area(&curve) / a;
+    assert!(
+        (g - m.fracture_energy_i).abs() / m.fracture_energy_i < 0.01,
+        "area {g} J/m²"
+    );
+    assert!(
+        (e.energy.bond_dissipated / a - m.fracture_energy_i).abs() / m.fracture_energy_i < 1e-6
+    );
+    // The grip's work went into the bond and nothing else.
+    assert!(
+        (e.energy.external_work - e.energy.bond_dissipated).abs() / e.energy.bond_dissipated < 0.01
+    );
+    assert_eq!(e.bonds.intact_faces(), 0);
+}
+
+#[test]
+fn brittle_bond_releases_eq10_energy_at_its_strength() {
+    let m = Material::granite();
+    let (kn, _) = m.bond_stiffness();
+    let a = 4.0 * H * H;
+    let l = 2.0 * H;
+    let u0 = m.tensile_strength * l / kn;
+    let (curve, e) = pull("brittle", 0.002, 1.5 * u0);
+    let peak = curve.iter().map(|c| c.1).fold(0.0, f64::max);
+    assert!((peak - m.tensile_strength * a).abs() / (m.tensile_strength * a) < 0.01);
+    // Eq. (10) summed over the n nodes of area A/n: G·A = σ̄² A l / (2 k_n).
+    let g10 = m.tensile_strength.powi(2) * l / (2.0 * kn);
+    assert!((e.energy.bond_dissipated / a - g10).abs() / g10 < 0.01);
+    assert!(curve.last().unwrap().1.abs() < 1e-9);
+}

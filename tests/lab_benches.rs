@@ -1,0 +1,112 @@
+//! The impact and tension benches against conservation laws and the material's own numbers.
+
+use conecrusher::bench::impact::{run_impact, ImpactOptions};
+use conecrusher::bench::tension::{run_tension, TensionOptions};
+use conecrusher::dem::Material;
+
+#[test]
+fn impact_bench_closes_its_energy_balance() {
+    for (speed, law) in [
+        (5.0, "linear-softening"),
+        (20.0, "linear-softening"),
+        (20.0, "brittle"),
+    ] {
+        let r = run_impact(&ImpactOptions {
+            cells: 60,
+            speed,
+            law: law.into(),
+            ..ImpactOptions::default()
+        })
+        .unwrap();
+        assert!(
+            r.energy_error_rel < 0.01,
+            "{law} at {speed} m/s: energy error {}",
+            r.energy_error_rel
+        );
+        assert!(r.kinetic_out_j < r.kinetic_in_j + r.gravity_work_j);
+        assert!(r.volume_error_rel < 1e-9);
+    }
+}
+
+#[test]
+fn faster_impact_breaks_more_bonds() {
+    let run = |speed| {
+        run_impact(&ImpactOptions {
+            cells: 60,
+            speed,
+            ..ImpactOptions::default()
+        })
+        .unwrap()
+    };
+    let (slow, fast) = (run(2.0), run(30.0));
+    assert!(fast.broken_nodes > slow.broken_nodes);
+    assert!(fast.dissipated_bond_j > slow.dissipated_bond_j);
+}
+
+#[test]
+fn same_seed_gives_bit_identical_results_with_any_thread_count() {
+    let o = ImpactOptions {
+        cells: 40,
+        speed: 15.0,
+        ..ImpactOptions::default()
+    };
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| run_impact(&o).unwrap())
+    };
+    let (a, b, c) = (run(1), run(2), run(2));
+    for r in [&b, &c] {
+        assert_eq!(a.steps, r.steps);
+        assert_eq!(a.broken_nodes, r.broken_nodes);
+        assert_eq!(a.kinetic_out_j.to_bits(), r.kinetic_out_j.to_bits());
+        assert_eq!(a.dissipated_bond_j.to_bits(), r.dissipated_bond_j.to_bits());
+        assert_eq!(
+            a.dissipated_contact_j.to_bits(),
+            r.dissipated_contact_j.to_bits()
+        );
+    }
+}
+
+#[test]
+fn intact_rock_modulus_is_within_15_percent_of_e() {
+    let m = Material::granite();
+    let r = run_tension(&TensionOptions {
+        cells: 120,
+        ..TensionOptions::default()
+    })
+    .unwrap();
+    let rel = (r.youngs_modulus_pa - m.youngs_modulus).abs() / m.youngs_modulus;
+    assert!(
+        rel < 0.15,
+        "apparent E {} Pa vs {} Pa",
+        r.youngs_modulus_pa,
+        m.youngs_modulus
+    );
+    assert!(r.separated);
+    // The specimen fails near the bond strength (a lattice fails below its bond strength).
+    assert!(r.peak_stress_pa < m.tensile_strength && r.peak_stress_pa > 0.4 * m.tensile_strength);
+}
+
+#[test]
+fn bad_inputs_are_errors_not_panics() {
+    assert!(run_impact(&ImpactOptions {
+        speed: f64::NAN,
+        ..ImpactOptions::default()
+    })
+    .is_err());
+    assert!(run_impact(&ImpactOptions {
+        law: "glue".into(),
+        cells: 10,
+        ..ImpactOptions::default()
+    })
+    .unwrap_err()
+    .contains("unknown bond law"));
+    assert!(run_tension(&TensionOptions {
+        rate: -1.0,
+        ..TensionOptions::default()
+    })
+    .is_err());
+}
