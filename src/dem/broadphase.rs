@@ -76,6 +76,53 @@ pub fn sphere_pairs(pos: &[V3], radius: &[f64]) -> Vec<(u32, u32)> {
     per_body.into_iter().flatten().collect()
 }
 
+/// A Verlet list: sphere pairs found with every radius grown by half a skin, reused until some
+/// body has moved more than half the skin since the list was built. Any pair that can touch
+/// before then is already in the list.
+#[derive(Clone, Debug, Default)]
+pub struct VerletList {
+    pairs: Vec<(u32, u32)>,
+    reference: Vec<V3>,
+    skin: f64,
+    valid: bool,
+    /// Times the list was rebuilt.
+    pub rebuilds: u64,
+}
+
+impl VerletList {
+    /// Forget the list (bodies were added or removed).
+    pub fn invalidate(&mut self) {
+        self.valid = false;
+    }
+
+    /// Bring the list up to date for these positions (m), bounding radii (m) and skin (m);
+    /// returns true when it was rebuilt.
+    pub fn update(&mut self, pos: &[V3], radius: &[f64], skin: f64) -> bool {
+        let moved = self.valid
+            && self.reference.len() == pos.len()
+            && self.skin == skin
+            && pos
+                .iter()
+                .zip(&self.reference)
+                .all(|(p, r)| (p - r).norm_squared() <= 0.25 * skin * skin);
+        if moved {
+            return false;
+        }
+        let grown: Vec<f64> = radius.iter().map(|r| r + 0.5 * skin).collect();
+        self.pairs = sphere_pairs(pos, &grown);
+        self.reference = pos.to_vec();
+        self.skin = skin;
+        self.valid = true;
+        self.rebuilds += 1;
+        true
+    }
+
+    /// The candidate pairs (i < j, sorted).
+    pub fn pairs(&self) -> &[(u32, u32)] {
+        &self.pairs
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -99,5 +146,27 @@ mod tests {
             }
         }
         assert_eq!(got, want);
+    }
+
+    #[test]
+    fn verlet_list_keeps_every_pair_that_can_touch_until_rebuilt() {
+        let mut rng = Rng::new(12);
+        let n = 300;
+        let mut pos: Vec<V3> = (0..n)
+            .map(|_| V3::new(rng.uniform(), rng.uniform(), rng.uniform()))
+            .collect();
+        let rad = vec![0.03; n];
+        let mut list = VerletList::default();
+        let skin = 0.02;
+        for _ in 0..50 {
+            list.update(&pos, &rad, skin);
+            for (i, j) in sphere_pairs(&pos, &rad) {
+                assert!(list.pairs().binary_search(&(i, j)).is_ok());
+            }
+            for p in pos.iter_mut() {
+                *p += rng.unit_vector() * 0.003;
+            }
+        }
+        assert!(list.rebuilds > 1 && list.rebuilds < 50);
     }
 }

@@ -5,7 +5,7 @@
 
 use super::bondlaw::{law_by_name, BondInput, BondLaw, BondMaterial, BondOutput};
 use super::bonds::{Bonds, FaceBond};
-use super::broadphase::sphere_pairs;
+use super::broadphase::VerletList;
 use super::closure::{self, ClosureParams};
 use super::contact::narrow::{separating_axis, Placed};
 use super::contact::{
@@ -144,7 +144,9 @@ pub struct Engine {
     zeta: f64,
     contacts: Vec<(u64, V3)>,
     settle: Vec<(usize, Partner, V3, ContactOutput)>,
-    separations: Vec<(u64, V3)>,
+    separations: Vec<(u64, V3, f64)>,
+    pair_list: VerletList,
+    pair_faces: Vec<Option<u32>>,
     node_out: Vec<NodeForce>,
     bonded: HashMap<u64, u32>,
     dt: f64,
@@ -199,6 +201,8 @@ impl Engine {
             contacts: Vec::new(),
             settle: Vec::new(),
             separations: Vec::new(),
+            pair_list: VerletList::default(),
+            pair_faces: Vec::new(),
             node_out: Vec::new(),
             bonded: HashMap::new(),
             dt: 0.0,
@@ -293,6 +297,7 @@ impl Engine {
             });
         }
         self.ready = false;
+        self.pair_list.invalidate();
         Ok(rock)
     }
 
@@ -310,6 +315,7 @@ impl Engine {
         let rock = self.rocks;
         self.rocks += 1;
         self.ready = false;
+        self.pair_list.invalidate();
         self.bodies.push(
             pos,
             rot,
@@ -328,6 +334,7 @@ impl Engine {
         self.bonded.insert(key, self.bonds.face_count() as u32);
         self.bonds.add_face(f);
         self.ready = false;
+        self.pair_list.invalidate();
     }
 
     /// Add a wall; returns its index.
@@ -734,26 +741,42 @@ impl Engine {
         self.energy.damping_dissipated += d * self.dt;
     }
 
-    /// Broad phase: sphere-overlapping pairs that may touch (not both non-dynamic, not joined
-    /// by an intact bond).
-    fn candidate_pairs(&self) -> Vec<(u32, u32)> {
+    /// Broad phase: pairs whose bounding spheres overlap and that may touch (not both
+    /// non-dynamic, not joined by a face that still acts as a bond or a closed crack). A
+    /// Verlet list with a skin of a tenth of the largest radius is rebuilt only when some body
+    /// has moved half the skin.
+    fn candidate_pairs(&mut self) -> Vec<(u32, u32)> {
         let b = &self.bodies;
         let radius: Vec<f64> = (0..b.len())
             .map(|i| self.shapes.shapes[b.shape[i] as usize].radius * b.scale[i])
             .collect();
-        sphere_pairs(&b.pos, &radius)
-            .into_iter()
-            .filter(|&(i, j)| {
-                if b.motion[i as usize] != Motion::Dynamic
-                    && b.motion[j as usize] != Motion::Dynamic
-                {
+        let skin = 0.1 * radius.iter().cloned().fold(0.0, f64::max);
+        if self.pair_list.update(&b.pos, &radius, skin) {
+            self.pair_faces = self
+                .pair_list
+                .pairs()
+                .iter()
+                .map(|&(i, j)| self.bonded.get(&pair_key(i, j)).copied())
+                .collect();
+        }
+        self.pair_list
+            .pairs()
+            .iter()
+            .zip(&self.pair_faces)
+            .filter(|&(&(i, j), face)| {
+                let (iu, ju) = (i as usize, j as usize);
+                if b.motion[iu] != Motion::Dynamic && b.motion[ju] != Motion::Dynamic {
                     return false;
                 }
-                match self.bonded.get(&pair_key(i, j)) {
-                    Some(&f) => self.bonds.face_contact[f as usize],
-                    None => true,
+                if let Some(f) = face {
+                    if !self.bonds.face_contact[*f as usize] {
+                        return false;
+                    }
                 }
+                let r = radius[iu] + radius[ju];
+                (b.pos[iu] - b.pos[ju]).norm_squared() <= r * r
             })
+            .map(|(&p, _)| p)
             .collect()
     }
 
@@ -837,18 +860,31 @@ impl Engine {
             rot: rot[i],
             scale: b.scale[i],
         };
-        type Outcome = (Option<Hit>, Option<(u64, V3)>);
+        type Outcome = (Option<Hit>, Option<(u64, V3, f64)>);
         let outcomes: Vec<Outcome> = pairs
             .par_iter()
             .map(|&(i, j)| {
                 let (iu, ju) = (i as usize, j as usize);
                 let key = pair_key(i, j);
-                let hint = seps
+                // A pair proven apart keeps its proof while the gap outlasts how far any point
+                // of either cell can have moved towards the other.
+                let reach = dt
+                    * ((b.vel[ju] - b.vel[iu]).norm()
+                        + b.angvel[iu].norm() * placed(iu).radius()
+                        + b.angvel[ju].norm() * placed(ju).radius());
+                let last = seps
                     .binary_search_by_key(&key, |c| c.0)
                     .ok()
-                    .map(|k| rot[iu] * seps[k].1);
-                if let Some(axis) = separating_axis(&placed(iu), &placed(ju), hint) {
-                    return (None, Some((key, rot[iu].transpose() * axis)));
+                    .map(|k| seps[k]);
+                if let Some((_, axis, gap)) = last {
+                    if gap > reach {
+                        return (None, Some((key, axis, gap - reach)));
+                    }
+                }
+                if let Some((axis, gap)) =
+                    separating_axis(&placed(iu), &placed(ju), last.map(|l| l.1))
+                {
+                    return (None, Some((key, axis, gap)));
                 }
                 let Some(g) = narrow::poly_poly(&world(iu), &world(ju)) else {
                     return (None, None);

@@ -2,7 +2,7 @@
 //! the documented bad example: the energy it dissipates, G = σ̄² l / (2 k_n) per unit area,
 //! shrinks with the cell size l, so results are not mesh-objective.
 
-use super::mixed::{effective, elastic_energy};
+use super::mixed::{effective, elastic_below_onset};
 use super::{BondInput, BondLaw, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -18,22 +18,17 @@ impl BondLaw for Brittle {
         if st.broken {
             return BondOutput::default();
         }
+        if let Some(r) = elastic_below_onset(m, input) {
+            return r;
+        }
+        // At or past the strength: the tensile and shear energy is released at once, which is
+        // all this law ever dissipates. A closing part stays in the crack-closure spring.
         let e = effective(m, input);
-        let energy = elastic_energy(&e, input);
-        if e.delta >= e.delta_0 {
-            // The tensile and shear energy is released at once: that is all this law ever
-            // dissipates. A closing part stays stored in the crack-closure spring (engine).
-            st.dissipated +=
-                0.5 * e.kn * input.u_n.max(0.0).powi(2) + 0.5 * e.kt * input.u_t * input.u_t;
-            st.damage = 1.0;
-            st.broken = true;
-            return BondOutput::default();
-        }
-        BondOutput {
-            sigma: e.kn * input.u_n,
-            tau: e.kt * input.u_t,
-            energy,
-        }
+        st.dissipated +=
+            0.5 * e.kn * input.u_n.max(0.0).powi(2) + 0.5 * e.kt * input.u_t * input.u_t;
+        st.damage = 1.0;
+        st.broken = true;
+        BondOutput::default()
     }
 }
 

@@ -10,7 +10,7 @@
 //! dissipate G_c; it then fails at δ_0 like the brittle law, and the node's `coarse` flag is
 //! set so that the engine can report how many bonds were too coarse.
 
-use super::mixed::{effective, elastic_energy};
+use super::mixed::{effective, elastic_below_onset, elastic_energy};
 use super::{BondInput, BondLaw, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -25,6 +25,12 @@ impl BondLaw for LinearSoftening {
     fn respond(&self, m: &BondMaterial, input: &BondInput, st: &mut NodeState) -> BondOutput {
         if st.broken {
             return BondOutput::default();
+        }
+        if st.kappa == 0.0 {
+            // Never loaded past onset: κ records the largest effective opening beyond it.
+            if let Some(r) = elastic_below_onset(m, input) {
+                return r;
+            }
         }
         let e = effective(m, input);
         let d0 = e.delta_0;

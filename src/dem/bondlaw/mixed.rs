@@ -1,6 +1,6 @@
 //! Mixed-mode effective quantities shared by the bond laws (section 3.1.2).
 
-use super::{BondInput, BondMaterial};
+use super::{BondInput, BondMaterial, BondOutput};
 
 /// Effective opening, onset and fracture energy of one node's current loading direction.
 #[derive(Clone, Copy, Debug)]
@@ -50,4 +50,21 @@ pub fn effective(m: &BondMaterial, input: &BondInput) -> Effective {
 /// Elastic energy per area of the undamaged spring at these openings, J/m².
 pub fn elastic_energy(e: &Effective, input: &BondInput) -> f64 {
     0.5 * e.kn * input.u_n * input.u_n + 0.5 * e.kt * input.u_t * input.u_t
+}
+
+/// The elastic answer when the node is below the onset criterion, `None` when the law must
+/// run in full. A fast path for the great majority of nodes in an intact rock; it gives the
+/// same tractions as the full laws there.
+pub fn elastic_below_onset(m: &BondMaterial, input: &BondInput) -> Option<BondOutput> {
+    let kn = m.k_n / input.length;
+    let kt = m.k_t / input.length;
+    let sigma = kn * input.u_n;
+    let tau = kt * input.u_t;
+    let sn = sigma.max(0.0) / input.strength_n;
+    let st = tau / input.strength_t;
+    (sn * sn + st * st < 1.0).then(|| BondOutput {
+        sigma,
+        tau,
+        energy: 0.5 * (sigma * input.u_n + tau * input.u_t),
+    })
 }

@@ -76,6 +76,11 @@ pub struct Placed<'a> {
 }
 
 impl Placed<'_> {
+    /// Bounding radius, m.
+    pub fn radius(&self) -> f64 {
+        self.shape.radius * self.scale
+    }
+
     /// (min, max) of x·d over the placed vertices, for a world direction `d`.
     fn extent(&self, d: &V3) -> (f64, f64) {
         let db = self.rot.transpose() * d;
@@ -89,32 +94,36 @@ impl Placed<'_> {
         (c + self.scale * lo, c + self.scale * hi)
     }
 
-    fn separated_along(&self, other: &Placed, d: &V3) -> bool {
+    /// The gap between the two along unit axis `d` (m, positive when apart).
+    fn gap_along(&self, other: &Placed, d: &V3) -> f64 {
         let (alo, ahi) = self.extent(d);
         let (blo, bhi) = other.extent(d);
-        ahi < blo || bhi < alo
+        (blo - ahi).max(alo - bhi)
     }
 }
 
-/// A world axis along which `a` and `b` do not overlap, trying `hint` first (the axis that
-/// separated them last step), then the line of centres, then every face normal of both.
-/// `None` means they may overlap (edge–edge separations are left to the clipper). No
+/// A unit world axis along which `a` and `b` are apart, with the gap (m), trying `hint` first
+/// (the axis that separated them last time), then the line of centres, then every face normal
+/// of both. `None` means they may overlap (edge–edge separations are left to the clipper). No
 /// allocation: vertices are projected in the body frames.
-pub fn separating_axis(a: &Placed, b: &Placed, hint: Option<V3>) -> Option<V3> {
-    if let Some(h) = hint {
-        if a.separated_along(b, &h) {
+pub fn separating_axis(a: &Placed, b: &Placed, hint: Option<V3>) -> Option<(V3, f64)> {
+    let try_axis = |d: V3| {
+        let g = a.gap_along(b, &d);
+        (g > 0.0).then_some((d, g))
+    };
+    if let Some(h) = hint.and_then(try_axis) {
+        return Some(h);
+    }
+    let d = b.pos - a.pos;
+    if d.norm() > 0.0 {
+        if let Some(h) = try_axis(d / d.norm()) {
             return Some(h);
         }
     }
-    let d = b.pos - a.pos;
-    if d.norm() > 0.0 && a.separated_along(b, &d) {
-        return Some(d / d.norm());
-    }
     for p in [a, b] {
         for f in &p.shape.poly.faces {
-            let n = p.rot * f.normal;
-            if a.separated_along(b, &n) {
-                return Some(n);
+            if let Some(h) = try_axis(p.rot * f.normal) {
+                return Some(h);
             }
         }
     }
@@ -236,14 +245,19 @@ mod tests {
             rot: r,
             scale: 1.0,
         };
-        let axis = separating_axis(&a, &far, None).unwrap();
+        let (axis, gap) = separating_axis(&a, &far, None).unwrap();
+        assert!(gap > 0.0);
         assert!(poly_poly(
             &WorldPoly::new(&s, &a.pos, &a.rot, 1.0),
             &WorldPoly::new(&s, &far.pos, &r, 1.0)
         )
         .is_none());
         // The found axis works again as a hint.
-        assert_eq!(separating_axis(&a, &far, Some(axis)), Some(axis));
+        assert_eq!(separating_axis(&a, &far, Some(axis)), Some((axis, gap)));
+        // Along x, the gap to a unit cube 1.3 away turned by 0.7 rad about z is known.
+        let (_, gx) = separating_axis(&a, &far, Some(V3::x())).unwrap();
+        let half = 0.5 * (0.7f64.cos() + 0.7f64.sin());
+        assert!((gx - (1.3 - 0.5 - half)).abs() < 1e-12);
         let near = Placed {
             shape: &s,
             pos: V3::new(0.9, 0.0, 0.0),
