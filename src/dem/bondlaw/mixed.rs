@@ -62,7 +62,7 @@ pub fn elastic_below_onset(m: &BondMaterial, input: &BondInput) -> Option<BondOu
     let tau = kt * input.u_t;
     let sn = sigma.max(0.0) / input.strength_n;
     let st = tau / input.strength_t;
-    (sn * sn + st * st < 1.0).then(|| BondOutput {
+    (sn * sn + st * st < 1.0).then_some(BondOutput {
         sigma,
         tau,
         energy: 0.5 * (sigma * input.u_n + tau * input.u_t),
