@@ -97,6 +97,23 @@ pub struct ImpactReport {
     pub volume_error_rel: f64,
     /// Bond nodes broken.
     pub broken_nodes: usize,
+    /// Wall seconds per engine stage.
+    pub stage_s: StageSeconds,
+}
+
+/// Wall seconds spent in each stage of the step.
+#[derive(Clone, Debug, Serialize)]
+pub struct StageSeconds {
+    /// Half kicks and drift.
+    pub integrate: f64,
+    /// Broad phase (Verlet list).
+    pub broad: f64,
+    /// Bond kinematics, laws, damping and gather.
+    pub bonds: f64,
+    /// Narrow phase and contact law.
+    pub contacts: f64,
+    /// Energy ledger, dissipation settling and the guard.
+    pub guard: f64,
 }
 
 /// Run the impact bench.
@@ -183,5 +200,12 @@ pub fn run_impact(o: &ImpactOptions) -> Result<ImpactReport, String> {
         largest_fragment_mass_fraction: largest / total_mass,
         volume_error_rel: t.volume_error_rel,
         broken_nodes: e.bonds.broken_nodes(),
+        stage_s: StageSeconds {
+            integrate: e.times.integrate,
+            broad: e.times.broad,
+            bonds: e.times.bonds,
+            contacts: e.times.contacts,
+            guard: e.times.guard,
+        },
     })
 }

@@ -1,19 +1,21 @@
-//! Nodal bonds (Fig. 5, eqs 6–9) as flat arrays: one node per vertex of every shared face,
-//! carrying the area A/n and the reference length l = l_i + l_j. Nodes are grouped by face; a
-//! face bond is intact while any of its nodes is, and the two cells it joins do not touch by
-//! contact until every node has failed.
+//! Nodal bonds (Fig. 5, eqs 6–9) as flat arrays. A face bond joins two cells across their
+//! shared face; it has one node per vertex of that face, each carrying the area A/n, with the
+//! reference length l = l_i + l_j. What all nodes of a face share (bodies, normals, length,
+//! area share, strengths) is stored once per face; a node holds only its two anchors, its face
+//! and its history. A face is intact while any of its nodes is; the two cells do not touch by
+//! contact until every node has failed and the crack has opened.
 
 use crate::geom::V3;
 
 /// History of one bond node, updated by its bond law. The meaning of `kappa` and `aux` is the
 /// law's own while the node is intact (for the damage laws, kappa is the largest effective
-/// opening reached, m); once it is broken, `aux` holds the crack-closure slip (see
+/// opening reached past onset, m); once it is broken, `aux` holds the crack-closure slip (see
 /// [`super::closure`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct NodeState {
     /// Damage D ∈ [0, 1] (1 = no traction left).
     pub damage: f64,
-    /// Largest effective opening reached, m (or the law's own history variable).
+    /// Largest effective opening reached past onset, m (or the law's own history variable).
     pub kappa: f64,
     /// History slots for laws that need them (displacement jump α, softening β, …); after
     /// failure, the closure slip in body i's frame, m.
@@ -27,36 +29,35 @@ pub struct NodeState {
     pub coarse: bool,
 }
 
-/// All bond nodes (struct of arrays) and the faces they belong to.
+/// All bond nodes and faces (struct of arrays).
 #[derive(Clone, Debug, Default)]
 pub struct Bonds {
-    /// First body of each node (the face owner), index into the body arrays.
-    pub body_i: Vec<u32>,
-    /// Second body of each node.
-    pub body_j: Vec<u32>,
     /// Node position relative to body i's centroid, in i's body frame, m.
     pub anchor_i: Vec<V3>,
     /// Node position relative to body j's centroid, in j's body frame, m.
     pub anchor_j: Vec<V3>,
-    /// Outward face normal of body i, in i's body frame.
-    pub normal_i: Vec<V3>,
-    /// Outward face normal of body j, in j's body frame.
-    pub normal_j: Vec<V3>,
-    /// Area carried by the node, A/n, m².
-    pub area: Vec<f64>,
-    /// Reference length l = l_i + l_j, m.
-    pub length: Vec<f64>,
-    /// Tensile strength of the node, Pa.
-    pub strength_n: Vec<f64>,
-    /// Shear strength of the node, Pa.
-    pub strength_t: Vec<f64>,
-    /// Law history of the node.
-    pub state: Vec<NodeState>,
-    /// Face index of the node.
+    /// Face index of each node.
     pub face: Vec<u32>,
+    /// Law history of each node.
+    pub state: Vec<NodeState>,
+    /// The node has never been loaded past its onset criterion: it is linear elastic and its
+    /// `state` is still the default (a compact flag, so intact rock never reads the state).
+    pub virgin: Vec<bool>,
     /// For each face: the two bodies (i, j).
     pub face_bodies: Vec<(u32, u32)>,
-    /// For each face: the range of its nodes.
+    /// For each face: outward normal of body i, in i's body frame.
+    pub face_normal_i: Vec<V3>,
+    /// For each face: outward normal of body j, in j's body frame.
+    pub face_normal_j: Vec<V3>,
+    /// For each face: reference length l = l_i + l_j, m.
+    pub face_length: Vec<f64>,
+    /// For each face: area carried by each of its nodes, A/n, m².
+    pub face_node_area: Vec<f64>,
+    /// For each face: tensile strength of its nodes, Pa.
+    pub face_strength_n: Vec<f64>,
+    /// For each face: shear strength of its nodes, Pa.
+    pub face_strength_t: Vec<f64>,
+    /// For each face: the range (first, count) of its nodes.
     pub face_nodes: Vec<(u32, u32)>,
     /// For each face: nodes not yet broken.
     pub face_intact: Vec<u32>,
@@ -93,12 +94,12 @@ pub struct FaceBond {
 impl Bonds {
     /// Number of nodes.
     pub fn len(&self) -> usize {
-        self.body_i.len()
+        self.state.len()
     }
 
     /// True when there are no nodes.
     pub fn is_empty(&self) -> bool {
-        self.body_i.is_empty()
+        self.state.is_empty()
     }
 
     /// Number of faces.
@@ -106,26 +107,30 @@ impl Bonds {
         self.face_bodies.len()
     }
 
+    /// The two bodies of node `k`.
+    pub fn node_bodies(&self, k: usize) -> (usize, usize) {
+        let (i, j) = self.face_bodies[self.face[k] as usize];
+        (i as usize, j as usize)
+    }
+
     /// Add a face bond; its area is split evenly over its nodes.
     pub fn add_face(&mut self, f: &FaceBond) {
         let face = self.face_bodies.len() as u32;
         let start = self.len() as u32;
-        let n = f.nodes.len().max(1) as f64;
         for (ai, aj) in &f.nodes {
-            self.body_i.push(f.i);
-            self.body_j.push(f.j);
             self.anchor_i.push(*ai);
             self.anchor_j.push(*aj);
-            self.normal_i.push(f.normal_i);
-            self.normal_j.push(f.normal_j);
-            self.area.push(f.area / n);
-            self.length.push(f.length);
-            self.strength_n.push(f.strength_n);
-            self.strength_t.push(f.strength_t);
             self.state.push(NodeState::default());
+            self.virgin.push(true);
             self.face.push(face);
         }
         self.face_bodies.push((f.i, f.j));
+        self.face_normal_i.push(f.normal_i);
+        self.face_normal_j.push(f.normal_j);
+        self.face_length.push(f.length);
+        self.face_node_area.push(f.area / f.nodes.len().max(1) as f64);
+        self.face_strength_n.push(f.strength_n);
+        self.face_strength_t.push(f.strength_t);
         self.face_nodes.push((start, f.nodes.len() as u32));
         self.face_intact.push(f.nodes.len() as u32);
         self.face_area.push(f.area);
@@ -152,7 +157,8 @@ impl Bonds {
             } else {
                 self.state[k].damage
             };
-            for b in [self.body_i[k] as usize, self.body_j[k] as usize] {
+            let (i, j) = self.node_bodies(k);
+            for b in [i, j] {
                 sum[b] += d;
                 cnt[b] += 1;
             }

@@ -3,10 +3,10 @@
 //! phase → bond forces → contact forces → half kick → sensors and guard. Each stage is timed
 //! into [`StageTimes`], which the benchmarks print.
 
-use super::bondlaw::{law_by_name, BondInput, BondLaw, BondMaterial, BondOutput};
+use super::bond_stage::{BondStage, StageParams};
+use super::bondlaw::{law_by_name, BondLaw, BondMaterial};
 use super::bonds::{Bonds, FaceBond};
 use super::broadphase::VerletList;
-use super::closure::{self, ClosureParams};
 use super::contact::narrow::{separating_axis, Placed};
 use super::contact::{
     contact_force, narrow, restitution, ContactGeometry, ContactOutput, ContactParams, WorldPoly,
@@ -79,27 +79,6 @@ pub struct StageTimes {
 /// 0.974 for 50, 200 and 800 cells; the test `lever_ratio_matches_tessellated_cells` keeps it).
 pub const LEVER_RATIO: f64 = 0.96;
 
-/// One bond node's contribution in a step.
-#[derive(Clone, Copy, Debug, Default)]
-struct NodeForce {
-    /// Force on body i (its opposite acts on j), N.
-    f_i: V3,
-    /// The dashpot part of `f_i`, N.
-    f_d: V3,
-    /// Lever of the node from body i's centroid (world frame), m.
-    arm_i: V3,
-    /// Lever of the node from body j's centroid (world frame), m.
-    arm_j: V3,
-    /// Elastic energy stored, J.
-    energy: f64,
-    /// Energy the law dissipated this step, J.
-    dissipated: f64,
-    /// The node broke this step.
-    broke: bool,
-    /// The node is broken and holds its crack shut (compressed, not slid far).
-    closed: bool,
-}
-
 /// What a contact's body `a` touches.
 #[derive(Clone, Copy, Debug)]
 enum Partner {
@@ -147,7 +126,7 @@ pub struct Engine {
     separations: Vec<(u64, V3, f64)>,
     pair_list: VerletList,
     pair_faces: Vec<Option<u32>>,
-    node_out: Vec<NodeForce>,
+    bond_stage: BondStage,
     bonded: HashMap<u64, u32>,
     dt: f64,
     dt_crit: f64,
@@ -203,7 +182,7 @@ impl Engine {
             separations: Vec::new(),
             pair_list: VerletList::default(),
             pair_faces: Vec::new(),
-            node_out: Vec::new(),
+            bond_stage: BondStage::default(),
             bonded: HashMap::new(),
             dt: 0.0,
             dt_crit: 0.0,
@@ -298,6 +277,7 @@ impl Engine {
         }
         self.ready = false;
         self.pair_list.invalidate();
+        self.bond_stage.invalidate();
         Ok(rock)
     }
 
@@ -316,6 +296,7 @@ impl Engine {
         self.rocks += 1;
         self.ready = false;
         self.pair_list.invalidate();
+        self.bond_stage.invalidate();
         self.bodies.push(
             pos,
             rot,
@@ -335,6 +316,7 @@ impl Engine {
         self.bonds.add_face(f);
         self.ready = false;
         self.pair_list.invalidate();
+        self.bond_stage.invalidate();
     }
 
     /// Add a wall; returns its index.
@@ -561,184 +543,23 @@ impl Engine {
         Ok(())
     }
 
-    /// Bond stage: kinematics of every node (eqs 6–9), the law, and the forces.
+    /// Bond stage (see [`super::bond_stage`]).
     fn bond_forces(&mut self, rot: &[M3]) {
-        let law = &*self.law;
-        let bm = self.bond_material;
-        let dt = self.dt;
-        let bodies = &self.bodies;
-        let Bonds {
-            body_i,
-            body_j,
-            anchor_i,
-            anchor_j,
-            normal_i,
-            normal_j,
-            area,
-            length,
-            strength_n,
-            strength_t,
-            state,
-            face,
-            face_contact,
-            face_area,
-            ..
-        } = &mut self.bonds;
-        let face = &*face;
-        let face_contact = &*face_contact;
-        let face_area = &*face_area;
-        let closure_params = |k: usize| ClosureParams {
-            kn: bm.k_n / length[k],
-            kt: bm.k_t / length[k],
+        let p = StageParams {
+            damping_ratio: self.material.bond_damping_ratio,
             friction: self.material.friction,
+            dt: self.dt,
         };
-        let zeta_b = self.material.bond_damping_ratio;
-        let mass_eff = |i: usize, j: usize| {
-            let m = |k: usize| {
-                if bodies.motion[k] == Motion::Dynamic {
-                    bodies.mass[k]
-                } else {
-                    f64::INFINITY
-                }
-            };
-            let (a, b) = (m(i), m(j));
-            if a.is_infinite() {
-                b
-            } else if b.is_infinite() {
-                a
-            } else {
-                a * b / (a + b)
-            }
-        };
-        let mut out = std::mem::take(&mut self.node_out);
-        state
-            .par_iter_mut()
-            .enumerate()
-            .map(|(k, st)| {
-                let none = NodeForce::default();
-                if st.broken && face_contact[face[k] as usize] {
-                    return none;
-                }
-                let (i, j) = (body_i[k] as usize, body_j[k] as usize);
-                let arm_i = rot[i] * anchor_i[k];
-                let arm_j = rot[j] * anchor_j[k];
-                // Opening of j relative to i, formed from relative quantities only.
-                let d = (bodies.pos[j] - bodies.pos[i]) + (arm_j - arm_i);
-                let nn = rot[i] * normal_i[k] - rot[j] * normal_j[k];
-                let nrm = nn / nn.norm();
-                let u_n = d.dot(&nrm);
-                let dt_vec = d - nrm * u_n;
-                let u_t = dt_vec.norm();
-                let was_broken = st.broken;
-                let before = st.dissipated;
-                let mut r = if was_broken {
-                    BondOutput::default()
-                } else {
-                    law.respond(
-                        &bm,
-                        &BondInput {
-                            u_n,
-                            u_t,
-                            length: length[k],
-                            strength_n: strength_n[k],
-                            strength_t: strength_t[k],
-                            dt,
-                        },
-                        st,
-                    )
-                };
-                let mut traction = nrm * r.sigma
-                    + if u_t > 0.0 {
-                        dt_vec * (r.tau / u_t)
-                    } else {
-                        V3::zeros()
-                    };
-                let mut dissipated = st.dissipated - before;
-                if st.broken {
-                    if !was_broken {
-                        st.aux = closure::slip_at_break(&dt_vec, &rot[i]);
-                    }
-                    let c =
-                        closure::respond(&closure_params(k), u_n, &dt_vec, &rot[i], &mut st.aux);
-                    traction = nrm * c.sigma + c.tau;
-                    r.energy = c.energy;
-                    dissipated += c.dissipated;
-                }
-                // Internal damping: a dashpot on the node's relative velocity (intact nodes).
-                let mut f_d = V3::zeros();
-                if zeta_b > 0.0 && !st.broken {
-                    let m = mass_eff(i, j);
-                    if m.is_finite() {
-                        let kk = bm.k_n * area[k] / length[k];
-                        let v_rel = (bodies.vel[j] + bodies.angvel[j].cross(&arm_j))
-                            - (bodies.vel[i] + bodies.angvel[i].cross(&arm_i));
-                        f_d = v_rel * (2.0 * zeta_b * (m * kk).sqrt());
-                    }
-                }
-                NodeForce {
-                    f_i: traction * area[k] + f_d,
-                    f_d,
-                    arm_i,
-                    arm_j,
-                    energy: r.energy * area[k],
-                    dissipated: dissipated * area[k],
-                    broke: st.broken && !was_broken,
-                    closed: st.broken
-                        && u_n < 0.0
-                        && u_t < 0.25 * face_area[face[k] as usize].sqrt(),
-                }
-            })
-            .collect_into_vec(&mut out);
-        let mut elastic = 0.0;
-        for (k, o) in out.iter().enumerate() {
-            let (i, j) = (self.bonds.body_i[k] as usize, self.bonds.body_j[k] as usize);
-            self.bodies.force[i] += o.f_i;
-            self.bodies.force[j] -= o.f_i;
-            self.bodies.torque[i] += o.arm_i.cross(&o.f_i);
-            self.bodies.torque[j] -= o.arm_j.cross(&o.f_i);
-            elastic += o.energy;
-            self.energy.bond_dissipated += o.dissipated;
-            if o.broke {
-                let f = self.bonds.face[k] as usize;
-                self.bonds.face_intact[f] = self.bonds.face_intact[f].saturating_sub(1);
-            }
-        }
-        self.energy.bond_elastic = elastic;
-        // A failed face hands over to contact once no node holds the crack shut.
-        for f in 0..self.bonds.face_count() {
-            if self.bonds.face_intact[f] == 0 && !self.bonds.face_contact[f] {
-                let (start, n) = self.bonds.face_nodes[f];
-                let held = out[start as usize..(start + n) as usize]
-                    .iter()
-                    .any(|o| o.closed);
-                self.bonds.face_contact[f] = !held;
-            }
-        }
-        self.node_out = out;
+        let t = self.bond_stage.run(&mut self.bodies, &mut self.bonds, rot, &*self.law, &self.bond_material, &p);
+        self.energy.bond_elastic = t.elastic;
+        self.energy.bond_dissipated += t.dissipated;
     }
 
     /// Book the energy the bond dashpots dissipated this step, with full-step velocities.
     fn settle_bond_damping(&mut self) {
-        if self.material.bond_damping_ratio == 0.0 {
-            return;
+        if self.material.bond_damping_ratio > 0.0 {
+            self.energy.damping_dissipated += self.bond_stage.settle(&self.bodies, &self.bonds, self.dt);
         }
-        let b = &self.bodies;
-        let bi = &self.bonds.body_i;
-        let bj = &self.bonds.body_j;
-        let d: f64 = self
-            .node_out
-            .par_iter()
-            .enumerate()
-            .map(|(k, o)| {
-                let (i, j) = (bi[k] as usize, bj[k] as usize);
-                let v_rel = (b.vel[j] + b.angvel[j].cross(&o.arm_j))
-                    - (b.vel[i] + b.angvel[i].cross(&o.arm_i));
-                o.f_d.dot(&v_rel)
-            })
-            .collect::<Vec<f64>>()
-            .iter()
-            .sum();
-        self.energy.damping_dissipated += d * self.dt;
     }
 
     /// Broad phase: pairs whose bounding spheres overlap and that may touch (not both

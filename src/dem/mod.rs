@@ -1,6 +1,7 @@
 //! The DEM engine (CPU reference, f64): state, step pipeline, bond laws, contact, time step,
 //! energy guard.
 
+pub mod bond_stage;
 pub mod bondlaw;
 pub mod bonds;
 pub mod broadphase;

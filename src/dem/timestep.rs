@@ -36,8 +36,9 @@ pub fn critical_time_step(
     let mut k_sum = vec![0.0; n];
     let mut k_rot = vec![0.0; n];
     for k in 0..bonds.len() {
-        let kk = bm.k_n * bonds.area[k] / bonds.length[k];
-        let (i, j) = (bonds.body_i[k] as usize, bonds.body_j[k] as usize);
+        let f = bonds.face[k] as usize;
+        let kk = bm.k_n * bonds.face_node_area[f] / bonds.face_length[f];
+        let (i, j) = bonds.node_bodies(k);
         k_sum[i] += kk;
         k_sum[j] += kk;
         k_rot[i] += kk * bonds.anchor_i[k].norm_squared();

@@ -18,7 +18,7 @@ impl BondLaw for Brittle {
         if st.broken {
             return BondOutput::default();
         }
-        if let Some(r) = elastic_below_onset(m, input) {
+        if let Some(r) = elastic_below_onset(input) {
             return r;
         }
         // At or past the strength: the tensile and shear energy is released at once, which is

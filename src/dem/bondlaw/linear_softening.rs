@@ -28,7 +28,7 @@ impl BondLaw for LinearSoftening {
         }
         if st.kappa == 0.0 {
             // Never loaded past onset: κ records the largest effective opening beyond it.
-            if let Some(r) = elastic_below_onset(m, input) {
+            if let Some(r) = elastic_below_onset(input) {
                 return r;
             }
         }

@@ -21,8 +21,7 @@ pub struct Effective {
 /// this loading direction meet (σ/σ̄)² + (τ/τ̄)² = 1. Energy: 1/G_c = (1−β)/G_I + β/G_II with
 /// β the shear share of the elastic energy.
 pub fn effective(m: &BondMaterial, input: &BondInput) -> Effective {
-    let kn = m.k_n / input.length;
-    let kt = m.k_t / input.length;
+    let (kn, kt) = (input.kn, input.kt);
     let un = input.u_n.max(0.0);
     let ut = input.u_t;
     let delta = (un * un + (kt / kn) * ut * ut).sqrt();
@@ -55,14 +54,13 @@ pub fn elastic_energy(e: &Effective, input: &BondInput) -> f64 {
 /// The elastic answer when the node is below the onset criterion, `None` when the law must
 /// run in full. A fast path for the great majority of nodes in an intact rock; it gives the
 /// same tractions as the full laws there.
-pub fn elastic_below_onset(m: &BondMaterial, input: &BondInput) -> Option<BondOutput> {
-    let kn = m.k_n / input.length;
-    let kt = m.k_t / input.length;
-    let sigma = kn * input.u_n;
-    let tau = kt * input.u_t;
-    let sn = sigma.max(0.0) / input.strength_n;
-    let st = tau / input.strength_t;
-    (sn * sn + st * st < 1.0).then_some(BondOutput {
+pub fn elastic_below_onset(input: &BondInput) -> Option<BondOutput> {
+    let sigma = input.kn * input.u_n;
+    let tau = input.kt * input.u_t;
+    // (σ/σ̄)² + (τ/τ̄)² < 1, multiplied out.
+    let (sn, st) = (input.strength_n, input.strength_t);
+    let sp = sigma.max(0.0);
+    (sp * sp * st * st + tau * tau * sn * sn < sn * sn * st * st).then_some(BondOutput {
         sigma,
         tau,
         energy: 0.5 * (sigma * input.u_n + tau * input.u_t),

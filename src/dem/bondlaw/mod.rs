@@ -37,6 +37,10 @@ pub struct BondInput {
     pub u_t: f64,
     /// Reference length l, m.
     pub length: f64,
+    /// Normal penalty K_n = k_n / l, Pa/m (given, so that no law divides per node).
+    pub kn: f64,
+    /// Tangential penalty K_t = k_t / l, Pa/m.
+    pub kt: f64,
     /// Tensile strength σ̄, Pa.
     pub strength_n: f64,
     /// Shear strength τ̄, Pa.
@@ -59,6 +63,10 @@ pub struct BondOutput {
 /// A bond law: tractions from openings, with irreversible history in [`NodeState`]. The law
 /// adds what it dissipates to `state.dissipated` (J/m²) and sets `state.broken` when the node
 /// can carry no traction again.
+///
+/// Every law must be linear elastic (σ = K_n u_n, τ = K_t u_t, no history change) for a node
+/// with default state that lies below the quadratic onset criterion; the engine relies on this
+/// to skip the law for intact nodes ([`mixed::elastic_below_onset`]).
 pub trait BondLaw: Send + Sync {
     /// The name used on the CLI and in scene files.
     fn name(&self) -> &'static str;
@@ -112,6 +120,8 @@ pub(crate) mod test_support {
                     u_n: u,
                     u_t: 0.0,
                     length: l,
+                    kn: m.k_n / l,
+                    kt: m.k_t / l,
                     strength_n: sn,
                     strength_t: 3.0 * sn,
                     dt: 1e-7,

@@ -1,0 +1,335 @@
+//! The bond stage of the step: every face bond's nodes (eqs 6–9), their law or crack
+//! closure, the internal damping, and the gather of forces onto the bodies.
+//!
+//! Work is done face by face: a face's nodes share the bodies, the normal (eq. 6), the
+//! penalties and the dashpot, and their forces are summed into one contribution per face
+//! (force plus the torques about both centroids). A body then gathers its faces through a
+//! fixed list, so no atomics are needed and the sums never depend on the thread count.
+
+use super::bondlaw::mixed::elastic_below_onset;
+use super::bondlaw::{BondInput, BondLaw, BondMaterial, BondOutput};
+use super::bonds::{Bonds, NodeState};
+use super::closure::{self, ClosureParams};
+use super::state::{Bodies, Motion};
+use crate::geom::{M3, V3};
+use rayon::prelude::*;
+
+/// Material constants the stage needs besides the bond material.
+#[derive(Clone, Copy, Debug)]
+pub struct StageParams {
+    /// Damping ratio of the node dashpots.
+    pub damping_ratio: f64,
+    /// Friction coefficient of closed cracks.
+    pub friction: f64,
+    /// Time step, s.
+    pub dt: f64,
+}
+
+/// One face's contribution in a step.
+#[derive(Clone, Copy, Debug, Default)]
+struct FaceForce {
+    /// Force on body i (its opposite acts on j), N.
+    f_i: V3,
+    /// Torque on body i about its centroid, N·m.
+    t_i: V3,
+    /// Torque on body j about its centroid, N·m.
+    t_j: V3,
+    /// The dashpot part of `f_i`, N.
+    fd: V3,
+    /// Σ arm_i × dashpot force, N·m (for settling the dissipation).
+    td_i: V3,
+    /// Σ arm_j × dashpot force, N·m.
+    td_j: V3,
+    /// Elastic energy stored, J.
+    energy: f64,
+    /// Energy the law and closure dissipated this step, J.
+    dissipated: f64,
+    /// Nodes that broke this step.
+    broke: u32,
+    /// Some broken node holds the crack shut (compressed, not slid far).
+    closed: bool,
+}
+
+/// Energies the stage reports.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BondTotals {
+    /// Elastic energy in bonds and closed cracks, J.
+    pub elastic: f64,
+    /// Energy dissipated this step by laws and crack friction, J.
+    pub dissipated: f64,
+}
+
+/// Buffers of the bond stage, kept between steps.
+#[derive(Clone, Debug, Default)]
+pub struct BondStage {
+    out: Vec<FaceForce>,
+    incidence_start: Vec<u32>,
+    incidence: Vec<u32>,
+}
+
+impl BondStage {
+    /// Forget the gather lists (bodies or bonds changed).
+    pub fn invalidate(&mut self) {
+        self.incidence_start.clear();
+    }
+
+    /// Per body, its faces (face << 1 | side, side 1 = body j), in face order.
+    fn build_incidence(&mut self, n_bodies: usize, bonds: &Bonds) {
+        let mut count = vec![0u32; n_bodies + 1];
+        for &(i, j) in &bonds.face_bodies {
+            count[i as usize + 1] += 1;
+            count[j as usize + 1] += 1;
+        }
+        for b in 0..n_bodies {
+            count[b + 1] += count[b];
+        }
+        let mut fill = count.clone();
+        let mut inc = vec![0u32; count[n_bodies] as usize];
+        for (f, &(i, j)) in bonds.face_bodies.iter().enumerate() {
+            inc[fill[i as usize] as usize] = (f as u32) << 1;
+            fill[i as usize] += 1;
+            inc[fill[j as usize] as usize] = ((f as u32) << 1) | 1;
+            fill[j as usize] += 1;
+        }
+        self.incidence_start = count;
+        self.incidence = inc;
+    }
+
+    /// Evaluate every face, add the forces and torques to `bodies`, update the faces' failure
+    /// bookkeeping and return the energies.
+    pub fn run(&mut self, bodies: &mut Bodies, bonds: &mut Bonds, rot: &[M3], law: &dyn BondLaw, bm: &BondMaterial, p: &StageParams) -> BondTotals {
+        if self.incidence_start.len() != bodies.len() + 1 || self.incidence.len() != 2 * bonds.face_count() {
+            self.build_incidence(bodies.len(), bonds);
+        }
+        let mut out = std::mem::take(&mut self.out);
+        {
+            let b: &Bodies = bodies;
+            let Bonds {
+                anchor_i,
+                anchor_j,
+                state,
+                virgin,
+                face_bodies,
+                face_normal_i,
+                face_normal_j,
+                face_length,
+                face_node_area,
+                face_strength_n,
+                face_strength_t,
+                face_nodes,
+                face_area,
+                face_contact,
+                ..
+            } = &mut *bonds;
+            let states = split_by_ranges(state, face_nodes);
+            let virgins = split_by_ranges(virgin, face_nodes);
+            states
+                .into_par_iter()
+                .zip(virgins)
+                .enumerate()
+                .map(|(f, (st, vg))| {
+                    if face_contact[f] {
+                        // Every node has failed and contact has taken over.
+                        return FaceForce::default();
+                    }
+                    let (i, j) = (face_bodies[f].0 as usize, face_bodies[f].1 as usize);
+                    let face = FaceData {
+                        i,
+                        j,
+                        normal: {
+                            let nn = rot[i] * face_normal_i[f] - rot[j] * face_normal_j[f];
+                            nn / nn.norm()
+                        },
+                        length: face_length[f],
+                        area: face_node_area[f],
+                        strength_n: face_strength_n[f],
+                        strength_t: face_strength_t[f],
+                        slide_limit: 0.25 * face_area[f].sqrt(),
+                        damping: dashpot(b, i, j, bm.k_n * face_node_area[f] / face_length[f], p.damping_ratio),
+                    };
+                    let start = face_nodes[f].0 as usize;
+                    let mut acc = FaceForce::default();
+                    for (m, (s, v)) in st.iter_mut().zip(vg.iter_mut()).enumerate() {
+                        let k = start + m;
+                        node(b, rot, &face, anchor_i[k], anchor_j[k], s, v, law, bm, p, &mut acc);
+                    }
+                    acc
+                })
+                .collect_into_vec(&mut out);
+        }
+        // Gather per body through its face list.
+        let (start, inc) = (&self.incidence_start, &self.incidence);
+        bodies.force.par_iter_mut().zip(bodies.torque.par_iter_mut()).enumerate().for_each(|(body, (force, torque))| {
+            for &e in &inc[start[body] as usize..start[body + 1] as usize] {
+                let o = &out[(e >> 1) as usize];
+                if e & 1 == 0 {
+                    *force += o.f_i;
+                    *torque += o.t_i;
+                } else {
+                    *force -= o.f_i;
+                    *torque += o.t_j;
+                }
+            }
+        });
+        let mut totals = BondTotals::default();
+        for (f, o) in out.iter().enumerate() {
+            totals.elastic += o.energy;
+            totals.dissipated += o.dissipated;
+            if o.broke > 0 {
+                bonds.face_intact[f] = bonds.face_intact[f].saturating_sub(o.broke);
+            }
+            // A failed face hands over to contact once no node holds the crack shut.
+            if bonds.face_intact[f] == 0 && !bonds.face_contact[f] && !o.closed {
+                bonds.face_contact[f] = true;
+            }
+        }
+        self.out = out;
+        totals
+    }
+
+    /// Energy the node dashpots dissipated over the step (J), from the full-step velocities:
+    /// with velocity Verlet the force of a step changes the kinetic energy by exactly
+    /// dt F·v at the full step.
+    pub fn settle(&self, bodies: &Bodies, bonds: &Bonds, dt: f64) -> f64 {
+        let parts: Vec<f64> = self
+            .out
+            .par_chunks(1024)
+            .enumerate()
+            .map(|(c, chunk)| {
+                let mut s = 0.0;
+                for (m, o) in chunk.iter().enumerate() {
+                    let (i, j) = bonds.face_bodies[c * 1024 + m];
+                    let (i, j) = (i as usize, j as usize);
+                    // Power of the dashpot pair: f_d·(v_j − v_i) + ω_j·(Σ a_j × f_d) − ω_i·(Σ a_i × f_d).
+                    s += o.fd.dot(&(bodies.vel[j] - bodies.vel[i])) + bodies.angvel[j].dot(&o.td_j) - bodies.angvel[i].dot(&o.td_i);
+                }
+                s
+            })
+            .collect();
+        parts.iter().sum::<f64>() * dt
+    }
+}
+
+/// What every node of one face shares in a step.
+struct FaceData {
+    i: usize,
+    j: usize,
+    /// n = (n_i − n_j)/|n_i − n_j| (eq. 6), world frame.
+    normal: V3,
+    length: f64,
+    area: f64,
+    strength_n: f64,
+    strength_t: f64,
+    slide_limit: f64,
+    damping: f64,
+}
+
+/// Dashpot coefficient of a node of stiffness `k` (N/m) between bodies i and j, N·s/m.
+fn dashpot(b: &Bodies, i: usize, j: usize, k: f64, zeta: f64) -> f64 {
+    let m = |x: usize| if b.motion[x] == Motion::Dynamic { b.mass[x] } else { f64::INFINITY };
+    let (ma, mb) = (m(i), m(j));
+    let m_eff = if ma.is_infinite() {
+        mb
+    } else if mb.is_infinite() {
+        ma
+    } else {
+        ma * mb / (ma + mb)
+    };
+    if zeta > 0.0 && m_eff.is_finite() {
+        2.0 * zeta * (m_eff * k).sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// One node: kinematics, law or closure, dashpot; adds its share to `acc`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn node(b: &Bodies, rot: &[M3], f: &FaceData, a_i: V3, a_j: V3, st: &mut NodeState, virgin: &mut bool, law: &dyn BondLaw, bm: &BondMaterial, p: &StageParams, acc: &mut FaceForce) {
+    let (i, j) = (f.i, f.j);
+    let arm_i = rot[i] * a_i;
+    let arm_j = rot[j] * a_j;
+    // Opening of j relative to i, formed from relative quantities only (never absolute
+    // positions: the GPU port in f32 relies on this).
+    let d = (b.pos[j] - b.pos[i]) + (arm_j - arm_i);
+    let n = f.normal;
+    let u_n = d.dot(&n);
+    let d_t = d - n * u_n;
+    let u_t = d_t.norm();
+    let input = BondInput {
+        u_n,
+        u_t,
+        length: f.length,
+        kn: bm.k_n / f.length,
+        kt: bm.k_t / f.length,
+        strength_n: f.strength_n,
+        strength_t: f.strength_t,
+        dt: p.dt,
+    };
+    // Intact rock: most nodes are virgin and elastic, and their state is never read.
+    let fast = if *virgin { elastic_below_onset(&input) } else { None };
+    let (traction, energy, dissipated, broken) = match fast {
+        Some(r) => (n * r.sigma + tangential(&d_t, u_t, r.tau), r.energy, 0.0, false),
+        None => {
+            *virgin = false;
+            let was_broken = st.broken;
+            let before = st.dissipated;
+            let r = if was_broken { BondOutput::default() } else { law.respond(bm, &input, st) };
+            let mut t = n * r.sigma + tangential(&d_t, u_t, r.tau);
+            let mut energy = r.energy;
+            let mut dissipated = st.dissipated - before;
+            if st.broken {
+                if !was_broken {
+                    st.aux = closure::slip_at_break(&d_t, &rot[i]);
+                    acc.broke += 1;
+                }
+                let cp = ClosureParams {
+                    kn: input.kn,
+                    kt: input.kt,
+                    friction: p.friction,
+                };
+                let c = closure::respond(&cp, u_n, &d_t, &rot[i], &mut st.aux);
+                t = n * c.sigma + c.tau;
+                energy = c.energy;
+                dissipated += c.dissipated;
+                acc.closed |= u_n < 0.0 && u_t < f.slide_limit;
+            }
+            (t, energy, dissipated, st.broken)
+        }
+    };
+    let mut force = traction * f.area;
+    if f.damping > 0.0 && !broken {
+        // Internal damping: a dashpot on the node's relative velocity.
+        let v_rel = (b.vel[j] + b.angvel[j].cross(&arm_j)) - (b.vel[i] + b.angvel[i].cross(&arm_i));
+        let fd = v_rel * f.damping;
+        force += fd;
+        acc.fd += fd;
+        acc.td_i += arm_i.cross(&fd);
+        acc.td_j += arm_j.cross(&fd);
+    }
+    acc.f_i += force;
+    acc.t_i += arm_i.cross(&force);
+    acc.t_j -= arm_j.cross(&force);
+    acc.energy += energy * f.area;
+    acc.dissipated += dissipated * f.area;
+}
+
+fn tangential(d_t: &V3, u_t: f64, tau: f64) -> V3 {
+    if u_t > 0.0 {
+        d_t * (tau / u_t)
+    } else {
+        V3::zeros()
+    }
+}
+
+/// Split `s` into consecutive sub-slices of the lengths in `ranges` (which must tile it in
+/// order, as faces' node ranges do).
+fn split_by_ranges<'a, T>(mut s: &'a mut [T], ranges: &[(u32, u32)]) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(ranges.len());
+    for &(_, n) in ranges {
+        let (a, rest) = s.split_at_mut(n as usize);
+        out.push(a);
+        s = rest;
+    }
+    out
+}
