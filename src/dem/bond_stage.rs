@@ -97,8 +97,18 @@ impl BondStage {
 
     /// Evaluate every face, add the forces and torques to `bodies`, update the faces' failure
     /// bookkeeping and return the energies.
-    pub fn run(&mut self, bodies: &mut Bodies, bonds: &mut Bonds, rot: &[M3], law: &dyn BondLaw, bm: &BondMaterial, p: &StageParams) -> BondTotals {
-        if self.incidence_start.len() != bodies.len() + 1 || self.incidence.len() != 2 * bonds.face_count() {
+    pub fn run(
+        &mut self,
+        bodies: &mut Bodies,
+        bonds: &mut Bonds,
+        rot: &[M3],
+        law: &dyn BondLaw,
+        bm: &BondMaterial,
+        p: &StageParams,
+    ) -> BondTotals {
+        if self.incidence_start.len() != bodies.len() + 1
+            || self.incidence.len() != 2 * bonds.face_count()
+        {
             self.build_incidence(bodies.len(), bonds);
         }
         let mut out = std::mem::take(&mut self.out);
@@ -145,13 +155,31 @@ impl BondStage {
                         strength_n: face_strength_n[f],
                         strength_t: face_strength_t[f],
                         slide_limit: 0.25 * face_area[f].sqrt(),
-                        damping: dashpot(b, i, j, bm.k_n * face_node_area[f] / face_length[f], p.damping_ratio),
+                        damping: dashpot(
+                            b,
+                            i,
+                            j,
+                            bm.k_n * face_node_area[f] / face_length[f],
+                            p.damping_ratio,
+                        ),
                     };
                     let start = face_nodes[f].0 as usize;
                     let mut acc = FaceForce::default();
                     for (m, (s, v)) in st.iter_mut().zip(vg.iter_mut()).enumerate() {
                         let k = start + m;
-                        node(b, rot, &face, anchor_i[k], anchor_j[k], s, v, law, bm, p, &mut acc);
+                        node(
+                            b,
+                            rot,
+                            &face,
+                            anchor_i[k],
+                            anchor_j[k],
+                            s,
+                            v,
+                            law,
+                            bm,
+                            p,
+                            &mut acc,
+                        );
                     }
                     acc
                 })
@@ -159,18 +187,23 @@ impl BondStage {
         }
         // Gather per body through its face list.
         let (start, inc) = (&self.incidence_start, &self.incidence);
-        bodies.force.par_iter_mut().zip(bodies.torque.par_iter_mut()).enumerate().for_each(|(body, (force, torque))| {
-            for &e in &inc[start[body] as usize..start[body + 1] as usize] {
-                let o = &out[(e >> 1) as usize];
-                if e & 1 == 0 {
-                    *force += o.f_i;
-                    *torque += o.t_i;
-                } else {
-                    *force -= o.f_i;
-                    *torque += o.t_j;
+        bodies
+            .force
+            .par_iter_mut()
+            .zip(bodies.torque.par_iter_mut())
+            .enumerate()
+            .for_each(|(body, (force, torque))| {
+                for &e in &inc[start[body] as usize..start[body + 1] as usize] {
+                    let o = &out[(e >> 1) as usize];
+                    if e & 1 == 0 {
+                        *force += o.f_i;
+                        *torque += o.t_i;
+                    } else {
+                        *force -= o.f_i;
+                        *torque += o.t_j;
+                    }
                 }
-            }
-        });
+            });
         let mut totals = BondTotals::default();
         for (f, o) in out.iter().enumerate() {
             totals.elastic += o.energy;
@@ -201,7 +234,8 @@ impl BondStage {
                     let (i, j) = bonds.face_bodies[c * 1024 + m];
                     let (i, j) = (i as usize, j as usize);
                     // Power of the dashpot pair: f_d·(v_j − v_i) + ω_j·(Σ a_j × f_d) − ω_i·(Σ a_i × f_d).
-                    s += o.fd.dot(&(bodies.vel[j] - bodies.vel[i])) + bodies.angvel[j].dot(&o.td_j) - bodies.angvel[i].dot(&o.td_i);
+                    s += o.fd.dot(&(bodies.vel[j] - bodies.vel[i])) + bodies.angvel[j].dot(&o.td_j)
+                        - bodies.angvel[i].dot(&o.td_i);
                 }
                 s
             })
@@ -226,7 +260,13 @@ struct FaceData {
 
 /// Dashpot coefficient of a node of stiffness `k` (N/m) between bodies i and j, N·s/m.
 fn dashpot(b: &Bodies, i: usize, j: usize, k: f64, zeta: f64) -> f64 {
-    let m = |x: usize| if b.motion[x] == Motion::Dynamic { b.mass[x] } else { f64::INFINITY };
+    let m = |x: usize| {
+        if b.motion[x] == Motion::Dynamic {
+            b.mass[x]
+        } else {
+            f64::INFINITY
+        }
+    };
     let (ma, mb) = (m(i), m(j));
     let m_eff = if ma.is_infinite() {
         mb
@@ -245,7 +285,19 @@ fn dashpot(b: &Bodies, i: usize, j: usize, k: f64, zeta: f64) -> f64 {
 /// One node: kinematics, law or closure, dashpot; adds its share to `acc`.
 #[allow(clippy::too_many_arguments)]
 #[inline]
-fn node(b: &Bodies, rot: &[M3], f: &FaceData, a_i: V3, a_j: V3, st: &mut NodeState, virgin: &mut bool, law: &dyn BondLaw, bm: &BondMaterial, p: &StageParams, acc: &mut FaceForce) {
+fn node(
+    b: &Bodies,
+    rot: &[M3],
+    f: &FaceData,
+    a_i: V3,
+    a_j: V3,
+    st: &mut NodeState,
+    virgin: &mut bool,
+    law: &dyn BondLaw,
+    bm: &BondMaterial,
+    p: &StageParams,
+    acc: &mut FaceForce,
+) {
     let (i, j) = (f.i, f.j);
     let arm_i = rot[i] * a_i;
     let arm_j = rot[j] * a_j;
@@ -267,14 +319,27 @@ fn node(b: &Bodies, rot: &[M3], f: &FaceData, a_i: V3, a_j: V3, st: &mut NodeSta
         dt: p.dt,
     };
     // Intact rock: most nodes are virgin and elastic, and their state is never read.
-    let fast = if *virgin { elastic_below_onset(&input) } else { None };
+    let fast = if *virgin {
+        elastic_below_onset(&input)
+    } else {
+        None
+    };
     let (traction, energy, dissipated, broken) = match fast {
-        Some(r) => (n * r.sigma + tangential(&d_t, u_t, r.tau), r.energy, 0.0, false),
+        Some(r) => (
+            n * r.sigma + tangential(&d_t, u_t, r.tau),
+            r.energy,
+            0.0,
+            false,
+        ),
         None => {
             *virgin = false;
             let was_broken = st.broken;
             let before = st.dissipated;
-            let r = if was_broken { BondOutput::default() } else { law.respond(bm, &input, st) };
+            let r = if was_broken {
+                BondOutput::default()
+            } else {
+                law.respond(bm, &input, st)
+            };
             let mut t = n * r.sigma + tangential(&d_t, u_t, r.tau);
             let mut energy = r.energy;
             let mut dissipated = st.dissipated - before;

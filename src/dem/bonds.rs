@@ -128,7 +128,8 @@ impl Bonds {
         self.face_normal_i.push(f.normal_i);
         self.face_normal_j.push(f.normal_j);
         self.face_length.push(f.length);
-        self.face_node_area.push(f.area / f.nodes.len().max(1) as f64);
+        self.face_node_area
+            .push(f.area / f.nodes.len().max(1) as f64);
         self.face_strength_n.push(f.strength_n);
         self.face_strength_t.push(f.strength_t);
         self.face_nodes.push((start, f.nodes.len() as u32));

@@ -550,7 +550,14 @@ impl Engine {
             friction: self.material.friction,
             dt: self.dt,
         };
-        let t = self.bond_stage.run(&mut self.bodies, &mut self.bonds, rot, &*self.law, &self.bond_material, &p);
+        let t = self.bond_stage.run(
+            &mut self.bodies,
+            &mut self.bonds,
+            rot,
+            &*self.law,
+            &self.bond_material,
+            &p,
+        );
         self.energy.bond_elastic = t.elastic;
         self.energy.bond_dissipated += t.dissipated;
     }
@@ -558,7 +565,8 @@ impl Engine {
     /// Book the energy the bond dashpots dissipated this step, with full-step velocities.
     fn settle_bond_damping(&mut self) {
         if self.material.bond_damping_ratio > 0.0 {
-            self.energy.damping_dissipated += self.bond_stage.settle(&self.bodies, &self.bonds, self.dt);
+            self.energy.damping_dissipated +=
+                self.bond_stage.settle(&self.bodies, &self.bonds, self.dt);
         }
     }
 

@@ -8,48 +8,60 @@
 use super::state::{Bodies, Motion};
 use crate::geom::V3;
 use nalgebra::{Unit, UnitQuaternion};
+use rayon::prelude::*;
 
 /// Half kick: v += (h/m) F and π += h τ_body for every dynamic body (h = dt/2).
 pub fn kick(b: &mut Bodies, h: f64) {
-    for i in 0..b.len() {
-        if b.motion[i] != Motion::Dynamic {
-            continue;
-        }
-        b.vel[i] += b.force[i] * (h / b.mass[i]);
-        let q = b.quat[i];
-        let mut pi = q
-            .inverse_transform_vector(&b.angvel[i])
-            .component_mul(&b.inertia[i]);
-        pi += q.inverse_transform_vector(&b.torque[i]) * h;
-        b.angvel[i] = q.transform_vector(&pi.component_div(&b.inertia[i]));
-    }
+    let (force, torque, mass, inertia, motion, quat) =
+        (&b.force, &b.torque, &b.mass, &b.inertia, &b.motion, &b.quat);
+    (b.vel.par_iter_mut(), b.angvel.par_iter_mut())
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(i, (vel, angvel))| {
+            if motion[i] != Motion::Dynamic {
+                return;
+            }
+            *vel += force[i] * (h / mass[i]);
+            let q = quat[i];
+            let mut pi = q
+                .inverse_transform_vector(angvel)
+                .component_mul(&inertia[i]);
+            pi += q.inverse_transform_vector(&torque[i]) * h;
+            *angvel = q.transform_vector(&pi.component_div(&inertia[i]));
+        });
 }
 
 /// Drift: positions by dt·v; dynamic orientations by the free-rotation splitting; kinematic
 /// bodies by their prescribed motion. Fixed bodies stay.
 pub fn drift(b: &mut Bodies, dt: f64) {
-    for i in 0..b.len() {
-        match b.motion[i] {
+    let (vel, inertia, motion) = (&b.vel, &b.inertia, &b.motion);
+    (
+        b.pos.par_iter_mut(),
+        b.quat.par_iter_mut(),
+        b.angvel.par_iter_mut(),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(i, (pos, quat, angvel))| match motion[i] {
             Motion::Fixed => {}
             Motion::Kinematic => {
-                b.pos[i] += b.vel[i] * dt;
-                let mut q = UnitQuaternion::from_scaled_axis(b.angvel[i] * dt) * b.quat[i];
+                *pos += vel[i] * dt;
+                let mut q = UnitQuaternion::from_scaled_axis(*angvel * dt) * *quat;
                 q.renormalize_fast();
-                b.quat[i] = q;
+                *quat = q;
             }
             Motion::Dynamic => {
-                b.pos[i] += b.vel[i] * dt;
-                let mut q = b.quat[i];
+                *pos += vel[i] * dt;
+                let mut q = *quat;
                 let mut pi = q
-                    .inverse_transform_vector(&b.angvel[i])
-                    .component_mul(&b.inertia[i]);
-                rotate_free(&mut q, &mut pi, &b.inertia[i], dt);
+                    .inverse_transform_vector(angvel)
+                    .component_mul(&inertia[i]);
+                rotate_free(&mut q, &mut pi, &inertia[i], dt);
                 q.renormalize_fast();
-                b.quat[i] = q;
-                b.angvel[i] = q.transform_vector(&pi.component_div(&b.inertia[i]));
+                *quat = q;
+                *angvel = q.transform_vector(&pi.component_div(&inertia[i]));
             }
-        }
-    }
+        });
 }
 
 /// Exact-sub-flow splitting of torque-free rotation over `h` seconds. `q` rotates body → world
