@@ -95,6 +95,8 @@ pub struct ImpactReport {
     pub largest_fragment_mass_fraction: f64,
     /// |Σ cell volumes − hull volume| / hull volume of the tessellation.
     pub volume_error_rel: f64,
+    /// Rock (hull) volume, m³.
+    pub volume_m3: f64,
     /// Bond nodes broken.
     pub broken_nodes: usize,
     /// Wall seconds per engine stage.
@@ -199,6 +201,7 @@ pub fn run_impact(o: &ImpactOptions) -> Result<ImpactReport, String> {
         fragments: frags.len(),
         largest_fragment_mass_fraction: largest / total_mass,
         volume_error_rel: t.volume_error_rel,
+        volume_m3: t.volume,
         broken_nodes: e.bonds.broken_nodes(),
         stage_s: StageSeconds {
             integrate: e.times.integrate,

@@ -162,6 +162,8 @@ impl BondStage {
                             bm.k_n * face_node_area[f] / face_length[f],
                             p.damping_ratio,
                         ),
+                        kn: bm.k_n / face_length[f],
+                        kt: bm.k_t / face_length[f],
                     };
                     let start = face_nodes[f].0 as usize;
                     let mut acc = FaceForce::default();
@@ -256,6 +258,10 @@ struct FaceData {
     strength_t: f64,
     slide_limit: f64,
     damping: f64,
+    /// Normal penalty k_n / l, Pa/m.
+    kn: f64,
+    /// Tangential penalty k_t / l, Pa/m.
+    kt: f64,
 }
 
 /// Dashpot coefficient of a node of stiffness `k` (N/m) between bodies i and j, N·s/m.
@@ -312,8 +318,8 @@ fn node(
         u_n,
         u_t,
         length: f.length,
-        kn: bm.k_n / f.length,
-        kt: bm.k_t / f.length,
+        kn: f.kn,
+        kt: f.kt,
         strength_n: f.strength_n,
         strength_t: f.strength_t,
         dt: p.dt,

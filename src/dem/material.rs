@@ -129,19 +129,15 @@ impl Material {
     /// Bond stiffnesses (k_n, k_t), Pa, from E and ν for a random nodal-bond lattice under the
     /// affine (uniform strain) assumption: with r = k_t/k_n, E = k_n (2 + 3r)/(4 + r) and
     /// ν = (1 − r)/(4 + r). The lattice cannot represent ν > 0.25; those are clamped to r = 0.
-    /// The affine estimate is an upper bound; the tension bench measures the apparent modulus.
+    /// The affine estimate is an upper bound; the tension bench measures the apparent modulus
+    /// (within 3% of E at 200 and 800 cells, +15% at 50: VALIDATION.md).
     pub fn bond_stiffness(&self) -> (f64, f64) {
         let nu = self.poisson_ratio.min(0.25);
         let r = (1.0 - 4.0 * nu) / (1.0 + nu);
-        let kn = self.youngs_modulus * (4.0 + r) / (2.0 + 3.0 * r) * AFFINE_CORRECTION;
+        let kn = self.youngs_modulus * (4.0 + r) / (2.0 + 3.0 * r);
         (kn, r * kn)
     }
 }
-
-/// Ratio between the stiffness the affine estimate predicts and what the relaxed (non-affine)
-/// Voronoi lattice shows, measured with `conecrusher bench tension` (see VALIDATION.md); it is
-/// applied so that the apparent Young's modulus matches E.
-pub const AFFINE_CORRECTION: f64 = 1.0;
 
 #[cfg(test)]
 mod tests {

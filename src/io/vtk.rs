@@ -1,5 +1,5 @@
 //! VTK XML unstructured-grid snapshots (.vtu) of the cells as VTK_POLYHEDRON (type 42) cells,
-//! with per-cell velocity (m/s), fragment id, rock id and mean bond damage. ParaView opens
+//! with per-cell velocity (m/s), fragment id, rock id, volume (m³) and mean bond damage. ParaView opens
 //! them directly. The format is ASCII so the files diff and inspect easily.
 
 use crate::dem::Engine;
@@ -69,14 +69,19 @@ pub fn vtu_string(e: &Engine) -> String {
     };
     ints("fragment_id", &mut frag.iter().copied());
     ints("rock_id", &mut b.rock.iter().map(|&r| r as usize));
-    let _ = writeln!(
-        cell_data,
-        "<DataArray type=\"Float64\" Name=\"damage\" format=\"ascii\">"
-    );
-    for d in &damage {
-        let _ = writeln!(cell_data, "{d:.6e}");
+    let volumes: Vec<f64> = (0..n)
+        .map(|i| e.shapes.shapes[b.shape[i] as usize].volume * b.scale[i].powi(3))
+        .collect();
+    for (name, vals) in [("cell_volume", &volumes), ("damage", &damage)] {
+        let _ = writeln!(
+            cell_data,
+            "<DataArray type=\"Float64\" Name=\"{name}\" format=\"ascii\">"
+        );
+        for v in vals {
+            let _ = writeln!(cell_data, "{v:.12e}");
+        }
+        let _ = writeln!(cell_data, "</DataArray>");
     }
-    let _ = writeln!(cell_data, "</DataArray>");
     format!(
         "<?xml version=\"1.0\"?>\n\
 <VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n\
