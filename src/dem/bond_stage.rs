@@ -144,8 +144,6 @@ impl BondStage {
                     }
                     let (i, j) = (face_bodies[f].0 as usize, face_bodies[f].1 as usize);
                     let face = FaceData {
-                        i,
-                        j,
                         normal: {
                             let nn = rot[i] * face_normal_i[f] - rot[j] * face_normal_j[f];
                             nn / nn.norm()
@@ -164,24 +162,19 @@ impl BondStage {
                         ),
                         kn: bm.k_n / face_length[f],
                         kt: bm.k_t / face_length[f],
+                        rot_i: rot[i],
+                        rot_j: rot[j],
+                        dx: b.pos[j] - b.pos[i],
+                        v_i: b.vel[i],
+                        v_j: b.vel[j],
+                        w_i: b.angvel[i],
+                        w_j: b.angvel[j],
                     };
                     let start = face_nodes[f].0 as usize;
                     let mut acc = FaceForce::default();
                     for (m, (s, v)) in st.iter_mut().zip(vg.iter_mut()).enumerate() {
                         let k = start + m;
-                        node(
-                            b,
-                            rot,
-                            &face,
-                            anchor_i[k],
-                            anchor_j[k],
-                            s,
-                            v,
-                            law,
-                            bm,
-                            p,
-                            &mut acc,
-                        );
+                        node(&face, anchor_i[k], anchor_j[k], s, v, law, bm, p, &mut acc);
                     }
                     acc
                 })
@@ -248,8 +241,6 @@ impl BondStage {
 
 /// What every node of one face shares in a step.
 struct FaceData {
-    i: usize,
-    j: usize,
     /// n = (n_i − n_j)/|n_i − n_j| (eq. 6), world frame.
     normal: V3,
     length: f64,
@@ -262,6 +253,16 @@ struct FaceData {
     kn: f64,
     /// Tangential penalty k_t / l, Pa/m.
     kt: f64,
+    /// Rotations of bodies i and j (body → world).
+    rot_i: M3,
+    rot_j: M3,
+    /// x_j − x_i, m.
+    dx: V3,
+    /// Velocities and angular velocities of i and j (m/s, rad/s).
+    v_i: V3,
+    v_j: V3,
+    w_i: V3,
+    w_j: V3,
 }
 
 /// Dashpot coefficient of a node of stiffness `k` (N/m) between bodies i and j, N·s/m.
@@ -292,8 +293,6 @@ fn dashpot(b: &Bodies, i: usize, j: usize, k: f64, zeta: f64) -> f64 {
 #[allow(clippy::too_many_arguments)]
 #[inline]
 fn node(
-    b: &Bodies,
-    rot: &[M3],
     f: &FaceData,
     a_i: V3,
     a_j: V3,
@@ -304,12 +303,11 @@ fn node(
     p: &StageParams,
     acc: &mut FaceForce,
 ) {
-    let (i, j) = (f.i, f.j);
-    let arm_i = rot[i] * a_i;
-    let arm_j = rot[j] * a_j;
+    let arm_i = f.rot_i * a_i;
+    let arm_j = f.rot_j * a_j;
     // Opening of j relative to i, formed from relative quantities only (never absolute
     // positions: the GPU port in f32 relies on this).
-    let d = (b.pos[j] - b.pos[i]) + (arm_j - arm_i);
+    let d = f.dx + (arm_j - arm_i);
     let n = f.normal;
     let u_n = d.dot(&n);
     let d_t = d - n * u_n;
@@ -351,7 +349,7 @@ fn node(
             let mut dissipated = st.dissipated - before;
             if st.broken {
                 if !was_broken {
-                    st.aux = closure::slip_at_break(&d_t, &rot[i]);
+                    st.aux = closure::slip_at_break(&d_t, &f.rot_i);
                     acc.broke += 1;
                 }
                 let cp = ClosureParams {
@@ -359,7 +357,7 @@ fn node(
                     kt: input.kt,
                     friction: p.friction,
                 };
-                let c = closure::respond(&cp, u_n, &d_t, &rot[i], &mut st.aux);
+                let c = closure::respond(&cp, u_n, &d_t, &f.rot_i, &mut st.aux);
                 t = n * c.sigma + c.tau;
                 energy = c.energy;
                 dissipated += c.dissipated;
@@ -371,7 +369,7 @@ fn node(
     let mut force = traction * f.area;
     if f.damping > 0.0 && !broken {
         // Internal damping: a dashpot on the node's relative velocity.
-        let v_rel = (b.vel[j] + b.angvel[j].cross(&arm_j)) - (b.vel[i] + b.angvel[i].cross(&arm_i));
+        let v_rel = (f.v_j + f.w_j.cross(&arm_j)) - (f.v_i + f.w_i.cross(&arm_i));
         let fd = v_rel * f.damping;
         force += fd;
         acc.fd += fd;

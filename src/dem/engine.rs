@@ -674,14 +674,15 @@ impl Engine {
             )
         };
         let vel_at = |i: usize, p: &V3| b.vel[i] + b.angvel[i].cross(&(p - b.pos[i]));
-        type Hit = (
+        // Boxed: most candidates do not touch, and the outcome lists stay small.
+        type Hit = Box<(
             u64,
             usize,
             Option<usize>,
             ContactGeometry,
             ContactOutput,
             V3,
-        );
+        )>;
         let seps = &self.separations;
         let placed = |i: usize| Placed {
             shape: &self.shapes.shapes[b.shape[i] as usize],
@@ -722,7 +723,7 @@ impl Engine {
                 let v_rel = vel_at(ju, &g.point) - vel_at(iu, &g.point);
                 let out =
                     contact_force(&g, &self.contact_params(iu, Some(ju)), &v_rel, &mut ft, dt);
-                (Some((key, iu, Some(ju), g, out, ft)), None)
+                (Some(Box::new((key, iu, Some(ju), g, out, ft))), None)
             })
             .collect();
         let mut separations = Vec::new();
@@ -756,7 +757,7 @@ impl Engine {
                     let mut ft = history(key);
                     let v_rel = vel_at(i, &g.point) - wall.velocity;
                     let out = contact_force(&g, &self.contact_params(i, None), &v_rel, &mut ft, dt);
-                    Some((key, i, None, g, out, ft))
+                    Some(Box::new((key, i, None, g, out, ft)))
                 })
                 .collect();
             wall_hits.extend(hits);
@@ -765,7 +766,8 @@ impl Engine {
         let mut settle = Vec::new();
         let mut elastic = 0.0;
         let mut wall_force = vec![V3::zeros(); self.walls.len()];
-        for (key, a, bb, g, out, xi) in body_hits.into_iter().chain(wall_hits).flatten() {
+        for hit in body_hits.into_iter().chain(wall_hits).flatten() {
+            let (key, a, bb, g, out, xi) = *hit;
             match bb {
                 Some(bj) => {
                     self.bodies.force[bj] += out.force;
