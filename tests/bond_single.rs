@@ -121,3 +121,63 @@ fn brittle_bond_releases_eq10_energy_at_its_strength() {
     assert!((e.energy.bond_dissipated / a - g10).abs() / g10 < 0.01);
     assert!(curve.last().unwrap().1.abs() < 1e-9);
 }
+
+#[test]
+fn pair_joined_by_an_intact_bond_has_no_contact_force() {
+    // Press the cubes together by 1 µm: the only force is the bond's closing spring,
+    // k_n A / l × u (contact would add its own k_v V on top).
+    let cfg = EngineConfig {
+        gravity: V3::zeros(),
+        dt: Some(1e-7),
+        ..EngineConfig::default()
+    };
+    let mut e = Engine::new(Material::granite(), cfg).unwrap();
+    let s = e.shapes.add(Shape::new(Polyhedron::cuboid(
+        -V3::repeat(H),
+        V3::repeat(H),
+        0,
+    )));
+    let a = e.add_body(
+        s,
+        V3::new(-H, 0.0, 0.0),
+        UnitQuaternion::identity(),
+        1.0,
+        Motion::Fixed,
+    );
+    let b = e.add_body(
+        s,
+        V3::new(H, 0.0, 0.0),
+        UnitQuaternion::identity(),
+        1.0,
+        Motion::Kinematic,
+    );
+    let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
+    e.add_face_bond(&FaceBond {
+        i: a as u32,
+        j: b as u32,
+        area: 4.0 * H * H,
+        length: 2.0 * H,
+        normal_i: V3::x(),
+        normal_j: -V3::x(),
+        nodes: corners
+            .iter()
+            .map(|&(y, z)| (V3::new(H, y * H, z * H), V3::new(-H, y * H, z * H)))
+            .collect(),
+        strength_n: 1e12,
+        strength_t: 1e12,
+    });
+    e.bodies.vel[b] = V3::new(-0.1, 0.0, 0.0);
+    e.prepare().unwrap();
+    e.run_steps(100).unwrap();
+    let u = e.bodies.pos[b].x - H;
+    assert!(u < -0.9e-6);
+    let (kn, _) = Material::granite().bond_stiffness();
+    let want = kn * 4.0 * H * H / (2.0 * H) * u;
+    assert!(
+        (e.bodies.force[b].x - (-want)).abs() < 1e-9 * want.abs(),
+        "{} vs {}",
+        e.bodies.force[b].x,
+        -want
+    );
+    assert_eq!(e.active_contacts, 0);
+}

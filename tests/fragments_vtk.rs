@@ -99,3 +99,55 @@ fn vtu_snapshot_lists_every_cell_as_a_polyhedron() {
         assert_eq!(k, end as usize);
     }
 }
+
+#[test]
+fn template_instances_scale_and_turn_like_rigid_copies() {
+    let t = template(&HullSpec::irregular(0.05), 30, 5).unwrap();
+    let mut e = Engine::new(Material::granite(), EngineConfig::default()).unwrap();
+    let first = e.register_template(&t);
+    let mut rng = Rng::new(2);
+    let rot = UnitQuaternion::from_euler_angles(0.4, -1.1, 2.0);
+    e.spawn_rock(
+        &t,
+        first,
+        V3::zeros(),
+        UnitQuaternion::identity(),
+        1.0,
+        V3::zeros(),
+        V3::zeros(),
+        &mut rng,
+    )
+    .unwrap();
+    e.spawn_rock(
+        &t,
+        first,
+        V3::new(1.0, 0.0, 0.0),
+        rot,
+        2.0,
+        V3::zeros(),
+        V3::zeros(),
+        &mut rng,
+    )
+    .unwrap();
+    // One shape table entry per template cell, shared by both instances.
+    assert_eq!(e.shapes.shapes.len(), t.cells.len());
+    let f = fragments(&e.bodies, &e.bonds, &e.shapes);
+    assert_eq!(f.len(), 2);
+    let (a, b) = (&f[0], &f[1]);
+    let rho = Material::granite().density;
+    assert!((a.volume - t.volume).abs() < 1e-12 * t.volume);
+    assert!((b.volume - 8.0 * t.volume).abs() < 1e-9 * b.volume);
+    assert!((b.mass - rho * 8.0 * t.volume).abs() < 1e-9 * b.mass);
+    // Principal extents do not care about the rotation and scale with the size.
+    for k in 0..3 {
+        assert!(
+            (b.extents[k] - 2.0 * a.extents[k]).abs() < 1e-9 * b.extents[k],
+            "{k}: {:?} vs {:?}",
+            b.extents,
+            a.extents
+        );
+    }
+    assert!((b.centroid - V3::new(1.0, 0.0, 0.0)).norm() < 1e-12);
+    // Both copies have the same bond topology.
+    assert_eq!(e.bonds.face_count(), 2 * t.bonds.len());
+}
