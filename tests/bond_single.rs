@@ -9,8 +9,9 @@ use nalgebra::UnitQuaternion;
 
 const H: f64 = 0.005;
 
-/// Pull at `speed` (m/s) until `u_end`; returns (opening, force) samples and the engine.
-fn pull(law: &str, speed: f64, u_end: f64) -> (Vec<(f64, f64)>, Engine) {
+/// Two rigid 10 mm cubes, a fixed and b kinematic, joined across their shared face by a
+/// four-node bond with the given strengths.
+fn bonded_cubes(law: &str, strength_n: f64, strength_t: f64) -> (Engine, usize) {
     let cfg = EngineConfig {
         gravity: V3::zeros(),
         law: law.into(),
@@ -49,9 +50,16 @@ fn pull(law: &str, speed: f64, u_end: f64) -> (Vec<(f64, f64)>, Engine) {
             .iter()
             .map(|&(y, z)| (V3::new(H, y * H, z * H), V3::new(-H, y * H, z * H)))
             .collect(),
-        strength_n: e.material.tensile_strength,
-        strength_t: e.material.shear_strength,
+        strength_n,
+        strength_t,
     });
+    (e, b)
+}
+
+/// Pull at `speed` (m/s) until `u_end`; returns (opening, force) samples and the engine.
+fn pull(law: &str, speed: f64, u_end: f64) -> (Vec<(f64, f64)>, Engine) {
+    let m = Material::granite();
+    let (mut e, b) = bonded_cubes(law, m.tensile_strength, m.shear_strength);
     e.bodies.vel[b] = V3::new(speed, 0.0, 0.0);
     e.prepare().unwrap();
     let mut curve = vec![(0.0, 0.0)];
@@ -126,46 +134,7 @@ fn brittle_bond_releases_eq10_energy_at_its_strength() {
 fn pair_joined_by_an_intact_bond_has_no_contact_force() {
     // Press the cubes together by 1 µm: the only force is the bond's closing spring,
     // k_n A / l × u (contact would add its own k_v V on top).
-    let cfg = EngineConfig {
-        gravity: V3::zeros(),
-        dt: Some(1e-7),
-        ..EngineConfig::default()
-    };
-    let mut e = Engine::new(Material::granite(), cfg).unwrap();
-    let s = e.shapes.add(Shape::new(Polyhedron::cuboid(
-        -V3::repeat(H),
-        V3::repeat(H),
-        0,
-    )));
-    let a = e.add_body(
-        s,
-        V3::new(-H, 0.0, 0.0),
-        UnitQuaternion::identity(),
-        1.0,
-        Motion::Fixed,
-    );
-    let b = e.add_body(
-        s,
-        V3::new(H, 0.0, 0.0),
-        UnitQuaternion::identity(),
-        1.0,
-        Motion::Kinematic,
-    );
-    let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
-    e.add_face_bond(&FaceBond {
-        i: a as u32,
-        j: b as u32,
-        area: 4.0 * H * H,
-        length: 2.0 * H,
-        normal_i: V3::x(),
-        normal_j: -V3::x(),
-        nodes: corners
-            .iter()
-            .map(|&(y, z)| (V3::new(H, y * H, z * H), V3::new(-H, y * H, z * H)))
-            .collect(),
-        strength_n: 1e12,
-        strength_t: 1e12,
-    });
+    let (mut e, b) = bonded_cubes("linear-softening", 1e12, 1e12);
     e.bodies.vel[b] = V3::new(-0.1, 0.0, 0.0);
     e.prepare().unwrap();
     e.run_steps(100).unwrap();

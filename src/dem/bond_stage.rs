@@ -10,7 +10,7 @@ use super::bondlaw::mixed::elastic_below_onset;
 use super::bondlaw::{BondInput, BondLaw, BondMaterial, BondOutput};
 use super::bonds::{Bonds, NodeState};
 use super::closure::{self, ClosureParams};
-use super::state::{Bodies, Motion};
+use super::state::Bodies;
 use crate::geom::{M3, V3};
 use rayon::prelude::*;
 
@@ -267,21 +267,7 @@ struct FaceData {
 
 /// Dashpot coefficient of a node of stiffness `k` (N/m) between bodies i and j, N·s/m.
 fn dashpot(b: &Bodies, i: usize, j: usize, k: f64, zeta: f64) -> f64 {
-    let m = |x: usize| {
-        if b.motion[x] == Motion::Dynamic {
-            b.mass[x]
-        } else {
-            f64::INFINITY
-        }
-    };
-    let (ma, mb) = (m(i), m(j));
-    let m_eff = if ma.is_infinite() {
-        mb
-    } else if mb.is_infinite() {
-        ma
-    } else {
-        ma * mb / (ma + mb)
-    };
+    let m_eff = b.effective_mass(i, j);
     if zeta > 0.0 && m_eff.is_finite() {
         2.0 * zeta * (m_eff * k).sqrt()
     } else {

@@ -620,29 +620,12 @@ impl Engine {
         let lever =
             |i: usize| LEVER_RATIO * self.shapes.shapes[bo.shape[i] as usize].r_eq * bo.scale[i];
         let radius = |i: usize| self.shapes.shapes[bo.shape[i] as usize].r_eq * bo.scale[i];
-        let dyn_mass = |i: usize| {
-            if bo.motion[i] == Motion::Dynamic {
-                bo.mass[i]
-            } else {
-                f64::INFINITY
-            }
-        };
         let (l, m_eff, r_ref) = match b {
-            Some(b) => {
-                let (ma, mb) = (dyn_mass(a), dyn_mass(b));
-                let m = if ma.is_infinite() {
-                    mb
-                } else if mb.is_infinite() {
-                    ma
-                } else {
-                    ma * mb / (ma + mb)
-                };
-                (
-                    lever(a) + lever(b),
-                    m,
-                    2.0 * radius(a) * radius(b) / (radius(a) + radius(b)),
-                )
-            }
+            Some(b) => (
+                lever(a) + lever(b),
+                bo.effective_mass(a, b),
+                2.0 * radius(a) * radius(b) / (radius(a) + radius(b)),
+            ),
             None => (lever(a), bo.mass[a], radius(a)),
         };
         let nu = self.material.poisson_ratio;

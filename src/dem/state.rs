@@ -92,6 +92,27 @@ impl Bodies {
             .collect()
     }
 
+    /// Effective mass of the pair (i, j) for a spring between them, kg: m_i m_j / (m_i + m_j),
+    /// or the dynamic body's mass when the other does not respond to forces (infinite when
+    /// neither does).
+    pub fn effective_mass(&self, i: usize, j: usize) -> f64 {
+        let m = |k: usize| {
+            if self.motion[k] == Motion::Dynamic {
+                self.mass[k]
+            } else {
+                f64::INFINITY
+            }
+        };
+        let (a, b) = (m(i), m(j));
+        if a.is_infinite() {
+            b
+        } else if b.is_infinite() {
+            a
+        } else {
+            a * b / (a + b)
+        }
+    }
+
     /// Kinetic energy of body `i` (translation + rotation), J.
     pub fn kinetic_energy(&self, i: usize) -> f64 {
         let wb = self.quat[i].inverse_transform_vector(&self.angvel[i]);
