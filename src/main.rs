@@ -9,7 +9,7 @@ use std::process::ExitCode;
 const USAGE: &str = "usage:
   conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--json]
   conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
-laws: brittle, linear-softening";
+laws: brittle, linear-softening, sda-linear, sda-exponential, viscoplastic";
 
 /// Parsed flags: `--name value` pairs and bare `--switch`es.
 struct Flags {

@@ -150,3 +150,28 @@ fn pair_joined_by_an_intact_bond_has_no_contact_force() {
     );
     assert_eq!(e.active_contacts, 0);
 }
+
+#[test]
+fn every_regularized_law_dissipates_g_i_times_area_on_the_engine() {
+    let m = Material::granite();
+    let a = 4.0 * H * H;
+    for (law, reach) in [
+        ("linear-softening", 1.05),
+        ("sda-linear", 1.1),
+        ("sda-exponential", 10.0),
+        ("viscoplastic", 1.1),
+    ] {
+        let u_end = reach * 2.0 * m.fracture_energy_i / m.tensile_strength + 1e-5;
+        let (curve, e) = pull(law, 0.05, u_end);
+        let g = area(&curve) / a;
+        assert!(
+            (g - m.fracture_energy_i).abs() / m.fracture_energy_i < 0.01,
+            "{law}: area {g} J/m²"
+        );
+        assert!(
+            (e.energy.bond_dissipated / a - m.fracture_energy_i).abs() / m.fracture_energy_i < 0.01,
+            "{law}"
+        );
+        assert_eq!(e.bonds.intact_faces(), 0, "{law} broke");
+    }
+}

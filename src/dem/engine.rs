@@ -160,6 +160,7 @@ impl Engine {
             k_t,
             g_i: material.fracture_energy_i,
             g_ii: material.g_ii(),
+            viscosity: material.viscosity,
         };
         let zeta = restitution::damping_ratio_for(material.restitution);
         Ok(Engine {

@@ -39,6 +39,9 @@ pub struct Material {
     /// internal damping and lets a bonded rock come to rest; 0 turns it off.
     #[serde(default = "default_bond_damping")]
     pub bond_damping_ratio: f64,
+    /// Crack viscosity s_d of the viscoplastic law (eq. 25), Pa·s/m (0: rate-independent).
+    #[serde(default)]
+    pub viscosity: f64,
     /// Weibull modulus of bond strengths (absent: every bond has the nominal strength).
     #[serde(default)]
     pub weibull_modulus: Option<f64>,
@@ -118,6 +121,12 @@ impl Material {
             return Err(format!(
                 "material field 'bond_damping_ratio' must be in [0, 1], got {}",
                 self.bond_damping_ratio
+            ));
+        }
+        if !(self.viscosity.is_finite() && self.viscosity >= 0.0) {
+            return Err(format!(
+                "material field 'viscosity' must be ≥ 0, got {}",
+                self.viscosity
             ));
         }
         if let Some(m) = self.weibull_modulus {

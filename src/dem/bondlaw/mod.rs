@@ -6,12 +6,16 @@
 //! opening δ = √(⟨u_n⟩² + (K_t/K_n) u_t²) makes ½K_n δ² the elastic energy, onset follows the
 //! quadratic criterion (σ/σ̄)² + (τ/τ̄)² = 1, and the fracture energy interpolates between G_I
 //! and G_II by the energy mode mixity. Closing (u_n < 0) is always elastic and undamaged, and
-//! after a node breaks the engine keeps it as a frictionless crack-closure spring (compression
-//! only) until the whole face has failed and contact takes over.
+//! after a node breaks the engine keeps it as a frictional crack-closure spring
+//! ([`crate::dem::closure`]) until the whole face has failed and opened; then contact takes over.
 
 pub mod brittle;
 pub mod linear_softening;
 pub mod mixed;
+pub mod sda;
+pub mod sda_exponential;
+pub mod sda_linear;
+pub mod viscoplastic;
 
 use super::bonds::NodeState;
 
@@ -26,6 +30,8 @@ pub struct BondMaterial {
     pub g_i: f64,
     /// Mode II fracture energy, J/m².
     pub g_ii: f64,
+    /// Crack viscosity s_d of the viscoplastic law (eq. 25), Pa·s/m.
+    pub viscosity: f64,
 }
 
 /// One node's kinematics for this step.
@@ -83,6 +89,11 @@ pub const LAWS: &[(&str, LawMaker)] = &[
     ("linear-softening", || {
         Box::new(linear_softening::LinearSoftening)
     }),
+    ("sda-linear", || Box::new(sda_linear::SdaLinear)),
+    ("sda-exponential", || {
+        Box::new(sda_exponential::SdaExponential)
+    }),
+    ("viscoplastic", || Box::new(viscoplastic::Viscoplastic)),
 ];
 
 /// The law registered under `name`, or an error listing the known names.
@@ -147,6 +158,7 @@ pub(crate) mod test_support {
             k_t: 1.5e10,
             g_i: 50.0,
             g_ii: 250.0,
+            viscosity: 0.0,
         }
     }
 }

@@ -1,0 +1,159 @@
+//! The strong-discontinuity kernel shared by the `sda-*` and `viscoplastic` laws (eqs 13–26),
+//! adapted to a bond node in effective (mixed-mode) quantities.
+//!
+//! The effective opening δ splits into a bulk part and a displacement jump α (eq. 13). The bulk
+//! carries T = K(δ − α), K = k_n / l. The jump opens when T reaches the crack's traction
+//! s(β) = T_0 + q(β) (eq. 20, q the softening of eq. 21 or 23), with Δα = Δβ. With viscosity
+//! the crack must also overcome s_d β̇, β̇ ≈ Δβ/Δt (eqs 24–26). The update is a return mapping:
+//! solve T_trial − KΔβ = s(β + Δβ) + s_d Δβ/Δt for Δβ ≥ 0 by Newton's method (one step for
+//! linear softening; the nested Newton of eq. 23 for exponential). Energy: the bulk stores
+//! ½K(δ − α)² and the crack dissipates ∫T dα. Unloading is elastic about the permanent jump α:
+//! the crack closes back along the bulk's own slope, never through the origin.
+
+use super::mixed::Effective;
+use super::{BondInput, BondOutput};
+use crate::dem::bonds::NodeState;
+
+/// The crack's traction as a function of the softening variable β (m).
+pub trait Softening {
+    /// Traction s(β) on the crack, Pa.
+    fn traction(&self, beta: f64) -> f64;
+    /// ds/dβ, Pa/m.
+    fn slope(&self, beta: f64) -> f64;
+    /// ∫ s dβ from b0 to b1, J/m².
+    fn work(&self, b0: f64, b1: f64) -> f64;
+    /// β at which the crack can carry nothing more (or a negligible tail), m.
+    fn beta_end(&self) -> f64;
+}
+
+/// Linear softening (eqs 21–22): s = T_0 + k_s β with k_s = −T_0²/(2G).
+pub struct Linear {
+    /// Peak traction, Pa.
+    pub t0: f64,
+    /// Fracture energy, J/m².
+    pub g: f64,
+}
+
+impl Softening for Linear {
+    fn traction(&self, beta: f64) -> f64 {
+        (self.t0 + self.slope(beta) * beta).max(0.0)
+    }
+    fn slope(&self, _beta: f64) -> f64 {
+        -self.t0 * self.t0 / (2.0 * self.g)
+    }
+    fn work(&self, b0: f64, b1: f64) -> f64 {
+        let (b0, b1) = (b0.min(self.beta_end()), b1.min(self.beta_end()));
+        0.5 * (self.traction(b0) + self.traction(b1)) * (b1 - b0)
+    }
+    fn beta_end(&self) -> f64 {
+        2.0 * self.g / self.t0
+    }
+}
+
+/// Exponential softening (eq. 23): s = T_0 exp(−T_0 β / G).
+pub struct Exponential {
+    /// Peak traction, Pa.
+    pub t0: f64,
+    /// Fracture energy, J/m².
+    pub g: f64,
+}
+
+/// Fraction of G left in the exponential tail when the node is declared broken.
+pub const EXP_TAIL: f64 = 1e-4;
+
+impl Softening for Exponential {
+    fn traction(&self, beta: f64) -> f64 {
+        self.t0 * (-self.t0 * beta / self.g).exp()
+    }
+    fn slope(&self, beta: f64) -> f64 {
+        -self.t0 / self.g * self.traction(beta)
+    }
+    fn work(&self, b0: f64, b1: f64) -> f64 {
+        self.g * ((-self.t0 * b0 / self.g).exp() - (-self.t0 * b1 / self.g).exp())
+    }
+    fn beta_end(&self) -> f64 {
+        -(EXP_TAIL.ln()) * self.g / self.t0
+    }
+}
+
+/// One return-mapping update. `e` is the node's effective state, `viscosity` s_d (Pa·s/m)
+/// and `dt` the step (s). History: `aux[0]` = α, `aux[1]` = β, `aux[2]` = last β̇ (m/s).
+/// Returns the tractions; sets `broken` and `coarse` as the engine expects.
+pub fn update(
+    e: &Effective,
+    input: &BondInput,
+    st: &mut NodeState,
+    s: &dyn Softening,
+    viscosity: f64,
+) -> BondOutput {
+    let k = e.kn;
+    let (alpha, beta) = (st.aux[0], st.aux[1]);
+    let eta = if input.dt > 0.0 {
+        viscosity / input.dt
+    } else {
+        0.0
+    };
+    let trial = k * (e.delta - alpha);
+    let mut d_beta = 0.0;
+    if trial > s.traction(beta) {
+        if k + s.slope(beta) + eta <= 0.0 {
+            // Snap-back: the cell is too coarse for this fracture energy. Fail at once,
+            // releasing what the node stores (it cannot dissipate its G).
+            st.coarse = true;
+            return fail(e, input, st, alpha);
+        }
+        // Newton on r(Δβ) = trial − KΔβ − s(β + Δβ) − ηΔβ (linear: exact in one step).
+        for _ in 0..50 {
+            let r = trial - k * d_beta - s.traction(beta + d_beta) - eta * d_beta;
+            let dr = -k - s.slope(beta + d_beta) - eta;
+            let step = -r / dr;
+            d_beta = (d_beta + step).max(0.0);
+            if step.abs() <= 1e-13 * (beta + d_beta).max(1e-30) {
+                break;
+            }
+        }
+        st.dissipated += s.work(beta, beta + d_beta) + eta * d_beta * d_beta;
+        st.aux[0] = alpha + d_beta;
+        st.aux[1] = beta + d_beta;
+    }
+    st.aux[2] = if input.dt > 0.0 {
+        d_beta / input.dt
+    } else {
+        0.0
+    };
+    let (alpha, beta) = (st.aux[0], st.aux[1]);
+    st.damage = (beta / s.beta_end()).min(1.0);
+    if beta >= s.beta_end() {
+        return fail(e, input, st, alpha);
+    }
+    // Bulk traction about the permanent jump; the crack carries no tension once closed past α.
+    let t = (k * (e.delta - alpha)).max(0.0);
+    let ratio = if e.delta > 0.0 {
+        t / (k * e.delta)
+    } else {
+        1.0
+    };
+    let closing = input.u_n.min(0.0);
+    let sigma = ratio * e.kn * input.u_n.max(0.0) + e.kn * closing;
+    let tau = ratio * e.kt * input.u_t;
+    let stored = if e.delta > alpha {
+        0.5 * k * (e.delta - alpha).powi(2)
+    } else {
+        0.0
+    };
+    BondOutput {
+        sigma,
+        tau,
+        energy: stored + 0.5 * e.kn * closing * closing,
+    }
+}
+
+/// The node breaks: the bulk's stored tension and shear energy is released.
+fn fail(e: &Effective, _input: &BondInput, st: &mut NodeState, alpha: f64) -> BondOutput {
+    if e.delta > alpha {
+        st.dissipated += 0.5 * e.kn * (e.delta - alpha).powi(2);
+    }
+    st.damage = 1.0;
+    st.broken = true;
+    BondOutput::default()
+}
