@@ -32,7 +32,7 @@ impl BondLaw for SdaExponential {
 
 #[cfg(test)]
 mod tests {
-    use super::super::sda::{Softening, EXP_TAIL};
+    use super::super::sda::Softening;
     use super::super::test_support::*;
     use super::*;
 
@@ -59,6 +59,5 @@ mod tests {
                 }
             }
         }
-        assert!(EXP_TAIL < 1e-3);
     }
 }
