@@ -6,7 +6,6 @@
 //! (force plus the torques about both centroids). A body then gathers its faces through a
 //! fixed list, so no atomics are needed and the sums never depend on the thread count.
 
-use super::bondlaw::mixed::elastic_below_onset;
 use super::bondlaw::{BondInput, BondLaw, BondMaterial, BondOutput};
 use super::bonds::{Bonds, NodeState};
 use super::closure::{self, ClosureParams};
@@ -297,7 +296,22 @@ fn node(
     let n = f.normal;
     let u_n = d.dot(&n);
     let d_t = d - n * u_n;
-    let u_t = d_t.norm();
+    // Intact rock: most nodes are virgin and below onset, so they are linear springs,
+    // σ = K_n u_n and τ = K_t u_t along d_t, and their state is never read. The onset check
+    // (σ/σ̄)² + (τ/τ̄)² < 1 needs only squares, so this path has no root and no division.
+    let ut2 = d_t.norm_squared();
+    if *virgin {
+        let sigma = f.kn * u_n;
+        let sp = sigma.max(0.0);
+        let (sn, stn) = (f.strength_n, f.strength_t);
+        if sp * sp * stn * stn + f.kt * f.kt * ut2 * sn * sn < sn * sn * stn * stn {
+            let traction = n * sigma + d_t * f.kt;
+            let energy = 0.5 * (sigma * u_n + f.kt * ut2);
+            apply(f, arm_i, arm_j, traction, energy, 0.0, false, acc);
+            return;
+        }
+    }
+    let u_t = ut2.sqrt();
     let input = BondInput {
         u_n,
         u_t,
@@ -308,50 +322,52 @@ fn node(
         strength_t: f.strength_t,
         dt: p.dt,
     };
-    // Intact rock: most nodes are virgin and elastic, and their state is never read.
-    let fast = if *virgin {
-        elastic_below_onset(&input)
-    } else {
-        None
-    };
-    let (traction, energy, dissipated, broken) = match fast {
-        Some(r) => (
-            n * r.sigma + tangential(&d_t, u_t, r.tau),
-            r.energy,
-            0.0,
-            false,
-        ),
-        None => {
-            *virgin = false;
-            let was_broken = st.broken;
-            let before = st.dissipated;
-            let r = if was_broken {
-                BondOutput::default()
-            } else {
-                law.respond(bm, &input, st)
-            };
-            let mut t = n * r.sigma + tangential(&d_t, u_t, r.tau);
-            let mut energy = r.energy;
-            let mut dissipated = st.dissipated - before;
-            if st.broken {
-                if !was_broken {
-                    st.aux = closure::slip_at_break(&d_t, &f.rot_i);
-                    acc.broke += 1;
-                }
-                let cp = ClosureParams {
-                    kn: input.kn,
-                    kt: input.kt,
-                    friction: p.friction,
-                };
-                let c = closure::respond(&cp, u_n, &d_t, &f.rot_i, &mut st.aux);
-                t = n * c.sigma + c.tau;
-                energy = c.energy;
-                dissipated += c.dissipated;
-                acc.closed |= u_n < 0.0 && u_t < f.slide_limit;
+    *virgin = false;
+    let (traction, energy, dissipated, broken) = {
+        let was_broken = st.broken;
+        let before = st.dissipated;
+        let r = if was_broken {
+            BondOutput::default()
+        } else {
+            law.respond(bm, &input, st)
+        };
+        let mut t = n * r.sigma + tangential(&d_t, u_t, r.tau);
+        let mut energy = r.energy;
+        let mut dissipated = st.dissipated - before;
+        if st.broken {
+            if !was_broken {
+                st.aux = closure::slip_at_break(&d_t, &f.rot_i);
+                acc.broke += 1;
             }
-            (t, energy, dissipated, st.broken)
+            let cp = ClosureParams {
+                kn: input.kn,
+                kt: input.kt,
+                friction: p.friction,
+            };
+            let c = closure::respond(&cp, u_n, &d_t, &f.rot_i, &mut st.aux);
+            t = n * c.sigma + c.tau;
+            energy = c.energy;
+            dissipated += c.dissipated;
+            acc.closed |= u_n < 0.0 && u_t < f.slide_limit;
         }
+        (t, energy, dissipated, st.broken)
     };
+    apply(f, arm_i, arm_j, traction, energy, dissipated, broken, acc);
+}
+
+/// Add one node's traction (Pa), its dashpot, energies (J/m²) and torques to the face sum.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn apply(
+    f: &FaceData,
+    arm_i: V3,
+    arm_j: V3,
+    traction: V3,
+    energy: f64,
+    dissipated: f64,
+    broken: bool,
+    acc: &mut FaceForce,
+) {
     let mut force = traction * f.area;
     if f.damping > 0.0 && !broken {
         // Internal damping: a dashpot on the node's relative velocity.
