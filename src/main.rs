@@ -1,7 +1,10 @@
 //! `conecrusher`: the command-line front end. `conecrusher bench impact|tension [flags]`.
 
+use conecrusher::bench::brazilian::run_brazilian;
 use conecrusher::bench::impact::{run_impact, ImpactOptions};
+use conecrusher::bench::platens::PlatenOptions;
 use conecrusher::bench::tension::{run_tension, TensionOptions};
+use conecrusher::bench::ucs::run_ucs;
 use conecrusher::dem::Material;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -9,6 +12,7 @@ use std::process::ExitCode;
 const USAGE: &str = "usage:
   conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--json]
   conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
+  conecrusher bench brazilian|ucs [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
 laws: brittle, linear-softening, sda-linear, sda-exponential, viscoplastic";
 
 /// Parsed flags: `--name value` pairs and bare `--switch`es.
@@ -181,7 +185,59 @@ fn bench(args: &[String]) -> Result<(), String> {
             }
             Ok(())
         }
-        other => Err(format!("unknown bench '{other}' (impact or tension)")),
+        "brazilian" | "ucs" => {
+            f.check_known(&["cells", "rate", "seed", "law", "material", "csv", "safety"])?;
+            let mut o = PlatenOptions {
+                material: material(&f)?,
+                ..PlatenOptions::default()
+            };
+            o.cells = cells(&f, o.cells)?;
+            if let Some(v) = f.get::<f64>("rate")? {
+                o.rate = positive("rate", v)?;
+            }
+            if let Some(v) = f.get::<f64>("safety")? {
+                o.safety = positive("safety", v)?;
+            }
+            o.seed = f.get("seed")?.unwrap_or(o.seed);
+            o.law = f.get("law")?.unwrap_or(o.law);
+            let csv = f.get::<String>("csv")?.map(PathBuf::from);
+            let text = if kind == "brazilian" {
+                let r = run_brazilian(&o, csv.as_deref())?;
+                if json {
+                    serde_json::to_string(&r).map_err(|e| e.to_string())?
+                } else {
+                    format!(
+                        "brazilian ({}): {} cells, BTS {:.3} MPa (peak {:.1} N), {} steps in {:.2} s",
+                        r.law,
+                        r.cells,
+                        r.tensile_strength_pa / 1e6,
+                        r.peak_force_n,
+                        r.steps,
+                        r.wall_s
+                    )
+                }
+            } else {
+                let r = run_ucs(&o, csv.as_deref())?;
+                if json {
+                    serde_json::to_string(&r).map_err(|e| e.to_string())?
+                } else {
+                    format!(
+                        "ucs ({}): {} cells, UCS {:.2} MPa, E {:.2} GPa, {} steps in {:.2} s",
+                        r.law,
+                        r.cells,
+                        r.ucs_pa / 1e6,
+                        r.youngs_modulus_pa / 1e9,
+                        r.steps,
+                        r.wall_s
+                    )
+                }
+            };
+            println!("{text}");
+            Ok(())
+        }
+        other => Err(format!(
+            "unknown bench '{other}' (impact, tension, brazilian or ucs)"
+        )),
     }
 }
 

@@ -110,3 +110,23 @@ fn bad_inputs_are_errors_not_panics() {
     })
     .is_err());
 }
+
+#[test]
+fn compression_is_far_stronger_than_indirect_tension() {
+    use conecrusher::bench::brazilian::run_brazilian;
+    use conecrusher::bench::platens::PlatenOptions;
+    use conecrusher::bench::ucs::run_ucs;
+    let o = PlatenOptions {
+        cells: 60,
+        rate: 5.0,
+        ..PlatenOptions::default()
+    };
+    let bts = run_brazilian(&o, None).unwrap().tensile_strength_pa;
+    let ucs = run_ucs(&o, None).unwrap().ucs_pa;
+    let sigma = Material::granite().tensile_strength;
+    // A Brazilian disc fails in tension across its loaded diameter: near the bond strength.
+    assert!(bts > 0.3 * sigma && bts < 1.5 * sigma, "BTS {bts} Pa");
+    // Rock is many times stronger in compression (granite UCS/BTS ≈ 20; bonded sphere models
+    // typically reach only 3–5).
+    assert!(ucs > 8.0 * bts, "UCS {ucs} Pa vs BTS {bts} Pa");
+}

@@ -1,8 +1,11 @@
 //! Laboratory benches: numerical versions of the tests that calibrate and validate a rock.
 //! Each returns a report that the CLI prints as one JSON object.
 
+pub mod brazilian;
 pub mod impact;
+pub mod platens;
 pub mod tension;
+pub mod ucs;
 
 use crate::dem::{DemError, Engine};
 use crate::rng::Rng;

@@ -35,6 +35,16 @@ pub enum HullSpec {
         /// Edge lengths, m.
         size: V3,
     },
+    /// A circular cylinder along z (a prism on a regular polygon of `segments` sides), centred
+    /// on the origin: discs for the Brazilian test, cores for UCS.
+    Cylinder {
+        /// Diameter, m.
+        diameter: f64,
+        /// Length along z, m.
+        length: f64,
+        /// Sides of the polygon approximating the circle.
+        segments: usize,
+    },
 }
 
 impl HullSpec {
@@ -91,6 +101,32 @@ pub fn generate_hull(spec: &HullSpec, rng: &mut Rng) -> Result<Polyhedron, Strin
                 size / 2.0,
                 crate::geom::hull::TAG_HULL,
             ))
+        }
+        HullSpec::Cylinder {
+            diameter,
+            length,
+            segments,
+        } => {
+            if !(diameter.is_finite() && *diameter > 0.0 && length.is_finite() && *length > 0.0) {
+                return Err(format!(
+                    "cylinder needs positive diameter and length, got {diameter} and {length}"
+                ));
+            }
+            if *segments < 6 {
+                return Err("a cylinder needs at least 6 segments".into());
+            }
+            let mut pts = Vec::with_capacity(2 * segments);
+            for k in 0..*segments {
+                let a = 2.0 * std::f64::consts::PI * k as f64 / *segments as f64;
+                for z in [-0.5 * length, 0.5 * length] {
+                    pts.push(V3::new(
+                        0.5 * diameter * a.cos(),
+                        0.5 * diameter * a.sin(),
+                        z,
+                    ));
+                }
+            }
+            convex_hull(&pts)
         }
     }
 }
