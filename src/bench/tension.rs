@@ -71,6 +71,10 @@ pub struct TensionReport {
     pub area_m2: f64,
     /// Dissipated energy per cross-section area, J/m².
     pub fracture_energy_j_per_m2: f64,
+    /// Area of the faces whose bonds have all failed (the actual, rough crack), m².
+    pub crack_area_m2: f64,
+    /// Dissipated energy per actual crack area, J/m².
+    pub dissipated_per_crack_area_j_per_m2: f64,
     /// Grip displacement at the peak, m.
     pub displacement_at_peak_m: f64,
     /// Steps taken.
@@ -196,6 +200,10 @@ pub fn run_tension(o: &TensionOptions) -> Result<TensionReport, String> {
     }
     let youngs = if sxx > 0.0 { sxy / sxx } else { f64::NAN };
     let dissipated = e.energy.bond_dissipated;
+    let crack_area: f64 = (0..e.bonds.face_count())
+        .filter(|&f| e.bonds.face_intact[f] == 0)
+        .map(|f| e.bonds.face_area[f])
+        .sum();
     Ok(TensionReport {
         cells: e.bodies.len(),
         law: e.law_name().to_string(),
@@ -204,6 +212,12 @@ pub fn run_tension(o: &TensionOptions) -> Result<TensionReport, String> {
         dissipated_j: dissipated,
         area_m2: area,
         fracture_energy_j_per_m2: dissipated / area,
+        crack_area_m2: crack_area,
+        dissipated_per_crack_area_j_per_m2: if crack_area > 0.0 {
+            dissipated / crack_area
+        } else {
+            0.0
+        },
         displacement_at_peak_m: u_at_peak,
         steps: e.steps,
         dt_s: e.dt(),
