@@ -91,6 +91,27 @@ fn cells(f: &Flags, default: usize) -> Result<usize, String> {
     Ok(n)
 }
 
+/// Read the flags every bench shares, in place of the defaults they come with.
+fn common(
+    f: &Flags,
+    cells_: &mut usize,
+    seed: &mut u64,
+    law: &mut String,
+    safety: &mut f64,
+) -> Result<(), String> {
+    *cells_ = cells(f, *cells_)?;
+    if let Some(v) = f.get::<f64>("safety")? {
+        *safety = positive("safety", v)?;
+    }
+    if let Some(v) = f.get::<u64>("seed")? {
+        *seed = v;
+    }
+    if let Some(v) = f.get::<String>("law")? {
+        *law = v;
+    }
+    Ok(())
+}
+
 fn bench(args: &[String]) -> Result<(), String> {
     let (kind, rest) = args
         .split_first()
@@ -106,7 +127,7 @@ fn bench(args: &[String]) -> Result<(), String> {
                 material: material(&f)?,
                 ..ImpactOptions::default()
             };
-            o.cells = cells(&f, o.cells)?;
+            common(&f, &mut o.cells, &mut o.seed, &mut o.law, &mut o.safety)?;
             if let Some(v) = f.get::<f64>("speed")? {
                 if !(v.is_finite() && v >= 0.0) {
                     return Err(format!("--speed must be ≥ 0 m/s, got {v}"));
@@ -116,11 +137,6 @@ fn bench(args: &[String]) -> Result<(), String> {
             if let Some(v) = f.get::<f64>("size")? {
                 o.size = positive("size", v)? * 1e-3;
             }
-            if let Some(v) = f.get::<f64>("safety")? {
-                o.safety = positive("safety", v)?;
-            }
-            o.seed = f.get("seed")?.unwrap_or(o.seed);
-            o.law = f.get("law")?.unwrap_or(o.law);
             o.out = f.get::<String>("out")?.map(PathBuf::from);
             let r = run_impact(&o)?;
             if json {
@@ -156,15 +172,10 @@ fn bench(args: &[String]) -> Result<(), String> {
                 material: material(&f)?,
                 ..TensionOptions::default()
             };
-            o.cells = cells(&f, o.cells)?;
+            common(&f, &mut o.cells, &mut o.seed, &mut o.law, &mut o.safety)?;
             if let Some(v) = f.get::<f64>("rate")? {
                 o.rate = positive("rate", v)?;
             }
-            if let Some(v) = f.get::<f64>("safety")? {
-                o.safety = positive("safety", v)?;
-            }
-            o.seed = f.get("seed")?.unwrap_or(o.seed);
-            o.law = f.get("law")?.unwrap_or(o.law);
             o.csv = f.get::<String>("csv")?.map(PathBuf::from);
             let r = run_tension(&o)?;
             if json {
@@ -191,15 +202,10 @@ fn bench(args: &[String]) -> Result<(), String> {
                 material: material(&f)?,
                 ..PlatenOptions::default()
             };
-            o.cells = cells(&f, o.cells)?;
+            common(&f, &mut o.cells, &mut o.seed, &mut o.law, &mut o.safety)?;
             if let Some(v) = f.get::<f64>("rate")? {
                 o.rate = positive("rate", v)?;
             }
-            if let Some(v) = f.get::<f64>("safety")? {
-                o.safety = positive("safety", v)?;
-            }
-            o.seed = f.get("seed")?.unwrap_or(o.seed);
-            o.law = f.get("law")?.unwrap_or(o.law);
             let csv = f.get::<String>("csv")?.map(PathBuf::from);
             let text = if kind == "brazilian" {
                 let r = run_brazilian(&o, csv.as_deref())?;

@@ -18,6 +18,42 @@ pub fn template(spec: &HullSpec, cells: usize, seed: u64) -> Result<RockTemplate
     RockTemplate::build(&hull, cells, Seeding::default(), &mut rng)
 }
 
+/// A gravity-free engine holding one specimen: `spec` tessellated into `cells` cells from
+/// `seed`, centred on the origin and turned by `orient`. Returns the engine and the template.
+#[allow(clippy::too_many_arguments)]
+pub fn specimen(
+    spec: &HullSpec,
+    cells: usize,
+    seed: u64,
+    law: &str,
+    safety: f64,
+    material: &crate::dem::Material,
+    orient: nalgebra::UnitQuaternion<f64>,
+) -> Result<(Engine, RockTemplate), String> {
+    let t = template(spec, cells, seed)?;
+    let cfg = crate::dem::EngineConfig {
+        law: law.to_string(),
+        safety,
+        gravity: crate::geom::V3::zeros(),
+        ..crate::dem::EngineConfig::default()
+    };
+    let mut e = Engine::new(material.clone(), cfg).map_err(dem_err)?;
+    let first = e.register_template(&t);
+    let zero = crate::geom::V3::zeros();
+    e.spawn_rock(
+        &t,
+        first,
+        zero,
+        orient,
+        1.0,
+        zero,
+        zero,
+        &mut Rng::new(seed ^ 0x5bec),
+    )
+    .map_err(dem_err)?;
+    Ok((e, t))
+}
+
 /// Cell-steps per wall second of a finished run.
 pub fn cell_steps_per_s(e: &Engine, wall_s: f64) -> f64 {
     e.bodies.len() as f64 * e.steps as f64 / wall_s.max(1e-9)

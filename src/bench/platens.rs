@@ -3,11 +3,10 @@
 //! transits. The force is what the bodies push on the top platen; the run stops once the force
 //! has fallen below half its peak after the peak (or after a generous travel).
 
-use super::{dem_err, template};
+use super::{dem_err, specimen};
 use crate::dem::walls::Wall;
-use crate::dem::{Engine, EngineConfig, Material};
+use crate::dem::Material;
 use crate::geom::V3;
-use crate::rng::Rng;
 use crate::rock::HullSpec;
 use nalgebra::UnitQuaternion;
 use std::time::Instant;
@@ -74,27 +73,7 @@ pub fn squeeze(
     if !(o.rate.is_finite() && o.rate > 0.0) {
         return Err(format!("loading rate must be positive, got {} 1/s", o.rate));
     }
-    let t = template(spec, o.cells, o.seed)?;
-    let cfg = EngineConfig {
-        law: o.law.clone(),
-        safety: o.safety,
-        gravity: V3::zeros(),
-        ..EngineConfig::default()
-    };
-    let mut e = Engine::new(o.material.clone(), cfg).map_err(dem_err)?;
-    let first = e.register_template(&t);
-    let mut rng = Rng::new(o.seed ^ 0x91a7);
-    e.spawn_rock(
-        &t,
-        first,
-        V3::zeros(),
-        orient,
-        1.0,
-        V3::zeros(),
-        V3::zeros(),
-        &mut rng,
-    )
-    .map_err(dem_err)?;
+    let (mut e, t) = specimen(spec, o.cells, o.seed, &o.law, o.safety, &o.material, orient)?;
     let zs: Vec<f64> = t.hull.vertices.iter().map(|v| (orient * v).z).collect();
     let (zlo, zhi) = zs
         .iter()

@@ -7,11 +7,10 @@
 //! dissipated divided by the cross-section. The run ends when no chain of intact bonds joins
 //! the two grips (the fragments ring on afterwards, so a force threshold would not do).
 
-use super::{dem_err, template};
+use super::{dem_err, specimen};
 use crate::dem::state::Motion;
-use crate::dem::{Engine, EngineConfig, Material};
+use crate::dem::{Engine, Material};
 use crate::geom::V3;
-use crate::rng::Rng;
 use crate::rock::HullSpec;
 use nalgebra::UnitQuaternion;
 use serde::Serialize;
@@ -94,27 +93,15 @@ pub fn run_tension(o: &TensionOptions) -> Result<TensionReport, String> {
     if !(o.rate.is_finite() && o.rate > 0.0) {
         return Err(format!("strain rate must be positive, got {} 1/s", o.rate));
     }
-    let t = template(&HullSpec::Box { size: o.size }, o.cells, o.seed)?;
-    let cfg = EngineConfig {
-        law: o.law.clone(),
-        safety: o.safety,
-        gravity: V3::zeros(),
-        ..EngineConfig::default()
-    };
-    let mut e = Engine::new(o.material.clone(), cfg).map_err(dem_err)?;
-    let first = e.register_template(&t);
-    let mut rng = Rng::new(o.seed ^ 0x7e55);
-    e.spawn_rock(
-        &t,
-        first,
-        V3::zeros(),
+    let (mut e, t) = specimen(
+        &HullSpec::Box { size: o.size },
+        o.cells,
+        o.seed,
+        &o.law,
+        o.safety,
+        &o.material,
         UnitQuaternion::identity(),
-        1.0,
-        V3::zeros(),
-        V3::zeros(),
-        &mut rng,
-    )
-    .map_err(dem_err)?;
+    )?;
     let (zlo, zhi) = (-0.5 * o.size.z, 0.5 * o.size.z);
     let tol = 1e-9 * o.size.norm();
     let mut top = Vec::new();

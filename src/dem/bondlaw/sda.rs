@@ -10,8 +10,8 @@
 //! ½K(δ − α)² and the crack dissipates ∫T dα. Unloading is elastic about the permanent jump α:
 //! the crack closes back along the bulk's own slope, never through the origin.
 
-use super::mixed::Effective;
-use super::{BondInput, BondOutput};
+use super::mixed::{effective, Effective};
+use super::{BondInput, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
 /// The crack's traction as a function of the softening variable β (m).
@@ -74,6 +74,29 @@ impl Softening for Exponential {
     fn beta_end(&self) -> f64 {
         -(EXP_TAIL.ln()) * self.g / self.t0
     }
+}
+
+/// The common entry of the strong-discontinuity laws: nothing for a broken node, otherwise the
+/// return-mapping update with the crack traction `soft(T_0, G_c)` of this step's loading
+/// direction and the crack viscosity `viscosity` (Pa·s/m).
+pub fn respond_with<S: Softening>(
+    m: &BondMaterial,
+    input: &BondInput,
+    st: &mut NodeState,
+    viscosity: f64,
+    soft: impl Fn(f64, f64) -> S,
+) -> BondOutput {
+    if st.broken {
+        return BondOutput::default();
+    }
+    let e = effective(m, input);
+    // Unloaded nodes (δ = 0) have no onset; any T_0 will do since nothing can yield.
+    let t0 = if e.delta_0.is_finite() {
+        e.kn * e.delta_0
+    } else {
+        input.strength_n
+    };
+    update(&e, input, st, &soft(t0, e.g_c), viscosity)
 }
 
 /// One return-mapping update. `e` is the node's effective state, `viscosity` s_d (Pa·s/m)

@@ -2,8 +2,7 @@
 //! whose area is G_c. The return mapping needs the nested Newton iteration for β. The node is
 //! declared broken when the tail still to come is below 1e-4 G_c.
 
-use super::mixed::effective;
-use super::sda::{update, Exponential};
+use super::sda::{respond_with, Exponential};
 use super::{BondInput, BondLaw, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -16,17 +15,7 @@ impl BondLaw for SdaExponential {
     }
 
     fn respond(&self, m: &BondMaterial, input: &BondInput, st: &mut NodeState) -> BondOutput {
-        if st.broken {
-            return BondOutput::default();
-        }
-        let e = effective(m, input);
-        // Unloaded nodes (δ = 0) have no onset; any T_0 will do since nothing can yield.
-        let t0 = if e.delta_0.is_finite() {
-            e.kn * e.delta_0
-        } else {
-            input.strength_n
-        };
-        update(&e, input, st, &Exponential { t0, g: e.g_c }, 0.0)
+        respond_with(m, input, st, 0.0, |t0, g| Exponential { t0, g })
     }
 }
 

@@ -2,8 +2,7 @@
 //! as T_0 + k_s β with k_s = −T_0²/(2G_c), so the area under the traction–jump curve is G_c
 //! (eq. 22) at any cell size, and irreversibility lives in the jump α.
 
-use super::mixed::effective;
-use super::sda::{update, Linear};
+use super::sda::{respond_with, Linear};
 use super::{BondInput, BondLaw, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -16,17 +15,7 @@ impl BondLaw for SdaLinear {
     }
 
     fn respond(&self, m: &BondMaterial, input: &BondInput, st: &mut NodeState) -> BondOutput {
-        if st.broken {
-            return BondOutput::default();
-        }
-        let e = effective(m, input);
-        // Unloaded nodes (δ = 0) have no onset; any T_0 will do since nothing can yield.
-        let t0 = if e.delta_0.is_finite() {
-            e.kn * e.delta_0
-        } else {
-            input.strength_n
-        };
-        update(&e, input, st, &Linear { t0, g: e.g_c }, 0.0)
+        respond_with(m, input, st, 0.0, |t0, g| Linear { t0, g })
     }
 }
 

@@ -5,8 +5,7 @@
 //! a rate-dependent fracture energy, σ̄ → σ̄ + s_d* β̇ in eq. 22, is not implemented yet: with
 //! β̇ from the previous step it oscillates, and it needs the implicit form in the Newton step.)
 
-use super::mixed::effective;
-use super::sda::{update, Linear};
+use super::sda::{respond_with, Linear};
 use super::{BondInput, BondLaw, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -19,17 +18,7 @@ impl BondLaw for Viscoplastic {
     }
 
     fn respond(&self, m: &BondMaterial, input: &BondInput, st: &mut NodeState) -> BondOutput {
-        if st.broken {
-            return BondOutput::default();
-        }
-        let e = effective(m, input);
-        // Unloaded nodes (δ = 0) have no onset; any T_0 will do since nothing can yield.
-        let t0 = if e.delta_0.is_finite() {
-            e.kn * e.delta_0
-        } else {
-            input.strength_n
-        };
-        update(&e, input, st, &Linear { t0, g: e.g_c }, m.viscosity)
+        respond_with(m, input, st, m.viscosity, |t0, g| Linear { t0, g })
     }
 }
 
