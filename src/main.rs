@@ -1,6 +1,7 @@
 //! `conecrusher`: the command-line front end. `conecrusher bench impact|tension [flags]`.
 
 use conecrusher::bench::brazilian::run_brazilian;
+use conecrusher::bench::dif::run_dif;
 use conecrusher::bench::impact::{run_impact, ImpactOptions};
 use conecrusher::bench::platens::PlatenOptions;
 use conecrusher::bench::tension::{run_tension, TensionOptions};
@@ -13,6 +14,7 @@ const USAGE: &str = "usage:
   conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--json]
   conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench brazilian|ucs [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
+  conecrusher bench dif [--rates R1,R2,..] [--cells N] [--law L] [--material FILE] [--csv FILE] [--json]
 laws: brittle, linear-softening, sda-linear, sda-exponential, viscoplastic";
 
 /// Parsed flags: `--name value` pairs and bare `--switch`es.
@@ -241,8 +243,44 @@ fn bench(args: &[String]) -> Result<(), String> {
             println!("{text}");
             Ok(())
         }
+        "dif" => {
+            f.check_known(&["cells", "rates", "seed", "law", "material", "csv", "safety"])?;
+            let mut o = TensionOptions {
+                material: material(&f)?,
+                law: "viscoplastic".into(),
+                ..TensionOptions::default()
+            };
+            common(&f, &mut o.cells, &mut o.seed, &mut o.law, &mut o.safety)?;
+            let rates: Vec<f64> = f
+                .get::<String>("rates")?
+                .unwrap_or_else(|| "1,10,30,100".into())
+                .split(',')
+                .map(|x| {
+                    x.trim()
+                        .parse::<f64>()
+                        .map_err(|_| format!("--rates: cannot read '{x}'"))
+                        .and_then(|v| positive("rates", v))
+                })
+                .collect::<Result<_, _>>()?;
+            let csv = f.get::<String>("csv")?.map(PathBuf::from);
+            let r = run_dif(&o, &rates, csv.as_deref())?;
+            if json {
+                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+            } else {
+                for p in &r.points {
+                    println!(
+                        "dif ({}): rate {:.3e} 1/s, peak {:.3} MPa, DIF {:.3}",
+                        r.law,
+                        p.rate_per_s,
+                        p.peak_stress_pa / 1e6,
+                        p.dif
+                    );
+                }
+            }
+            Ok(())
+        }
         other => Err(format!(
-            "unknown bench '{other}' (impact, tension, brazilian or ucs)"
+            "unknown bench '{other}' (impact, tension, brazilian, ucs or dif)"
         )),
     }
 }

@@ -18,7 +18,12 @@ fn bonded_cubes(law: &str, strength_n: f64, strength_t: f64) -> (Engine, usize) 
         dt: Some(1e-7),
         ..EngineConfig::default()
     };
-    let mut e = Engine::new(Material::granite(), cfg).unwrap();
+    // Rate-independent: the viscoplastic law's crack viscosity is tested on its own.
+    let m = Material {
+        viscosity: 0.0,
+        ..Material::granite()
+    };
+    let mut e = Engine::new(m, cfg).unwrap();
     let s = e.shapes.add(Shape::new(Polyhedron::cuboid(
         -V3::repeat(H),
         V3::repeat(H),

@@ -130,3 +130,22 @@ fn compression_is_far_stronger_than_indirect_tension() {
     // typically reach only 3–5).
     assert!(ucs > 8.0 * bts, "UCS {ucs} Pa vs BTS {bts} Pa");
 }
+
+#[test]
+fn viscoplastic_dynamic_increase_factor_rises_with_strain_rate() {
+    use conecrusher::bench::dif::run_dif;
+    let dir = std::env::temp_dir().join(format!("cc_dif_{}", std::process::id()));
+    let csv = dir.join("dif.csv");
+    let base = TensionOptions {
+        cells: 60,
+        law: "viscoplastic".into(),
+        ..TensionOptions::default()
+    };
+    let r = run_dif(&base, &[1.0, 30.0, 300.0], Some(&csv)).unwrap();
+    let difs: Vec<f64> = r.points.iter().map(|p| p.dif).collect();
+    assert!(difs.windows(2).all(|w| w[1] > w[0]), "{difs:?}");
+    assert!(difs[2] > 1.2, "{difs:?}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 4);
+    assert!(text.starts_with("rate_per_s,peak_stress_pa,dif"));
+}

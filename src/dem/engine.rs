@@ -39,8 +39,10 @@ pub struct EngineConfig {
     /// Bond law name (see [`super::bondlaw::LAWS`]).
     pub law: String,
     /// Relative energy gain that counts as an instability. Velocity Verlet's energy error is
-    /// bounded by O(ω dt) of the run's energy scale (a few per cent to ~15% mid-contact at the
-    /// default step), whereas an unstable step grows without bound, so 0.2 separates the two.
+    /// bounded: the shadow energy of the stiffest mode differs from the true one by up to
+    /// (ω dt)²/2 of that mode's energy (½ at the default safety 0.5, seen when a load is
+    /// suddenly applied to a rock at rest), whereas an unstable step grows without bound. A
+    /// gain of half the run's energy scale separates the two.
     pub energy_tolerance: f64,
     /// Accept a `dt` above the critical estimate (only for testing the runtime guard).
     pub allow_unstable_dt: bool,
@@ -53,7 +55,7 @@ impl Default for EngineConfig {
             safety: 0.5,
             gravity: V3::new(0.0, 0.0, -9.81),
             law: "linear-softening".into(),
-            energy_tolerance: 0.2,
+            energy_tolerance: 0.5,
             allow_unstable_dt: false,
         }
     }
@@ -132,7 +134,6 @@ pub struct Engine {
     dt_crit: f64,
     ready: bool,
     potential_ref: f64,
-    external_power: f64,
     rocks: u32,
 }
 
@@ -189,7 +190,6 @@ impl Engine {
             dt_crit: 0.0,
             ready: false,
             potential_ref: 0.0,
-            external_power: 0.0,
             rocks: 0,
         })
     }
@@ -379,7 +379,6 @@ impl Engine {
         self.energy.potential = 0.0;
         self.energy.initial = self.energy.balance();
         self.energy.update_scale();
-        self.external_power = self.external_power_now();
         self.ready = true;
         Ok(())
     }
@@ -391,6 +390,9 @@ impl Engine {
         }
         let dt = self.dt;
         let t0 = Instant::now();
+        // Prescribed motion holds its velocity over the step, so the work it puts in is
+        // v · ½(F_start + F_end) dt (with the velocity the caller set for this step).
+        let power_start = self.external_power_now();
         integrate::kick(&mut self.bodies, 0.5 * dt);
         integrate::drift(&mut self.bodies, dt);
         for w in &mut self.walls {
@@ -413,9 +415,7 @@ impl Engine {
         self.settle_bond_damping();
         self.time += dt;
         self.steps += 1;
-        let p = self.external_power_now();
-        self.energy.external_work += 0.5 * (p + self.external_power) * dt;
-        self.external_power = p;
+        self.energy.external_work += 0.5 * (power_start + self.external_power_now()) * dt;
         self.energy.kinetic = self.kinetic();
         self.energy.potential = self.potential_raw() - self.potential_ref;
         self.energy.update_scale();
