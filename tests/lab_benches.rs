@@ -145,6 +145,21 @@ fn viscoplastic_dynamic_increase_factor_rises_with_strain_rate() {
     let difs: Vec<f64> = r.points.iter().map(|p| p.dif).collect();
     assert!(difs.windows(2).all(|w| w[1] > w[0]), "{difs:?}");
     assert!(difs[2] > 1.2, "{difs:?}");
+    // Inertia alone raises the peak too; the crack viscosity must add to it.
+    let plain = run_dif(
+        &TensionOptions {
+            law: "linear-softening".into(),
+            ..base.clone()
+        },
+        &[1.0, 300.0],
+        None,
+    )
+    .unwrap();
+    assert!(
+        difs[2] > plain.points[1].dif,
+        "{difs:?} vs {:?}",
+        plain.points
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 4);
     assert!(text.starts_with("rate_per_s,peak_stress_pa,dif"));
