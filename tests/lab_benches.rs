@@ -164,3 +164,68 @@ fn viscoplastic_dynamic_increase_factor_rises_with_strain_rate() {
     assert_eq!(text.lines().count(), 4);
     assert!(text.starts_with("rate_per_s,peak_stress_pa,dif"));
 }
+
+#[test]
+fn weak_grain_boundaries_lower_the_tensile_peak_and_only_boundary_bonds_are_weakened() {
+    use conecrusher::bench::template;
+    use conecrusher::rock::HullSpec;
+    let t = template(
+        &HullSpec::Box {
+            size: conecrusher::geom::V3::new(0.02, 0.02, 0.04),
+        },
+        120,
+        1,
+    )
+    .unwrap();
+    let grain = t.grains(8);
+    let grains = grain
+        .iter()
+        .collect::<std::collections::BTreeSet<_>>()
+        .len();
+    assert_eq!(grains, 15);
+    let boundary = t.bonds.iter().filter(|b| grain[b.i] != grain[b.j]).count();
+    assert!(boundary > 0 && boundary < t.bonds.len());
+    let run = |factor: f64| {
+        let m = Material {
+            cells_per_grain: Some(8),
+            grain_boundary_strength_factor: factor,
+            ..Material::granite()
+        };
+        run_tension(&TensionOptions {
+            cells: 120,
+            material: m,
+            ..TensionOptions::default()
+        })
+        .unwrap()
+    };
+    // In an instance, exactly the boundary faces carry the reduced strength.
+    let m = Material {
+        cells_per_grain: Some(8),
+        grain_boundary_strength_factor: 0.4,
+        ..Material::granite()
+    };
+    let spec = HullSpec::Box {
+        size: conecrusher::geom::V3::new(0.02, 0.02, 0.04),
+    };
+    let (e, t2) = conecrusher::bench::specimen(
+        &spec,
+        120,
+        1,
+        "linear-softening",
+        0.5,
+        &m,
+        nalgebra::UnitQuaternion::identity(),
+    )
+    .unwrap();
+    for (f, b) in t2.bonds.iter().enumerate() {
+        let want = if grain[b.i] != grain[b.j] { 0.4 } else { 1.0 } * m.tensile_strength;
+        assert!((e.bonds.face_strength_n[f] - want).abs() < 1e-6 * want);
+    }
+    let (strong, weak) = (run(1.0), run(0.4));
+    assert!(
+        weak.peak_stress_pa < 0.9 * strong.peak_stress_pa,
+        "{} vs {}",
+        weak.peak_stress_pa,
+        strong.peak_stress_pa
+    );
+}

@@ -254,11 +254,16 @@ impl Engine {
             self.bodies.angvel[idx] = angvel;
         }
         let weibull = self.material.weibull_modulus;
+        let grain = t.grains(self.material.cells_per_grain.unwrap_or(1));
+        let boundary = self.material.grain_boundary_strength_factor;
         for f in &t.bonds {
-            let factor = match weibull {
+            let mut factor = match weibull {
                 Some(m) => rng.weibull(m) / gamma_1p(1.0 / m),
                 None => 1.0,
             };
+            if grain[f.i] != grain[f.j] {
+                factor *= boundary;
+            }
             let (i, j) = (base + f.i as u32, base + f.j as u32);
             self.add_face_bond(&FaceBond {
                 i,

@@ -42,6 +42,13 @@ pub struct Material {
     /// Crack viscosity s_d of the viscoplastic law (eq. 25), Pa·s/m (0: rate-independent).
     #[serde(default)]
     pub viscosity: f64,
+    /// Cells per mineral grain (absent or 1: every cell is a grain). Bonds inside a grain keep
+    /// the nominal strengths; bonds between grains get `grain_boundary_strength_factor`.
+    #[serde(default)]
+    pub cells_per_grain: Option<usize>,
+    /// Strength of grain-boundary bonds relative to intra-grain bonds (default 1).
+    #[serde(default = "one")]
+    pub grain_boundary_strength_factor: f64,
     /// Weibull modulus of bond strengths (absent: every bond has the nominal strength).
     #[serde(default)]
     pub weibull_modulus: Option<f64>,
@@ -128,6 +135,13 @@ impl Material {
                 "material field 'viscosity' must be ≥ 0, got {}",
                 self.viscosity
             ));
+        }
+        pos(
+            "grain_boundary_strength_factor",
+            self.grain_boundary_strength_factor,
+        )?;
+        if self.cells_per_grain == Some(0) {
+            return Err("material field 'cells_per_grain' must be at least 1".into());
         }
         if let Some(m) = self.weibull_modulus {
             pos("weibull_modulus", m)?;

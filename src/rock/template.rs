@@ -194,6 +194,30 @@ impl RockTemplate {
         })
     }
 
+    /// Group the cells into grains of about `cells_per_grain` cells each: every
+    /// (n/K)-th cell is a grain centre (K = ⌈n / cells_per_grain⌉) and each cell joins the
+    /// nearest centre. Deterministic; 1 makes every cell its own grain.
+    pub fn grains(&self, cells_per_grain: usize) -> Vec<usize> {
+        let n = self.cells.len();
+        if cells_per_grain <= 1 || n == 0 {
+            return (0..n).collect();
+        }
+        let k = n.div_ceil(cells_per_grain).max(1);
+        let centres: Vec<V3> = (0..k).map(|g| self.cells[g * n / k].position).collect();
+        self.cells
+            .iter()
+            .map(|c| {
+                (0..k)
+                    .min_by(|&a, &b| {
+                        (centres[a] - c.position)
+                            .norm_squared()
+                            .total_cmp(&(centres[b] - c.position).norm_squared())
+                    })
+                    .unwrap_or(0)
+            })
+            .collect()
+    }
+
     /// Number of bond nodes in the template.
     pub fn node_count(&self) -> usize {
         self.bonds.iter().map(|b| b.nodes.len()).sum()
