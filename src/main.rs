@@ -1,6 +1,7 @@
 //! `conecrusher`: the command-line front end. `conecrusher bench impact|tension [flags]`.
 
 use conecrusher::bench::brazilian::run_brazilian;
+use conecrusher::bench::calibrate::calibrate;
 use conecrusher::bench::dif::run_dif;
 use conecrusher::bench::impact::{run_impact, ImpactOptions};
 use conecrusher::bench::platens::PlatenOptions;
@@ -15,6 +16,7 @@ const USAGE: &str = "usage:
   conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench brazilian|ucs [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench dif [--rates R1,R2,..] [--cells N] [--law L] [--material FILE] [--csv FILE] [--json]
+  conecrusher bench calibrate --target-bts PA [--target-ucs PA] [--cells N] [--rate PER_S] [--material FILE] [--out FILE] [--json]
 laws: brittle, linear-softening, sda-linear, sda-exponential, viscoplastic";
 
 /// Parsed flags: `--name value` pairs and bare `--switch`es.
@@ -279,8 +281,54 @@ fn bench(args: &[String]) -> Result<(), String> {
             }
             Ok(())
         }
+        "calibrate" => {
+            f.check_known(&[
+                "cells",
+                "rate",
+                "seed",
+                "law",
+                "material",
+                "out",
+                "safety",
+                "target-bts",
+                "target-ucs",
+            ])?;
+            let mut o = PlatenOptions {
+                material: material(&f)?,
+                ..PlatenOptions::default()
+            };
+            common(&f, &mut o.cells, &mut o.seed, &mut o.law, &mut o.safety)?;
+            if let Some(v) = f.get::<f64>("rate")? {
+                o.rate = positive("rate", v)?;
+            }
+            let bts = positive(
+                "target-bts",
+                f.get::<f64>("target-bts")?
+                    .ok_or("calibrate needs --target-bts PA")?,
+            )?;
+            let ucs = f.get::<f64>("target-ucs")?;
+            let r = calibrate(&o, bts, ucs)?;
+            if let Some(path) = f.get::<String>("out")? {
+                let text = serde_json::to_string_pretty(&r.material).map_err(|e| e.to_string())?;
+                std::fs::write(&path, text + "\n")
+                    .map_err(|e| format!("cannot write {path}: {e}"))?;
+            }
+            if json {
+                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+            } else {
+                println!(
+                    "calibrated in {} rounds: bond tensile {:.3} MPa, shear {:.3} MPa; BTS {:.3} MPa{}",
+                    r.rounds.len(),
+                    r.material.tensile_strength / 1e6,
+                    r.material.shear_strength / 1e6,
+                    r.bts_pa / 1e6,
+                    r.ucs_pa.map(|u| format!(", UCS {:.1} MPa, UCS/BTS {:.1}", u / 1e6, u / r.bts_pa)).unwrap_or_default()
+                );
+            }
+            Ok(())
+        }
         other => Err(format!(
-            "unknown bench '{other}' (impact, tension, brazilian, ucs or dif)"
+            "unknown bench '{other}' (impact, tension, brazilian, ucs, dif or calibrate)"
         )),
     }
 }

@@ -229,3 +229,32 @@ fn weak_grain_boundaries_lower_the_tensile_peak_and_only_boundary_bonds_are_weak
         strong.peak_stress_pa
     );
 }
+
+#[test]
+fn calibrated_material_file_hits_the_target_bts() {
+    use conecrusher::bench::brazilian::run_brazilian;
+    use conecrusher::bench::calibrate::calibrate;
+    use conecrusher::bench::platens::PlatenOptions;
+    let o = PlatenOptions {
+        cells: 60,
+        rate: 5.0,
+        ..PlatenOptions::default()
+    };
+    let target = 12e6;
+    let r = calibrate(&o, target, None).unwrap();
+    // Write, read back and rerun the Brazilian test with the calibrated file.
+    let path = std::env::temp_dir().join(format!("cc_cal_{}.json", std::process::id()));
+    std::fs::write(&path, serde_json::to_string_pretty(&r.material).unwrap()).unwrap();
+    let m = Material::from_file(&path).unwrap();
+    let bts = run_brazilian(
+        &PlatenOptions {
+            material: m,
+            ..o.clone()
+        },
+        None,
+    )
+    .unwrap()
+    .tensile_strength_pa;
+    assert!((bts - target).abs() / target < 0.05, "BTS {bts} Pa");
+    assert!(calibrate(&o, -1.0, None).is_err());
+}

@@ -2,6 +2,7 @@
 //! Each returns a report that the CLI prints as one JSON object.
 
 pub mod brazilian;
+pub mod calibrate;
 pub mod dif;
 pub mod impact;
 pub mod platens;
