@@ -125,34 +125,4 @@ impl Bodies {
         let wb = self.quat[i].inverse_transform_vector(&self.angvel[i]);
         self.quat[i].transform_vector(&wb.component_mul(&self.inertia[i]))
     }
-
-    /// Drop every body for which `keep` is false, keeping the order of the rest; returns the
-    /// map from old index to new index (None for removed bodies).
-    pub fn retain(&mut self, keep: &[bool]) -> Vec<Option<usize>> {
-        let mut map = vec![None; self.len()];
-        let mut n = 0;
-        for (i, k) in keep.iter().enumerate() {
-            if *k {
-                map[i] = Some(n);
-                n += 1;
-            }
-        }
-        fn filt<T: Clone>(v: &mut Vec<T>, keep: &[bool]) {
-            let mut k = keep.iter();
-            v.retain(|_| *k.next().unwrap_or(&false));
-        }
-        filt(&mut self.pos, keep);
-        filt(&mut self.vel, keep);
-        filt(&mut self.quat, keep);
-        filt(&mut self.angvel, keep);
-        filt(&mut self.mass, keep);
-        filt(&mut self.inertia, keep);
-        filt(&mut self.shape, keep);
-        filt(&mut self.scale, keep);
-        filt(&mut self.rock, keep);
-        filt(&mut self.motion, keep);
-        filt(&mut self.force, keep);
-        filt(&mut self.torque, keep);
-        map
-    }
 }

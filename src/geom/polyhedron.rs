@@ -317,18 +317,6 @@ impl Polyhedron {
         p
     }
 
-    /// A copy scaled uniformly about the origin by `s`.
-    pub fn scaled(&self, s: f64) -> Polyhedron {
-        let mut p = self.clone();
-        for v in &mut p.vertices {
-            *v *= s;
-        }
-        for f in &mut p.faces {
-            f.offset *= s;
-        }
-        p
-    }
-
     /// The face planes as half-spaces, each tagged `tag`.
     pub fn planes(&self, tag: i64) -> Vec<Plane> {
         self.faces
