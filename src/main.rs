@@ -3,6 +3,7 @@
 use conecrusher::bench::brazilian::run_brazilian;
 use conecrusher::bench::calibrate::calibrate;
 use conecrusher::bench::dif::run_dif;
+use conecrusher::bench::drop_weight::run_drop_weight;
 use conecrusher::bench::impact::{run_impact, ImpactOptions};
 use conecrusher::bench::platens::PlatenOptions;
 use conecrusher::bench::tension::{run_tension, TensionOptions};
@@ -16,6 +17,7 @@ const USAGE: &str = "usage:
   conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench brazilian|ucs [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench dif [--rates R1,R2,..] [--cells N] [--law L] [--material FILE] [--csv FILE] [--json]
+  conecrusher bench drop-weight [--energies E1,E2,..] [--cells N] [--size MM] [--law L] [--material FILE] [--json]
   conecrusher bench calibrate --target-bts PA [--target-ucs PA] [--cells N] [--rate PER_S] [--material FILE] [--out FILE] [--json]
 laws: brittle, linear-softening, sda-linear, sda-exponential, viscoplastic";
 
@@ -327,8 +329,44 @@ fn bench(args: &[String]) -> Result<(), String> {
             }
             Ok(())
         }
+        "drop-weight" => {
+            f.check_known(&["cells", "energies", "size", "seed", "law", "material", "safety"])?;
+            let mut o = ImpactOptions {
+                material: material(&f)?,
+                size: 0.03,
+                ..ImpactOptions::default()
+            };
+            common(&f, &mut o.cells, &mut o.seed, &mut o.law, &mut o.safety)?;
+            if let Some(v) = f.get::<f64>("size")? {
+                o.size = positive("size", v)? * 1e-3;
+            }
+            let energies: Vec<f64> = f
+                .get::<String>("energies")?
+                .unwrap_or_else(|| "0.1,0.25,1.0,2.5".into())
+                .split(',')
+                .map(|x| {
+                    x.trim()
+                        .parse::<f64>()
+                        .map_err(|_| format!("--energies: cannot read '{x}'"))
+                        .and_then(|v| positive("energies", v))
+                })
+                .collect::<Result<_, _>>()?;
+            let r = run_drop_weight(&o, &energies)?;
+            if json {
+                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
+            } else {
+                for p in &r.points {
+                    println!(
+                        "drop-weight: Ecs {:.3} kWh/t: t10 {:.1}% (t4 {:.1}%, t2 {:.1}%), {} fragments",
+                        p.ecs_kwh_t, p.t10, p.t4, p.t2, p.fragments
+                    );
+                }
+                println!("fit: A {:.1}, b {:.3}, A×b {:.1}", r.a, r.b, r.a_times_b);
+            }
+            Ok(())
+        }
         other => Err(format!(
-            "unknown bench '{other}' (impact, tension, brazilian, ucs, dif or calibrate)"
+            "unknown bench '{other}' (impact, tension, brazilian, ucs, dif, calibrate or drop-weight)"
         )),
     }
 }

@@ -258,3 +258,20 @@ fn calibrated_material_file_hits_the_target_bts() {
     assert!((bts - target).abs() / target < 0.05, "BTS {bts} Pa");
     assert!(calibrate(&o, -1.0, None).is_err());
 }
+
+#[test]
+fn drop_weight_t10_grows_with_energy_and_saturates() {
+    use conecrusher::bench::drop_weight::run_drop_weight;
+    let o = ImpactOptions {
+        cells: 100,
+        size: 0.03,
+        ..ImpactOptions::default()
+    };
+    let r = run_drop_weight(&o, &[0.05, 0.2, 1.0, 3.0]).unwrap();
+    let t: Vec<f64> = r.points.iter().map(|p| p.t10).collect();
+    assert!(t.windows(2).all(|w| w[1] >= w[0]), "{t:?}");
+    assert!(t[3] > t[0]);
+    // Saturation: the last tripling of energy adds less than the first quadrupling did.
+    assert!(t[3] - t[2] < t[1] - t[0], "{t:?}");
+    assert!(r.a > 0.0 && r.b > 0.0);
+}

@@ -7,7 +7,7 @@ use crate::dem::walls::Wall;
 use crate::dem::{Engine, EngineConfig, Material};
 use crate::geom::V3;
 use crate::rng::Rng;
-use crate::rock::fragments::fragments;
+use crate::rock::fragments::{describe, fragments, Fragment};
 use crate::rock::HullSpec;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -120,6 +120,14 @@ pub struct StageSeconds {
 
 /// Run the impact bench.
 pub fn run_impact(o: &ImpactOptions) -> Result<ImpactReport, String> {
+    run_impact_with_fragments(o).map(|r| r.0)
+}
+
+/// Run the impact bench; also returns the fragments at the end and the rock's sieve size
+/// before impact (m).
+pub fn run_impact_with_fragments(
+    o: &ImpactOptions,
+) -> Result<(ImpactReport, Vec<Fragment>, f64), String> {
     if !(o.speed.is_finite() && o.speed >= 0.0) {
         return Err(format!("impact speed must be ≥ 0 m/s, got {}", o.speed));
     }
@@ -158,6 +166,7 @@ pub fn run_impact(o: &ImpactOptions) -> Result<ImpactReport, String> {
     .map_err(dem_err)?;
     e.add_wall(Wall::plane("plate", V3::zeros(), V3::z()));
     e.prepare().map_err(dem_err)?;
+    let parent_sieve = describe(&e.bodies, &e.shapes, (0..e.bodies.len()).collect()).sieve_size;
     if let Some(dir) = &o.out {
         crate::io::vtk::write_vtu(&e, &dir.join("impact_0000.vtu"))?;
     }
@@ -180,7 +189,7 @@ pub fn run_impact(o: &ImpactOptions) -> Result<ImpactReport, String> {
     let gravity_work = -en.potential;
     let e_in = kinetic_in + gravity_work;
     let e_out = en.kinetic + en.bond_elastic + en.contact_elastic + en.dissipated();
-    Ok(ImpactReport {
+    let report = ImpactReport {
         cells: e.bodies.len(),
         bonds: faces,
         bond_nodes: nodes,
@@ -210,5 +219,6 @@ pub fn run_impact(o: &ImpactOptions) -> Result<ImpactReport, String> {
             contacts: e.times.contacts,
             guard: e.times.guard,
         },
-    })
+    };
+    Ok((report, frags, parent_sieve))
 }

@@ -4,6 +4,7 @@
 pub mod brazilian;
 pub mod calibrate;
 pub mod dif;
+pub mod drop_weight;
 pub mod impact;
 pub mod platens;
 pub mod tension;
