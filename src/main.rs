@@ -97,6 +97,20 @@ fn cells(f: &Flags, default: usize) -> Result<usize, String> {
     Ok(n)
 }
 
+/// A comma-separated list of positive numbers from flag `name`, or `default`.
+fn positive_list(f: &Flags, name: &str, default: &str) -> Result<Vec<f64>, String> {
+    f.get::<String>(name)?
+        .unwrap_or_else(|| default.into())
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("--{name}: cannot read '{x}'"))
+                .and_then(|v| positive(name, v))
+        })
+        .collect()
+}
+
 /// Read the flags every bench shares, in place of the defaults they come with.
 fn common(
     f: &Flags,
@@ -255,17 +269,7 @@ fn bench(args: &[String]) -> Result<(), String> {
                 ..TensionOptions::default()
             };
             common(&f, &mut o.cells, &mut o.seed, &mut o.law, &mut o.safety)?;
-            let rates: Vec<f64> = f
-                .get::<String>("rates")?
-                .unwrap_or_else(|| "1,10,30,100".into())
-                .split(',')
-                .map(|x| {
-                    x.trim()
-                        .parse::<f64>()
-                        .map_err(|_| format!("--rates: cannot read '{x}'"))
-                        .and_then(|v| positive("rates", v))
-                })
-                .collect::<Result<_, _>>()?;
+            let rates = positive_list(&f, "rates", "1,10,30,100")?;
             let csv = f.get::<String>("csv")?.map(PathBuf::from);
             let r = run_dif(&o, &rates, csv.as_deref())?;
             if json {
@@ -340,17 +344,7 @@ fn bench(args: &[String]) -> Result<(), String> {
             if let Some(v) = f.get::<f64>("size")? {
                 o.size = positive("size", v)? * 1e-3;
             }
-            let energies: Vec<f64> = f
-                .get::<String>("energies")?
-                .unwrap_or_else(|| "0.1,0.25,1.0,2.5".into())
-                .split(',')
-                .map(|x| {
-                    x.trim()
-                        .parse::<f64>()
-                        .map_err(|_| format!("--energies: cannot read '{x}'"))
-                        .and_then(|v| positive("energies", v))
-                })
-                .collect::<Result<_, _>>()?;
+            let energies = positive_list(&f, "energies", "0.1,0.25,1.0,2.5")?;
             let r = run_drop_weight(&o, &energies)?;
             if json {
                 println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
