@@ -97,6 +97,17 @@ fn cells(f: &Flags, default: usize) -> Result<usize, String> {
     Ok(n)
 }
 
+/// Print `r` as one JSON object when `json` is set, otherwise run `human` to print it for a
+/// person.
+fn emit<T: serde::Serialize>(json: bool, r: &T, human: impl FnOnce()) -> Result<(), String> {
+    if json {
+        println!("{}", serde_json::to_string(r).map_err(|e| e.to_string())?);
+    } else {
+        human();
+    }
+    Ok(())
+}
+
 /// A comma-separated list of positive numbers from flag `name`, or `default`.
 fn positive_list(f: &Flags, name: &str, default: &str) -> Result<Vec<f64>, String> {
     f.get::<String>(name)?
@@ -159,9 +170,7 @@ fn bench(args: &[String]) -> Result<(), String> {
             }
             o.out = f.get::<String>("out")?.map(PathBuf::from);
             let r = run_impact(&o)?;
-            if json {
-                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
-            } else {
+            emit(json, &r, || {
                 println!(
                     "impact: {} cells, {} bonds, {} steps of {:.3e} s in {:.2} s ({:.3e} cell-steps/s)\n\
                      energy in {:.4e} J (kinetic) + {:.3e} J (gravity); out: kinetic {:.4e}, elastic {:.3e}, bond {:.4e}, contact {:.4e}, damping {:.4e}; error {:.2e}\n\
@@ -183,8 +192,7 @@ fn bench(args: &[String]) -> Result<(), String> {
                     r.fragments,
                     100.0 * r.largest_fragment_mass_fraction
                 );
-            }
-            Ok(())
+            })
         }
         "tension" => {
             f.check_known(&["cells", "rate", "seed", "law", "material", "csv", "safety"])?;
@@ -198,9 +206,7 @@ fn bench(args: &[String]) -> Result<(), String> {
             }
             o.csv = f.get::<String>("csv")?.map(PathBuf::from);
             let r = run_tension(&o)?;
-            if json {
-                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
-            } else {
+            emit(json, &r, || {
                 println!(
                     "tension ({}): {} cells, peak {:.3} MPa, E {:.2} GPa, dissipated {:.4e} J over {:.3e} m² = {:.2} J/m², {} steps in {:.2} s",
                     r.law,
@@ -213,8 +219,7 @@ fn bench(args: &[String]) -> Result<(), String> {
                     r.steps,
                     r.wall_s
                 );
-            }
-            Ok(())
+            })
         }
         "brazilian" | "ucs" => {
             f.check_known(&["cells", "rate", "seed", "law", "material", "csv", "safety"])?;
@@ -227,12 +232,10 @@ fn bench(args: &[String]) -> Result<(), String> {
                 o.rate = positive("rate", v)?;
             }
             let csv = f.get::<String>("csv")?.map(PathBuf::from);
-            let text = if kind == "brazilian" {
+            if kind == "brazilian" {
                 let r = run_brazilian(&o, csv.as_deref())?;
-                if json {
-                    serde_json::to_string(&r).map_err(|e| e.to_string())?
-                } else {
-                    format!(
+                emit(json, &r, || {
+                    println!(
                         "brazilian ({}): {} cells, BTS {:.3} MPa (peak {:.1} N), {} steps in {:.2} s",
                         r.law,
                         r.cells,
@@ -241,13 +244,11 @@ fn bench(args: &[String]) -> Result<(), String> {
                         r.steps,
                         r.wall_s
                     )
-                }
+                })
             } else {
                 let r = run_ucs(&o, csv.as_deref())?;
-                if json {
-                    serde_json::to_string(&r).map_err(|e| e.to_string())?
-                } else {
-                    format!(
+                emit(json, &r, || {
+                    println!(
                         "ucs ({}): {} cells, UCS {:.2} MPa, E {:.2} GPa, {} steps in {:.2} s",
                         r.law,
                         r.cells,
@@ -256,10 +257,8 @@ fn bench(args: &[String]) -> Result<(), String> {
                         r.steps,
                         r.wall_s
                     )
-                }
-            };
-            println!("{text}");
-            Ok(())
+                })
+            }
         }
         "dif" => {
             f.check_known(&["cells", "rates", "seed", "law", "material", "csv", "safety"])?;
@@ -272,9 +271,7 @@ fn bench(args: &[String]) -> Result<(), String> {
             let rates = positive_list(&f, "rates", "1,10,30,100")?;
             let csv = f.get::<String>("csv")?.map(PathBuf::from);
             let r = run_dif(&o, &rates, csv.as_deref())?;
-            if json {
-                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
-            } else {
+            emit(json, &r, || {
                 for p in &r.points {
                     println!(
                         "dif ({}): rate {:.3e} 1/s, peak {:.3} MPa, DIF {:.3}",
@@ -284,8 +281,7 @@ fn bench(args: &[String]) -> Result<(), String> {
                         p.dif
                     );
                 }
-            }
-            Ok(())
+            })
         }
         "calibrate" => {
             f.check_known(&[
@@ -319,9 +315,7 @@ fn bench(args: &[String]) -> Result<(), String> {
                 std::fs::write(&path, text + "\n")
                     .map_err(|e| format!("cannot write {path}: {e}"))?;
             }
-            if json {
-                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
-            } else {
+            emit(json, &r, || {
                 println!(
                     "calibrated in {} rounds: bond tensile {:.3} MPa, shear {:.3} MPa; BTS {:.3} MPa{}",
                     r.rounds.len(),
@@ -330,8 +324,7 @@ fn bench(args: &[String]) -> Result<(), String> {
                     r.bts_pa / 1e6,
                     r.ucs_pa.map(|u| format!(", UCS {:.1} MPa, UCS/BTS {:.1}", u / 1e6, u / r.bts_pa)).unwrap_or_default()
                 );
-            }
-            Ok(())
+            })
         }
         "drop-weight" => {
             f.check_known(&["cells", "energies", "size", "seed", "law", "material", "safety"])?;
@@ -346,9 +339,7 @@ fn bench(args: &[String]) -> Result<(), String> {
             }
             let energies = positive_list(&f, "energies", "0.1,0.25,1.0,2.5")?;
             let r = run_drop_weight(&o, &energies)?;
-            if json {
-                println!("{}", serde_json::to_string(&r).map_err(|e| e.to_string())?);
-            } else {
+            emit(json, &r, || {
                 for p in &r.points {
                     println!(
                         "drop-weight: Ecs {:.3} kWh/t: t10 {:.1}% (t4 {:.1}%, t2 {:.1}%), {} fragments",
@@ -356,8 +347,7 @@ fn bench(args: &[String]) -> Result<(), String> {
                     );
                 }
                 println!("fit: A {:.1}, b {:.3}, A×b {:.1}", r.a, r.b, r.a_times_b);
-            }
-            Ok(())
+            })
         }
         other => Err(format!(
             "unknown bench '{other}' (impact, tension, brazilian, ucs, dif, calibrate or drop-weight)"

@@ -1,6 +1,6 @@
 //! Fragments by union-find over intact bonds, with their sizes, and VTK snapshots.
 
-use conecrusher::bench::template;
+use conecrusher::bench::{specimen, template};
 use conecrusher::dem::{Engine, EngineConfig, Material};
 use conecrusher::geom::V3;
 use conecrusher::io::vtk::vtu_string;
@@ -10,21 +10,18 @@ use conecrusher::rock::HullSpec;
 use nalgebra::UnitQuaternion;
 
 fn box_engine(size: V3, cells: usize) -> Engine {
-    let t = template(&HullSpec::Box { size }, cells, 3).unwrap();
-    let mut e = Engine::new(Material::granite(), EngineConfig::default()).unwrap();
-    let first = e.register_template(&t);
-    e.spawn_rock(
-        &t,
-        first,
-        V3::zeros(),
+    let m = Material::granite();
+    specimen(
+        &HullSpec::Box { size },
+        cells,
+        3,
+        "linear-softening",
+        0.5,
+        &m,
         UnitQuaternion::identity(),
-        1.0,
-        V3::zeros(),
-        V3::zeros(),
-        &mut Rng::new(1),
     )
-    .unwrap();
-    e
+    .unwrap()
+    .0
 }
 
 #[test]

@@ -125,23 +125,25 @@ pub(crate) mod test_support {
         let mut out = Vec::new();
         for k in (0..=steps).chain((0..steps).rev()) {
             let u = u_max * k as f64 / steps as f64;
-            let r = law.respond(
-                m,
-                &BondInput {
-                    u_n: u,
-                    u_t: 0.0,
-                    length: l,
-                    kn: m.k_n / l,
-                    kt: m.k_t / l,
-                    strength_n: sn,
-                    strength_t: 3.0 * sn,
-                    dt: 1e-7,
-                },
-                &mut st,
-            );
+            let r = law.respond(m, &mode_i(m, l, sn, u, 1e-7), &mut st);
             out.push((u, r.sigma));
         }
         (out, st)
+    }
+
+    /// A pure mode I opening `u` (m) of a node of length `l` (m), tensile strength `sn` (Pa,
+    /// shear strength 3 sn) and time step `dt` (s).
+    pub fn mode_i(m: &BondMaterial, l: f64, sn: f64, u: f64, dt: f64) -> BondInput {
+        BondInput {
+            u_n: u,
+            u_t: 0.0,
+            length: l,
+            kn: m.k_n / l,
+            kt: m.k_t / l,
+            strength_n: sn,
+            strength_t: 3.0 * sn,
+            dt,
+        }
     }
 
     /// Trapezoid area under a loading path, J/m².

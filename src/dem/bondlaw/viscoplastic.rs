@@ -25,7 +25,7 @@ impl BondLaw for Viscoplastic {
 #[cfg(test)]
 mod tests {
     use super::super::test_support::*;
-    use super::super::{BondInput, BondMaterial};
+    use super::super::BondMaterial;
     use super::*;
 
     /// Peak traction of a single node opened at `rate` (m/s) in pure mode I.
@@ -37,20 +37,7 @@ mod tests {
         let (mut u, mut best) = (0.0f64, 0.0f64);
         while !st.broken && u < 1e-3 {
             u += rate * dt;
-            let r = Viscoplastic.respond(
-                m,
-                &BondInput {
-                    u_n: u,
-                    u_t: 0.0,
-                    length: l,
-                    kn: m.k_n / l,
-                    kt: m.k_t / l,
-                    strength_n: sn,
-                    strength_t: 3.0 * sn,
-                    dt,
-                },
-                &mut st,
-            );
+            let r = Viscoplastic.respond(m, &mode_i(m, l, sn, u, dt), &mut st);
             best = best.max(r.sigma);
         }
         (best, st.dissipated)
