@@ -138,6 +138,41 @@ impl Bonds {
         self.face_contact.push(false);
     }
 
+    /// Keep the faces whose two bodies both survive a removal, renumbering their bodies by
+    /// `body_map` (new index per old body, `u32::MAX` for a removed one). Nodes go with their
+    /// faces; the order of what is kept does not change.
+    pub fn retain_bodies(&mut self, body_map: &[u32]) {
+        let old = std::mem::take(self);
+        for f in 0..old.face_count() {
+            let (i, j) = old.face_bodies[f];
+            let (ni, nj) = (body_map[i as usize], body_map[j as usize]);
+            if ni == u32::MAX || nj == u32::MAX {
+                continue;
+            }
+            let face = self.face_bodies.len() as u32;
+            let (start, count) = old.face_nodes[f];
+            let new_start = self.len() as u32;
+            for k in start as usize..(start + count) as usize {
+                self.anchor_i.push(old.anchor_i[k]);
+                self.anchor_j.push(old.anchor_j[k]);
+                self.face.push(face);
+                self.state.push(old.state[k]);
+                self.virgin.push(old.virgin[k]);
+            }
+            self.face_bodies.push((ni, nj));
+            self.face_normal_i.push(old.face_normal_i[f]);
+            self.face_normal_j.push(old.face_normal_j[f]);
+            self.face_length.push(old.face_length[f]);
+            self.face_node_area.push(old.face_node_area[f]);
+            self.face_strength_n.push(old.face_strength_n[f]);
+            self.face_strength_t.push(old.face_strength_t[f]);
+            self.face_nodes.push((new_start, count));
+            self.face_intact.push(old.face_intact[f]);
+            self.face_area.push(old.face_area[f]);
+            self.face_contact.push(old.face_contact[f]);
+        }
+    }
+
     /// Faces still intact (at least one node unbroken).
     pub fn intact_faces(&self) -> usize {
         self.face_intact.iter().filter(|&&c| c > 0).count()

@@ -23,6 +23,11 @@ pub struct EnergyLedger {
     pub damping_dissipated: f64,
     /// Work done on the system by kinematic bodies and moving walls so far, J.
     pub external_work: f64,
+    /// Kinetic and gravitational energy brought in by bodies added after the start (feed)
+    /// minus that taken out by bodies removed (discharge), J. The elastic energy still held
+    /// by a removed body's broken faces and contacts leaves unbooked (a small loss; the guard
+    /// looks only for gains).
+    pub carried_in: f64,
     /// Largest energy scale seen (for the relative guard), J.
     pub scale: f64,
     /// The balance at the first evaluation, J.
@@ -35,6 +40,7 @@ impl EnergyLedger {
     pub fn balance(&self) -> f64 {
         self.kinetic + self.potential + self.bond_elastic + self.contact_elastic + self.dissipated()
             - self.external_work
+            - self.carried_in
     }
 
     /// Everything dissipated so far (bond laws, contacts, bond dashpots), J.
@@ -54,7 +60,8 @@ impl EnergyLedger {
             + self.bond_elastic
             + self.contact_elastic
             + self.dissipated()
-            + self.external_work.abs();
+            + self.external_work.abs()
+            + self.carried_in.abs();
         self.scale = self.scale.max(s);
     }
 }

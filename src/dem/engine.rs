@@ -18,7 +18,7 @@ use super::material::Material;
 use super::shapes::{Shape, ShapeTable};
 use super::state::{Bodies, Motion};
 use super::timestep::{critical_time_step, Limit};
-use super::walls::{Wall, WallShape};
+use super::walls::Wall;
 use crate::geom::{M3, V3};
 use crate::rng::Rng;
 use crate::rock::RockTemplate;
@@ -281,9 +281,16 @@ impl Engine {
                 strength_t: self.material.shear_strength * factor,
             });
         }
-        self.ready = false;
-        self.pair_list.invalidate();
-        self.bond_stage.invalidate();
+        self.admit(base as usize);
+        if self.ready && !self.config.allow_unstable_dt {
+            let (crit, _, _) = self.critical_time_step();
+            if self.dt > crit {
+                return Err(DemError::UnstableTimeStep {
+                    dt: self.dt,
+                    dt_crit: crit,
+                });
+            }
+        }
         Ok(rock)
     }
 
@@ -300,10 +307,7 @@ impl Engine {
         let rho = self.material.density;
         let rock = self.rocks;
         self.rocks += 1;
-        self.ready = false;
-        self.pair_list.invalidate();
-        self.bond_stage.invalidate();
-        self.bodies.push(
+        let i = self.bodies.push(
             pos,
             rot,
             rho * s.volume * scale.powi(3),
@@ -312,7 +316,79 @@ impl Engine {
             scale,
             rock,
             motion,
-        )
+        );
+        self.admit(i);
+        i
+    }
+
+    /// Take note of bodies `first..` just added. Before the first step the time step is not
+    /// fixed yet and nothing else is needed. After it, their kinetic and gravitational energy
+    /// enter the ledger as carried in, and their force until the next evaluation is their
+    /// weight (they are placed with relaxed bonds, clear of other bodies).
+    fn admit(&mut self, first: usize) {
+        self.pair_list.invalidate();
+        self.bond_stage.invalidate();
+        if !self.ready {
+            return;
+        }
+        let g = self.config.gravity;
+        for i in first..self.bodies.len() {
+            if self.bodies.motion[i] == Motion::Dynamic {
+                self.bodies.force[i] = g * self.bodies.mass[i];
+                self.energy.carried_in += self.bodies.kinetic_energy(i)
+                    - self.bodies.mass[i] * g.dot(&self.bodies.pos[i]);
+            }
+        }
+    }
+
+    /// Remove every body whose flag in `remove` is set, with its bonds and contact history
+    /// (discharge). Their kinetic and gravitational energy leave the ledger as carried out.
+    /// Returns the new index of every old body (`u32::MAX` for a removed one); the order of
+    /// the bodies kept does not change.
+    pub fn remove_bodies(&mut self, remove: &[bool]) -> Vec<u32> {
+        assert_eq!(remove.len(), self.bodies.len(), "one flag per body");
+        let g = self.config.gravity;
+        for (i, _) in remove.iter().enumerate().filter(|(_, &r)| r) {
+            if self.ready && self.bodies.motion[i] == Motion::Dynamic {
+                self.energy.carried_in -= self.bodies.kinetic_energy(i)
+                    - self.bodies.mass[i] * g.dot(&self.bodies.pos[i]);
+            }
+        }
+        let keep: Vec<bool> = remove.iter().map(|r| !r).collect();
+        let map = self.bodies.retain(&keep);
+        self.bonds.retain_bodies(&map);
+        self.bonded = (0..self.bonds.face_count())
+            .map(|f| {
+                let (i, j) = self.bonds.face_bodies[f];
+                (pair_key(i.min(j), i.max(j)), f as u32)
+            })
+            .collect();
+        let remap = |key: u64| -> Option<u64> {
+            if key >> 63 == 1 {
+                let w = (key >> 32) & 0x7fff_ffff;
+                let i = map[(key & 0xffff_ffff) as usize];
+                (i != u32::MAX).then(|| wall_key(w as usize, i))
+            } else {
+                let (i, j) = (map[(key >> 32) as usize], map[(key & 0xffff_ffff) as usize]);
+                (i != u32::MAX && j != u32::MAX).then(|| pair_key(i, j))
+            }
+        };
+        self.contacts = self
+            .contacts
+            .iter()
+            .filter_map(|&(k, xi)| remap(k).map(|k| (k, xi)))
+            .collect();
+        self.contacts.sort_by_key(|c| c.0);
+        self.separations = self
+            .separations
+            .iter()
+            .filter_map(|&(k, a, gap)| remap(k).map(|k| (k, a, gap)))
+            .collect();
+        self.separations.sort_by_key(|c| c.0);
+        self.settle.clear();
+        self.pair_list.invalidate();
+        self.bond_stage.invalidate();
+        map
     }
 
     /// Add a face bond between two bodies.
@@ -320,7 +396,6 @@ impl Engine {
         let key = pair_key(f.i.min(f.j), f.i.max(f.j));
         self.bonded.insert(key, self.bonds.face_count() as u32);
         self.bonds.add_face(f);
-        self.ready = false;
         self.pair_list.invalidate();
         self.bond_stage.invalidate();
     }
@@ -506,7 +581,7 @@ impl Engine {
             }
         }
         for w in &self.walls {
-            p -= w.force.dot(&w.velocity);
+            p += w.power;
         }
         p
     }
@@ -734,17 +809,14 @@ impl Engine {
                         return None;
                     }
                     let r = self.shapes.shapes[b.shape[i] as usize].radius * b.scale[i];
-                    if wall.distance(&b.pos[i]) > r {
+                    let (point, normal, d) = wall.tangent_plane(&b.pos[i]);
+                    if d > r {
                         return None;
                     }
-                    let g = match &wall.shape {
-                        WallShape::HalfSpace { point, normal } => {
-                            narrow::poly_halfspace(&world(i), point, normal)?
-                        }
-                    };
+                    let g = narrow::poly_halfspace(&world(i), &point, &normal)?;
                     let key = wall_key(w, i as u32);
                     let mut ft = history(key);
-                    let v_rel = vel_at(i, &g.point) - wall.velocity;
+                    let v_rel = vel_at(i, &g.point) - wall.velocity_at(&g.point);
                     let out = contact_force(&g, &self.contact_params(i, None), &v_rel, &mut ft, dt);
                     Some(Box::new((key, i, None, g, out, ft)))
                 })
@@ -755,6 +827,8 @@ impl Engine {
         let mut settle = Vec::new();
         let mut elastic = 0.0;
         let mut wall_force = vec![V3::zeros(); self.walls.len()];
+        let mut wall_torque = vec![V3::zeros(); self.walls.len()];
+        let mut wall_power = vec![0.0; self.walls.len()];
         for hit in body_hits.into_iter().chain(wall_hits).flatten() {
             let (key, a, bb, g, out, xi) = *hit;
             match bb {
@@ -772,6 +846,9 @@ impl Engine {
                     let arm = g.point - self.bodies.pos[a];
                     self.bodies.torque[a] += arm.cross(&out.force);
                     wall_force[w] -= out.force;
+                    let wall = &self.walls[w];
+                    wall_torque[w] -= (g.point - wall.origin).cross(&out.force);
+                    wall_power[w] += out.force.dot(&wall.velocity_at(&g.point));
                 }
             }
             elastic += out.elastic;
@@ -782,8 +859,10 @@ impl Engine {
             settle.push((a, partner, g.point, out));
             contacts.push((key, xi));
         }
-        for (w, f) in self.walls.iter_mut().zip(wall_force) {
-            w.force = f;
+        for (w, wall) in self.walls.iter_mut().enumerate() {
+            wall.force = wall_force[w];
+            wall.torque = wall_torque[w];
+            wall.power = wall_power[w];
         }
         self.active_contacts = contacts.len();
         self.energy.contact_elastic = elastic;
@@ -799,7 +878,7 @@ impl Engine {
         for (a, partner, point, out) in &self.settle {
             let v_rel = match partner {
                 Partner::Body(j) => vel_at(*j, point) - vel_at(*a, point),
-                Partner::Wall(w) => vel_at(*a, point) - self.walls[*w].velocity,
+                Partner::Wall(w) => vel_at(*a, point) - self.walls[*w].velocity_at(point),
             };
             d += out.dissipated(&v_rel, self.dt);
         }

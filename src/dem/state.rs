@@ -84,6 +84,41 @@ impl Bodies {
         self.pos.len() - 1
     }
 
+    /// Keep the bodies whose `keep` flag is set, in order; returns the new index of every old
+    /// body (`u32::MAX` for a removed one).
+    pub fn retain(&mut self, keep: &[bool]) -> Vec<u32> {
+        fn filter<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
+            let mut k = 0;
+            v.retain(|_| {
+                k += 1;
+                keep[k - 1]
+            });
+        }
+        filter(&mut self.pos, keep);
+        filter(&mut self.vel, keep);
+        filter(&mut self.quat, keep);
+        filter(&mut self.angvel, keep);
+        filter(&mut self.mass, keep);
+        filter(&mut self.inertia, keep);
+        filter(&mut self.shape, keep);
+        filter(&mut self.scale, keep);
+        filter(&mut self.rock, keep);
+        filter(&mut self.motion, keep);
+        filter(&mut self.force, keep);
+        filter(&mut self.torque, keep);
+        let mut next = 0u32;
+        keep.iter()
+            .map(|&k| {
+                if k {
+                    next += 1;
+                    next - 1
+                } else {
+                    u32::MAX
+                }
+            })
+            .collect()
+    }
+
     /// Rotation matrices (body → world) of every body.
     pub fn rotations(&self) -> Vec<M3> {
         self.quat

@@ -5,6 +5,7 @@ pub mod hull;
 pub mod mass;
 pub mod meshio;
 pub mod polyhedron;
+pub mod profile;
 
 pub use mass::{mass_properties, MassProps};
 pub use polyhedron::{Cut, Face, Plane, Polyhedron};
