@@ -4,6 +4,7 @@
 //! generator and the laboratory benches. Units are SI inside.
 
 pub mod bench;
+pub mod crusher;
 pub mod dem;
 pub mod geom;
 pub mod io;

@@ -12,7 +12,10 @@ use conecrusher::dem::Material;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod run_cmd;
+
 const USAGE: &str = "usage:
+  conecrusher run [SCENE.json] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--snapshots S] [--json]
   conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--json]
   conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench brazilian|ucs [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
@@ -22,13 +25,13 @@ const USAGE: &str = "usage:
 laws: brittle, linear-softening, sda-linear, sda-exponential, viscoplastic";
 
 /// Parsed flags: `--name value` pairs and bare `--switch`es.
-struct Flags {
+pub(crate) struct Flags {
     pairs: Vec<(String, String)>,
     switches: Vec<String>,
 }
 
 impl Flags {
-    fn parse(args: &[String], switches: &[&str]) -> Result<Self, String> {
+    pub(crate) fn parse(args: &[String], switches: &[&str]) -> Result<Self, String> {
         let mut f = Flags {
             pairs: Vec::new(),
             switches: Vec::new(),
@@ -50,7 +53,7 @@ impl Flags {
         Ok(f)
     }
 
-    fn check_known(&self, known: &[&str]) -> Result<(), String> {
+    pub(crate) fn check_known(&self, known: &[&str]) -> Result<(), String> {
         for (k, _) in &self.pairs {
             if !known.contains(&k.as_str()) {
                 return Err(format!("unknown flag --{k}"));
@@ -59,7 +62,7 @@ impl Flags {
         Ok(())
     }
 
-    fn get<T: std::str::FromStr>(&self, name: &str) -> Result<Option<T>, String> {
+    pub(crate) fn get<T: std::str::FromStr>(&self, name: &str) -> Result<Option<T>, String> {
         match self.pairs.iter().rev().find(|(k, _)| k == name) {
             None => Ok(None),
             Some((_, v)) => v
@@ -69,12 +72,12 @@ impl Flags {
         }
     }
 
-    fn has(&self, name: &str) -> bool {
+    pub(crate) fn has(&self, name: &str) -> bool {
         self.switches.iter().any(|s| s == name)
     }
 }
 
-fn positive(name: &str, v: f64) -> Result<f64, String> {
+pub(crate) fn positive(name: &str, v: f64) -> Result<f64, String> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
@@ -99,7 +102,11 @@ fn cells(f: &Flags, default: usize) -> Result<usize, String> {
 
 /// Print `r` as one JSON object when `json` is set, otherwise run `human` to print it for a
 /// person.
-fn emit<T: serde::Serialize>(json: bool, r: &T, human: impl FnOnce()) -> Result<(), String> {
+pub(crate) fn emit<T: serde::Serialize>(
+    json: bool,
+    r: &T,
+    human: impl FnOnce(),
+) -> Result<(), String> {
     if json {
         println!("{}", serde_json::to_string(r).map_err(|e| e.to_string())?);
     } else {
@@ -359,6 +366,7 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("bench") => bench(&args[1..]),
+        Some("run") => run_cmd::run(&args[1..]),
         Some("--help") | Some("-h") | Some("help") => {
             println!("{USAGE}");
             Ok(())

@@ -142,11 +142,18 @@ impl BondStage {
                         return FaceForce::default();
                     }
                     let (i, j) = (face_bodies[f].0 as usize, face_bodies[f].1 as usize);
+                    let (ni, nj) = (rot[i] * face_normal_i[f], rot[j] * face_normal_j[f]);
+                    // The face's two halves have turned apart by more than 60°: the mean
+                    // normal means nothing any more (it vanishes at 180°), so the face tears.
+                    let torn = -ni.dot(&nj) < 0.5;
                     let face = FaceData {
-                        normal: {
-                            let nn = rot[i] * face_normal_i[f] - rot[j] * face_normal_j[f];
+                        normal: if torn {
+                            ni
+                        } else {
+                            let nn = ni - nj;
                             nn / nn.norm()
                         },
+                        torn,
                         length: face_length[f],
                         area: face_node_area[f],
                         strength_n: face_strength_n[f],
@@ -247,6 +254,8 @@ struct FaceData {
     strength_n: f64,
     strength_t: f64,
     slide_limit: f64,
+    /// The two cells have turned apart too far for the nodes' kinematics to mean anything.
+    torn: bool,
     damping: f64,
     /// Normal penalty k_n / l, Pa/m.
     kn: f64,
@@ -300,7 +309,7 @@ fn node(
     // σ = K_n u_n and τ = K_t u_t along d_t, and their state is never read. The onset check
     // (σ/σ̄)² + (τ/τ̄)² < 1 needs only squares, so this path has no root and no division.
     let ut2 = d_t.norm_squared();
-    if *virgin {
+    if *virgin && !f.torn {
         let sigma = f.kn * u_n;
         let sp = sigma.max(0.0);
         let (sn, stn) = (f.strength_n, f.strength_t);
@@ -326,6 +335,11 @@ fn node(
     let (traction, energy, dissipated, broken) = {
         let was_broken = st.broken;
         let before = st.dissipated;
+        // Past a quarter of the face's size the node's small-displacement kinematics mean
+        // nothing (the cells have turned or slid past each other): an intact node there is
+        // broken outright, its stored energy released as dissipated, and a broken one no
+        // longer closes (contact takes over once the whole face is broken).
+        let torn = f.torn || u_n.abs().max(u_t) > f.slide_limit;
         let r = if was_broken {
             BondOutput::default()
         } else {
@@ -334,6 +348,14 @@ fn node(
         let mut t = n * r.sigma + tangential(&d_t, u_t, r.tau);
         let mut energy = r.energy;
         let mut dissipated = st.dissipated - before;
+        if torn && !st.broken {
+            st.broken = true;
+            st.damage = 1.0;
+            dissipated += energy;
+            st.dissipated += energy;
+            energy = 0.0;
+            t = V3::zeros();
+        }
         if st.broken {
             if !was_broken {
                 st.aux = closure::slip_at_break(&d_t, &f.rot_i);
@@ -344,11 +366,16 @@ fn node(
                 kt: input.kt,
                 friction: p.friction,
             };
-            let c = closure::respond(&cp, u_n, &d_t, &f.rot_i, &mut st.aux);
-            t = n * c.sigma + c.tau;
-            energy = c.energy;
-            dissipated += c.dissipated;
-            acc.closed |= u_n < 0.0 && u_t < f.slide_limit;
+            if torn {
+                t = V3::zeros();
+                energy = 0.0;
+            } else {
+                let c = closure::respond(&cp, u_n, &d_t, &f.rot_i, &mut st.aux);
+                t = n * c.sigma + c.tau;
+                energy = c.energy;
+                dissipated += c.dissipated;
+                acc.closed |= u_n < 0.0;
+            }
         }
         (t, energy, dissipated, st.broken)
     };

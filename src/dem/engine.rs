@@ -137,6 +137,17 @@ pub struct Engine {
     rocks: u32,
 }
 
+/// Below this many bodies a step runs on one thread.
+pub const SERIAL_BELOW: usize = 400;
+
+/// The shared one-thread pool for small scenes (`None` if no thread could be started; then
+/// small scenes use the global pool).
+pub fn serial_pool() -> Option<&'static rayon::ThreadPool> {
+    static POOL: std::sync::OnceLock<Option<rayon::ThreadPool>> = std::sync::OnceLock::new();
+    POOL.get_or_init(|| rayon::ThreadPoolBuilder::new().num_threads(1).build().ok())
+        .as_ref()
+}
+
 impl Engine {
     /// An empty engine for `material`.
     pub fn new(material: Material, config: EngineConfig) -> Result<Self, DemError> {
@@ -463,8 +474,22 @@ impl Engine {
         Ok(())
     }
 
-    /// Advance by one time step.
+    /// Advance by one time step. Scenes with fewer than [`SERIAL_BELOW`] bodies step on the
+    /// one-thread pool of [`serial_pool`]: waking a pool of several threads costs more than it
+    /// saves there (results are the same either way). Callers that take many small steps run
+    /// their loop inside `serial_pool().install`, which saves the hand-over per step.
     pub fn step(&mut self) -> Result<(), DemError> {
+        match serial_pool() {
+            Some(pool)
+                if self.bodies.len() < SERIAL_BELOW && pool.current_thread_index().is_none() =>
+            {
+                pool.install(|| self.step_here())
+            }
+            _ => self.step_here(),
+        }
+    }
+
+    fn step_here(&mut self) -> Result<(), DemError> {
         if !self.ready {
             self.prepare()?;
         }

@@ -131,19 +131,7 @@ pub fn describe(bodies: &Bodies, shapes: &ShapeTable, cells: Vec<usize>) -> Frag
                 .map(|v| r * (v * bodies.scale[i]) + bodies.pos[i]),
         );
     }
-    let (axes, _) = principal_frame(&inertia);
-    let mut ext = [0.0f64; 3];
-    for (k, e) in ext.iter_mut().enumerate() {
-        let a = axes.matrix().column(k).into_owned();
-        let (lo, hi) = pts
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                let x = p.dot(&a);
-                (lo.min(x), hi.max(x))
-            });
-        *e = hi - lo;
-    }
-    ext.sort_by(|a, b| b.total_cmp(a));
+    let ext = principal_extents(&inertia, &pts);
     Fragment {
         cells,
         mass,
@@ -153,4 +141,29 @@ pub fn describe(bodies: &Bodies, shapes: &ShapeTable, cells: Vec<usize>) -> Frag
         extents: ext,
         centroid: c,
     }
+}
+
+/// Extents (m) of `points` along the principal axes of `inertia`, largest first. The sieve
+/// size is the second one.
+pub fn principal_extents(inertia: &M3, points: &[V3]) -> [f64; 3] {
+    let (axes, _) = principal_frame(inertia);
+    let mut ext = [0.0f64; 3];
+    for (k, e) in ext.iter_mut().enumerate() {
+        let a = axes.matrix().column(k).into_owned();
+        let (lo, hi) = points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                let x = p.dot(&a);
+                (lo.min(x), hi.max(x))
+            });
+        *e = hi - lo;
+    }
+    ext.sort_by(|a, b| b.total_cmp(a));
+    ext
+}
+
+/// Sieve size (second-largest principal extent) of a polyhedron, m.
+pub fn sieve_size(poly: &crate::geom::Polyhedron) -> f64 {
+    let mp = crate::geom::mass_properties(poly);
+    principal_extents(&mp.inertia, &poly.vertices)[1]
 }

@@ -1,0 +1,250 @@
+//! Feed: a library of rock templates tessellated once at unit size and instanced with a random
+//! rotation and a scale, drawn to follow the feed size distribution by mass, released into the
+//! hopper at the feed rate. A rock that finds no room waits; one that has waited longer than
+//! the choke time marks the feed as choked. SI units.
+
+use super::scene::{FeedSpec, FidelitySpec};
+use crate::dem::{DemError, Engine};
+use crate::geom::V3;
+use crate::rng::Rng;
+use crate::rock::fragments::sieve_size;
+use crate::rock::{generate_hull, HullSpec, RockTemplate, Seeding};
+
+const MM: f64 = 1e-3;
+
+/// One template in the library.
+#[derive(Clone, Debug)]
+pub struct LibraryRock {
+    /// The tessellated rock at unit intermediate size.
+    pub template: RockTemplate,
+    /// Index of its first cell shape in the engine's table.
+    pub first_shape: u32,
+    /// Sieve size of the unit template, m.
+    pub sieve: f64,
+    /// Bounding radius of the unit template about its centroid, m.
+    pub radius: f64,
+}
+
+/// Tessellated templates and single-cell ones, each registered with the engine.
+#[derive(Clone, Debug)]
+pub struct Library {
+    /// Tessellated templates.
+    pub tessellated: Vec<LibraryRock>,
+    /// One-cell (unbreakable) templates for rocks below the tessellation size.
+    pub single: Vec<LibraryRock>,
+    /// Rocks with a smaller sieve size than this are single cells, m.
+    pub min_tessellated: f64,
+}
+
+impl Library {
+    /// Build `fidelity.templates` hulls from `seed`, tessellate each into
+    /// `fidelity.cells_per_rock` cells (and keep each hull as one cell as well), and register
+    /// them all with `engine`.
+    pub fn build(fidelity: &FidelitySpec, seed: u64, engine: &mut Engine) -> Result<Self, String> {
+        let mut rng = Rng::new(seed ^ 0x7e3a_11b5);
+        let mut tessellated = Vec::new();
+        let mut single = Vec::new();
+        for _ in 0..fidelity.templates {
+            let hull = generate_hull(&HullSpec::irregular(1.0), &mut rng)?;
+            for (cells, list) in [
+                (fidelity.cells_per_rock, &mut tessellated),
+                (1, &mut single),
+            ] {
+                let t = RockTemplate::build(&hull, cells, Seeding::default(), &mut rng)?;
+                let first_shape = engine.register_template(&t);
+                list.push(LibraryRock {
+                    sieve: sieve_size(&t.hull),
+                    radius: t.hull.bounding_radius(),
+                    template: t,
+                    first_shape,
+                });
+            }
+        }
+        Ok(Library {
+            tessellated,
+            single,
+            min_tessellated: fidelity.min_tessellated_mm * MM,
+        })
+    }
+
+    /// The template to use for rock `k` of sieve size `size` (m).
+    pub fn pick(&self, k: usize, size: f64) -> &LibraryRock {
+        let list = if size < self.min_tessellated {
+            &self.single
+        } else {
+            &self.tessellated
+        };
+        &list[k % list.len()]
+    }
+}
+
+/// The next rock to release.
+#[derive(Clone, Copy, Debug)]
+struct Due {
+    size: f64,
+    template: usize,
+    mass: f64,
+}
+
+/// Feed state: what is owed, the next rock, waiting and choke.
+#[derive(Clone, Debug)]
+pub struct Feeder {
+    /// Feed rate, kg/s.
+    pub rate: f64,
+    /// Class bounds, m.
+    sizes: Vec<f64>,
+    /// Probability of drawing each class (by number, so that mass follows the fractions).
+    class_p: Vec<f64>,
+    release_z: f64,
+    release_r: [f64; 2],
+    release_speed: f64,
+    choke_wait: f64,
+    density: f64,
+    rng: Rng,
+    next: Option<Due>,
+    /// Mass owed by the feed rate and not yet released, kg.
+    pub owed: f64,
+    /// Mass released so far, kg.
+    pub fed: f64,
+    /// Rocks released so far.
+    pub rocks: u64,
+    /// Since when the next rock has been waiting for room, s.
+    waiting_since: Option<f64>,
+    /// The next rock has waited longer than the choke time.
+    pub choked: bool,
+    /// First time the feed was found choked, s.
+    pub first_choke: Option<f64>,
+}
+
+impl Feeder {
+    /// A feeder for `spec` at `rate` (kg/s) for rock of `density` (kg/m³).
+    pub fn new(spec: &FeedSpec, rate: f64, density: f64, seed: u64) -> Self {
+        let sizes: Vec<f64> = spec.sizes_mm.iter().map(|s| s * MM).collect();
+        let total: f64 = spec.mass_fractions.iter().sum();
+        // A class of mass fraction f made of rocks of mean mass ∝ d³ needs a number share
+        // ∝ f / d³ (d the class's geometric mean size).
+        let w: Vec<f64> = spec
+            .mass_fractions
+            .iter()
+            .enumerate()
+            .map(|(k, f)| f / total / (sizes[k] * sizes[k + 1]).powf(1.5))
+            .collect();
+        let wsum: f64 = w.iter().sum();
+        Feeder {
+            rate,
+            class_p: w.iter().map(|x| x / wsum).collect(),
+            sizes,
+            release_z: spec.release_z_mm * MM,
+            release_r: [spec.release_r_mm[0] * MM, spec.release_r_mm[1] * MM],
+            release_speed: spec.release_speed_m_s,
+            choke_wait: spec.choke_wait_s,
+            density,
+            rng: Rng::new(seed ^ 0xfeed_0001),
+            next: None,
+            owed: 0.0,
+            fed: 0.0,
+            rocks: 0,
+            waiting_since: None,
+            choked: false,
+            first_choke: None,
+        }
+    }
+
+    fn draw(&mut self, lib: &Library) -> Due {
+        let u = self.rng.uniform();
+        let mut acc = 0.0;
+        let mut class = self.class_p.len() - 1;
+        for (k, p) in self.class_p.iter().enumerate() {
+            acc += p;
+            if u < acc {
+                class = k;
+                break;
+            }
+        }
+        let (a, b) = (self.sizes[class], self.sizes[class + 1]);
+        let size = a * (b / a).powf(self.rng.uniform());
+        let template = (self.rng.next_u64() % lib.tessellated.len() as u64) as usize;
+        let r = lib.pick(template, size);
+        let scale = size / r.sieve;
+        Due {
+            size,
+            template,
+            mass: self.density * r.template.volume * scale.powi(3),
+        }
+    }
+
+    /// Release what the feed owes at time `t` (s) after a step of `dt` seconds, as room
+    /// allows. `clear(pos, radius)` tells whether a sphere is free of bodies and walls.
+    pub fn feed(
+        &mut self,
+        engine: &mut Engine,
+        lib: &Library,
+        t: f64,
+        dt: f64,
+        clear: impl Fn(&Engine, &V3, f64) -> bool,
+    ) -> Result<(), DemError> {
+        self.owed += self.rate * dt;
+        if self.rate <= 0.0 {
+            self.owed = 0.0;
+            self.waiting_since = None;
+            self.choked = false;
+            return Ok(());
+        }
+        loop {
+            let due = match self.next {
+                Some(d) => d,
+                None => {
+                    let d = self.draw(lib);
+                    self.next = Some(d);
+                    d
+                }
+            };
+            if self.owed < due.mass {
+                return Ok(());
+            }
+            let r = lib.pick(due.template, due.size);
+            let scale = due.size / r.sieve;
+            let radius = r.radius * scale;
+            let mut placed = None;
+            for _ in 0..8 {
+                let rr = (self.release_r[0].powi(2)
+                    + self.rng.uniform() * (self.release_r[1].powi(2) - self.release_r[0].powi(2)))
+                .sqrt();
+                let phi = self.rng.range(0.0, 2.0 * std::f64::consts::PI);
+                let pos = V3::new(rr * phi.cos(), rr * phi.sin(), self.release_z);
+                if clear(engine, &pos, radius) {
+                    placed = Some(pos);
+                    break;
+                }
+            }
+            let Some(pos) = placed else {
+                let since = *self.waiting_since.get_or_insert(t);
+                if t - since > self.choke_wait {
+                    self.choked = true;
+                    self.first_choke.get_or_insert(t);
+                }
+                return Ok(());
+            };
+            let rot = self.rng.rotation();
+            let vel = V3::new(0.0, 0.0, -self.release_speed);
+            let before = engine.bodies.len();
+            engine.spawn_rock(
+                &r.template,
+                r.first_shape,
+                pos,
+                rot,
+                scale,
+                vel,
+                V3::zeros(),
+                &mut self.rng,
+            )?;
+            let mass: f64 = engine.bodies.mass[before..].iter().sum();
+            self.fed += mass;
+            self.owed -= mass;
+            self.rocks += 1;
+            self.next = None;
+            self.waiting_since = None;
+            self.choked = false;
+        }
+    }
+}

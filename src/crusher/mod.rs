@@ -1,0 +1,17 @@
+//! The machine around the engine: a cone crusher's geometry and gyration, feed, discharge and
+//! the revolution-averaged responses (power, pressure, throughput, PSD), read from a scene
+//! file. [`Crusher`] is the narrow API the CLI and the FMU use.
+
+pub mod chart;
+pub mod discharge;
+pub mod feed;
+pub mod machine;
+pub mod psd;
+pub mod report;
+pub mod scene;
+pub mod sensors;
+pub mod sim;
+
+pub use machine::Machine;
+pub use scene::Scene;
+pub use sim::{Crusher, Outputs};

@@ -1,0 +1,186 @@
+//! What a run writes: the summary (engineering units, the keys of `conecrusher run --json`),
+//! the per-revolution time series and the product list as CSV.
+
+use super::sim::Crusher;
+use crate::io::csv::write_csv;
+use serde::Serialize;
+use std::path::Path;
+
+/// PSD in the summary.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct PsdReport {
+    /// Sieve sizes, mm.
+    pub sieves_mm: Vec<f64>,
+    /// Cumulative mass fraction passing each sieve.
+    pub passing: Vec<f64>,
+}
+
+/// Summary of a run. Responses are averaged over the last half of the whole revolutions (the
+/// first half is the start-up transient), at least one.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Summary {
+    /// Scene name.
+    pub scene: String,
+    /// Mean power draw, kW.
+    pub power_kw: f64,
+    /// Mean hydrostatic pressure, MPa.
+    pub pressure_mpa: f64,
+    /// Mean throughput, t/h.
+    pub throughput_tph: f64,
+    /// P80 of the product in the averaging window, mm (0 without product).
+    pub p80_mm: f64,
+    /// PSD of the product in the averaging window.
+    pub psd: PsdReport,
+    /// Mass fed, kg.
+    pub fed_kg: f64,
+    /// Mass discharged as product, kg.
+    pub product_kg: f64,
+    /// Mass in the machine at the end, kg.
+    pub holdup_kg: f64,
+    /// Mass lost out of bounds, kg (bodies thrown out of the machine other than through the
+    /// outlet).
+    pub lost_kg: f64,
+    /// fed − product − hold-up − lost, kg.
+    pub mass_balance_error_kg: f64,
+    /// Whole revolutions simulated.
+    pub revolutions: usize,
+    /// Revolutions averaged.
+    pub revolutions_averaged: usize,
+    /// The feed was choked at the end.
+    pub choked: bool,
+    /// Times the hydraulics went into relief (tramp release).
+    pub relief_events: usize,
+    /// Simulated time, s.
+    pub sim_s: f64,
+    /// Wall-clock time, s.
+    pub wall_s: f64,
+    /// Most cells in the machine at once.
+    pub cells_max: usize,
+    /// Cell-steps per wall second.
+    pub cell_steps_per_s: f64,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// CSS set, mm.
+    pub css_mm: f64,
+    /// OSS at that setting, mm.
+    pub oss_mm: f64,
+    /// Eccentric speed, rpm.
+    pub speed_rpm: f64,
+    /// Feed rate, t/h.
+    pub feed_tph: f64,
+    /// Bond law.
+    pub law: String,
+    /// Cells per feed rock.
+    pub cells_per_rock: usize,
+    /// Similitude factor on the rock's stiffness and strength.
+    pub material_scale: f64,
+    /// Rocks fed.
+    pub rocks_fed: u64,
+    /// Product particles.
+    pub product_particles: usize,
+}
+
+impl Crusher {
+    /// The run's summary; `wall_s` is the wall-clock time the run took.
+    pub fn summary(&self, wall_s: f64) -> Summary {
+        let n = self.sensors.revolutions.len();
+        let avg = n.div_ceil(2).max(1);
+        let o = self.outputs_over_last(avg);
+        let h = self.mantle_offset();
+        Summary {
+            scene: self.scene.name.clone(),
+            power_kw: o.power_kw,
+            pressure_mpa: o.pressure_mpa,
+            throughput_tph: o.throughput_tph,
+            p80_mm: o.p80_mm,
+            psd: PsdReport {
+                sieves_mm: self.sensors.sieves.iter().map(|s| s * 1e3).collect(),
+                passing: o.passing,
+            },
+            fed_kg: self.feeder.fed,
+            product_kg: self.product_kg,
+            holdup_kg: self.holdup_kg(),
+            lost_kg: self.lost_kg,
+            mass_balance_error_kg: self.mass_balance_error_kg(),
+            revolutions: n,
+            revolutions_averaged: avg.min(n),
+            choked: self.feeder.choked,
+            relief_events: self.relief_events,
+            sim_s: self.time(),
+            wall_s,
+            cells_max: self.cells_max,
+            cell_steps_per_s: self.cell_steps / wall_s.max(1e-9),
+            dt_s: self.engine.dt(),
+            css_mm: self.css_mm(),
+            oss_mm: self.machine.oss(h) * 1e3,
+            speed_rpm: self.speed_rpm(),
+            feed_tph: self.feed_tph(),
+            law: self.engine.law_name().to_string(),
+            cells_per_rock: self.scene.fidelity.cells_per_rock,
+            material_scale: self.scene.fidelity.material_scale,
+            rocks_fed: self.feeder.rocks,
+            product_particles: self.products.len(),
+        }
+    }
+
+    /// Write `timeseries.csv` (one row per revolution) into `dir`.
+    pub fn write_timeseries(&self, dir: &Path) -> Result<(), String> {
+        let sieves: Vec<String> = self
+            .sensors
+            .sieves
+            .iter()
+            .map(|s| format!("passing_{:.3}mm", s * 1e3))
+            .collect();
+        let mut header = vec![
+            "revolution",
+            "t_start_s",
+            "t_end_s",
+            "power_kw",
+            "pressure_mpa",
+            "throughput_tph",
+            "p80_mm",
+            "holdup_kg",
+            "cells",
+            "css_mm",
+            "choked",
+        ];
+        header.extend(sieves.iter().map(String::as_str));
+        let rows: Vec<Vec<f64>> = self
+            .sensors
+            .revolutions
+            .iter()
+            .map(|r| {
+                let mut row = vec![
+                    r.index as f64,
+                    r.t_start,
+                    r.t_end,
+                    r.power_w / 1e3,
+                    r.pressure_pa / 1e6,
+                    r.throughput_kg_s * 3.6,
+                    r.p80_m.map_or(0.0, |p| p * 1e3),
+                    r.holdup_kg,
+                    r.cells as f64,
+                    r.css_m * 1e3,
+                    if r.choked { 1.0 } else { 0.0 },
+                ];
+                row.extend(&r.passing);
+                row
+            })
+            .collect();
+        write_csv(&dir.join("timeseries.csv"), &header, &rows)
+    }
+
+    /// Write `product.csv` (one row per product particle) into `dir`.
+    pub fn write_product(&self, dir: &Path) -> Result<(), String> {
+        let rows: Vec<Vec<f64>> = self
+            .products
+            .iter()
+            .map(|p| vec![p.time, p.mass, p.sieve * 1e3, p.d_eq * 1e3, p.cells as f64])
+            .collect();
+        write_csv(
+            &dir.join("product.csv"),
+            &["time_s", "mass_kg", "sieve_mm", "d_eq_mm", "cells"],
+            &rows,
+        )
+    }
+}

@@ -1,0 +1,135 @@
+//! Machine responses averaged over whole eccentric revolutions: power draw, hydrostatic
+//! pressure, throughput, product PSD and P80, hold-up. A revolution closes each time the
+//! eccentric angle passes another 2π (with the eccentric stopped, each simulated second
+//! counts as one window). SI units inside.
+
+use super::discharge::Product;
+use super::psd::{passing, percentile};
+use serde::Serialize;
+
+/// One closed revolution.
+#[derive(Clone, Debug, Serialize)]
+pub struct Revolution {
+    /// Revolution number (0 = first).
+    pub index: usize,
+    /// Start and end of the window, s.
+    pub t_start: f64,
+    /// End of the window, s.
+    pub t_end: f64,
+    /// Mean power the mantle put into the rock, W.
+    pub power_w: f64,
+    /// Mean hydrostatic pressure, Pa.
+    pub pressure_pa: f64,
+    /// Product mass rate, kg/s.
+    pub throughput_kg_s: f64,
+    /// Product mass in the window, kg.
+    pub product_kg: f64,
+    /// Cumulative passing fraction of this window's product at each sieve.
+    pub passing: Vec<f64>,
+    /// P80 of this window's product, m (`None` without product).
+    pub p80_m: Option<f64>,
+    /// Hold-up mass at the end, kg.
+    pub holdup_kg: f64,
+    /// Cells in the machine at the end.
+    pub cells: usize,
+    /// The feed was choked at the end.
+    pub choked: bool,
+    /// CSS at the end, m.
+    pub css_m: f64,
+}
+
+/// Accumulates the present window.
+#[derive(Clone, Debug, Default)]
+pub struct Sensors {
+    /// Closed revolutions.
+    pub revolutions: Vec<Revolution>,
+    /// Sieve series, m.
+    pub sieves: Vec<f64>,
+    t_start: f64,
+    energy: f64,
+    pressure_int: f64,
+    duration: f64,
+    product: Vec<(f64, f64)>,
+    /// Eccentric angle at the start of the window, rad.
+    phase_start: f64,
+    /// Power at the last sample, W.
+    pub last_power: f64,
+}
+
+/// State at the end of a window, from the machine.
+pub struct WindowEnd {
+    /// Time, s.
+    pub t: f64,
+    /// Hold-up, kg.
+    pub holdup_kg: f64,
+    /// Cells.
+    pub cells: usize,
+    /// Choked.
+    pub choked: bool,
+    /// CSS, m.
+    pub css_m: f64,
+}
+
+impl Sensors {
+    /// Sensors with a sieve series (m), starting at time `t` and eccentric angle `phase`.
+    pub fn new(sieves: Vec<f64>, t: f64, phase: f64) -> Self {
+        Sensors {
+            sieves,
+            t_start: t,
+            phase_start: phase,
+            ..Default::default()
+        }
+    }
+
+    /// Add one step of `dt` seconds with mantle power `power` (W) and piston pressure
+    /// `pressure` (Pa).
+    pub fn sample(&mut self, dt: f64, power: f64, pressure: f64) {
+        self.energy += power * dt;
+        self.pressure_int += pressure * dt;
+        self.duration += dt;
+        self.last_power = power;
+    }
+
+    /// Record product particles.
+    pub fn add_product(&mut self, p: &[Product]) {
+        self.product.extend(p.iter().map(|x| (x.sieve, x.mass)));
+    }
+
+    /// Close the window if the eccentric angle `phase` has turned a whole revolution since it
+    /// opened (or, with the eccentric stopped, a second has passed).
+    pub fn maybe_close(&mut self, phase: f64, end: WindowEnd) -> bool {
+        let turned = phase - self.phase_start >= 2.0 * std::f64::consts::PI;
+        let idle_second = phase == self.phase_start && self.duration >= 1.0;
+        if !(turned || idle_second) {
+            return false;
+        }
+        let d = self.duration.max(f64::MIN_POSITIVE);
+        let product_kg: f64 = self.product.iter().map(|p| p.1).sum();
+        self.revolutions.push(Revolution {
+            index: self.revolutions.len(),
+            t_start: self.t_start,
+            t_end: end.t,
+            power_w: self.energy / d,
+            pressure_pa: self.pressure_int / d,
+            throughput_kg_s: product_kg / d,
+            product_kg,
+            passing: passing(&self.product, &self.sieves),
+            p80_m: percentile(&self.product, 0.8),
+            holdup_kg: end.holdup_kg,
+            cells: end.cells,
+            choked: end.choked,
+            css_m: end.css_m,
+        });
+        self.t_start = end.t;
+        self.phase_start = if turned {
+            self.phase_start + 2.0 * std::f64::consts::PI
+        } else {
+            phase
+        };
+        self.energy = 0.0;
+        self.pressure_int = 0.0;
+        self.duration = 0.0;
+        self.product.clear();
+        true
+    }
+}

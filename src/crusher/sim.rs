@@ -1,0 +1,458 @@
+//! The crusher simulation: the DEM engine inside the machine, with feed, discharge and the
+//! revolution-averaged responses. This is the one API the CLI and the FMU use: build from a
+//! scene, set the three inputs (each checked), advance to a time, read the outputs.
+
+use super::discharge::{discharge, Bounds, Product};
+use super::feed::{Feeder, Library};
+use super::machine::{Machine, Spin};
+use super::psd::{passing, percentile};
+use super::scene::Scene;
+use super::sensors::{Revolution, Sensors, WindowEnd};
+use crate::dem::engine::{serial_pool, SERIAL_BELOW};
+use crate::dem::{Engine, EngineConfig, Motion};
+use crate::geom::V3;
+use crate::rng::Rng;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+const MM: f64 = 1e-3;
+const RPM: f64 = PI / 30.0;
+const TPH: f64 = 1000.0 / 3600.0;
+/// Simulated time between discharge passes, s.
+const DISCHARGE_INTERVAL: f64 = 1e-3;
+
+/// The revolution-averaged outputs in engineering units.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Outputs {
+    /// Power draw, kW.
+    pub power_kw: f64,
+    /// Hydrostatic pressure, MPa.
+    pub pressure_mpa: f64,
+    /// Throughput, t/h.
+    pub throughput_tph: f64,
+    /// P80 of the product, mm (0 without product).
+    pub p80_mm: f64,
+    /// Hold-up in the chamber, kg.
+    pub holdup_kg: f64,
+    /// Cumulative passing fraction at each sieve.
+    pub passing: Vec<f64>,
+}
+
+/// The crusher simulation.
+pub struct Crusher {
+    /// The scene it was built from.
+    pub scene: Scene,
+    /// The machine.
+    pub machine: Machine,
+    /// The DEM engine.
+    pub engine: Engine,
+    /// Template library.
+    pub library: Library,
+    /// Feed.
+    pub feeder: Feeder,
+    /// Responses per revolution.
+    pub sensors: Sensors,
+    /// Every product particle so far.
+    pub products: Vec<Product>,
+    /// Mass discharged as product, kg.
+    pub product_kg: f64,
+    /// Mass lost out of bounds, kg.
+    pub lost_kg: f64,
+    /// Bodies lost out of bounds.
+    pub lost_bodies: usize,
+    /// Most cells in the machine at once.
+    pub cells_max: usize,
+    /// Cell-steps taken (cells × steps summed over steps).
+    pub cell_steps: f64,
+    /// Times the hydraulics went into relief.
+    pub relief_events: usize,
+    relieving: bool,
+    bounds: Bounds,
+    mantle: usize,
+    concave: usize,
+    h_target: f64,
+    css_target: f64,
+    speed: f64,
+    spin_speed: f64,
+    next_discharge: f64,
+}
+
+impl Crusher {
+    /// Build the crusher for `scene`: machine, template library, time step, walls.
+    pub fn new(scene: Scene) -> Result<Self, String> {
+        scene.validate()?;
+        let machine = Machine::from_spec(&scene.machine)?;
+        let material = scene.material()?;
+        let css = scene.css_mm * MM;
+        let h = machine.offset_for_css(css)?;
+        let cfg = EngineConfig {
+            law: scene.fidelity.law.clone(),
+            safety: scene.fidelity.time_step_safety,
+            ..EngineConfig::default()
+        };
+        let mut engine = Engine::new(material, cfg).map_err(|e| e.to_string())?;
+        let library = Library::build(&scene.fidelity, scene.seed, &mut engine)?;
+        let dt = probe_time_step(&mut engine, &library, &scene)?;
+        engine.config.dt = Some(dt);
+        let speed = scene.eccentric_speed_rpm * RPM;
+        let spin_speed = match machine.spin {
+            Spin::Prescribed(w) => w,
+            Spin::Free { .. } => 0.0,
+        };
+        let concave = engine.add_wall(machine.concave_wall());
+        let mantle = engine.add_wall(machine.mantle_wall(h, 0.0, speed, spin_speed));
+        let top = *scene.feed.sizes_mm.last().unwrap_or(&0.0) * MM;
+        let (_, concave_top) = machine.concave.z_range();
+        let bounds = Bounds {
+            outlet_z: machine.discharge_z,
+            top_z: concave_top.max(scene.feed.release_z_mm * MM) + 2.0 * top,
+            max_r: machine.concave.max_radius() + top,
+        };
+        let feeder = Feeder::new(
+            &scene.feed,
+            scene.feed.rate_tph * TPH,
+            engine.material.density,
+            scene.seed,
+        );
+        let sensors = Sensors::new(scene.sieves_mm().iter().map(|s| s * MM).collect(), 0.0, 0.0);
+        engine.prepare().map_err(|e| e.to_string())?;
+        Ok(Crusher {
+            machine,
+            engine,
+            library,
+            feeder,
+            sensors,
+            products: Vec::new(),
+            product_kg: 0.0,
+            lost_kg: 0.0,
+            lost_bodies: 0,
+            cells_max: 0,
+            cell_steps: 0.0,
+            relief_events: 0,
+            relieving: false,
+            bounds,
+            mantle,
+            concave,
+            h_target: h,
+            css_target: css,
+            speed,
+            spin_speed,
+            next_discharge: DISCHARGE_INTERVAL,
+            scene,
+        })
+    }
+
+    /// Set the closed-side setting, mm. The hydraulics move the mantle there at the scene's
+    /// setting rate.
+    pub fn set_css_mm(&mut self, css_mm: f64) -> Result<(), String> {
+        let h = self.machine.offset_for_css(css_mm * MM)?;
+        self.h_target = h;
+        self.css_target = css_mm * MM;
+        Ok(())
+    }
+
+    /// Set the eccentric speed, rpm (≥ 0; 0 only without feed).
+    pub fn set_speed_rpm(&mut self, rpm: f64) -> Result<(), String> {
+        if !(rpm.is_finite() && (0.0..=3000.0).contains(&rpm)) {
+            return Err(format!("eccentric speed must be 0 to 3000 rpm, got {rpm}"));
+        }
+        if rpm == 0.0 && self.feeder.rate > 0.0 {
+            return Err("the eccentric cannot stop while the crusher is fed".into());
+        }
+        self.speed = rpm * RPM;
+        Ok(())
+    }
+
+    /// Set the feed rate, t/h (≥ 0; positive only with the eccentric turning).
+    pub fn set_feed_tph(&mut self, tph: f64) -> Result<(), String> {
+        if !(tph.is_finite() && (0.0..=1.0e5).contains(&tph)) {
+            return Err(format!("feed rate must be 0 to 100000 t/h, got {tph}"));
+        }
+        if tph > 0.0 && self.speed == 0.0 {
+            return Err("a crusher fed at a positive rate needs a positive eccentric speed".into());
+        }
+        self.feeder.rate = tph * TPH;
+        Ok(())
+    }
+
+    /// Present CSS setpoint, mm.
+    pub fn css_mm(&self) -> f64 {
+        self.css_target / MM
+    }
+
+    /// Present eccentric speed, rpm.
+    pub fn speed_rpm(&self) -> f64 {
+        self.speed / RPM
+    }
+
+    /// Present feed rate, t/h.
+    pub fn feed_tph(&self) -> f64 {
+        self.feeder.rate / TPH
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.engine.time
+    }
+
+    /// Mantle offset above mid travel now, m.
+    pub fn mantle_offset(&self) -> f64 {
+        self.engine.walls[self.mantle].origin.z - self.machine.pivot_z
+    }
+
+    /// Mass in the machine now, kg.
+    pub fn holdup_kg(&self) -> f64 {
+        let b = &self.engine.bodies;
+        (0..b.len())
+            .filter(|&i| b.motion[i] == Motion::Dynamic)
+            .map(|i| b.mass[i])
+            .sum()
+    }
+
+    /// fed − product − lost − hold-up, kg (zero to rounding).
+    pub fn mass_balance_error_kg(&self) -> f64 {
+        self.feeder.fed - self.product_kg - self.lost_kg - self.holdup_kg()
+    }
+
+    /// The mantle wall.
+    pub fn mantle_wall(&self) -> &crate::dem::walls::Wall {
+        &self.engine.walls[self.mantle]
+    }
+
+    /// The concave wall.
+    pub fn concave_wall(&self) -> &crate::dem::walls::Wall {
+        &self.engine.walls[self.concave]
+    }
+
+    /// One time step: set the mantle's motion, step the engine, feed, discharge, sense.
+    pub fn step(&mut self) -> Result<(), String> {
+        let dt = self.engine.dt();
+        let h = self.mantle_offset();
+        let g = self.engine.config.gravity.norm();
+        let pressure = self
+            .machine
+            .pressure(self.engine.walls[self.mantle].force.z, g);
+        // Tramp release: above the relief pressure the mantle gives way (down to the end of
+        // its travel); otherwise it returns to its setting at the setting rate.
+        let relieving = pressure > self.machine.relief_pressure && h > -self.machine.travel;
+        let v = if relieving {
+            if !self.relieving {
+                self.relief_events += 1;
+            }
+            -self.machine.relief_rate
+        } else {
+            ((self.h_target - h) / dt).clamp(-self.machine.setting_rate, self.machine.setting_rate)
+        };
+        self.relieving = relieving;
+        let spin = self.spin_speed;
+        let speed = self.speed;
+        {
+            let w = &mut self.engine.walls[self.mantle];
+            w.velocity = V3::new(0.0, 0.0, v);
+            if let Some(g) = &mut w.gyration {
+                g.eccentric_speed = speed;
+                g.spin_speed = spin;
+            }
+        }
+        self.engine
+            .step()
+            .map_err(|e| format!("at t = {:.6} s: {e}", self.engine.time))?;
+        self.cell_steps += self.engine.bodies.len() as f64;
+        self.update_free_spin(dt);
+        let t = self.engine.time;
+        let (concave, mantle) = (self.concave, self.mantle);
+        self.feeder
+            .feed(&mut self.engine, &self.library, t, dt, |e, p, r| {
+                let w = &e.walls;
+                if w[concave].distance(p) <= r || w[mantle].distance(p) <= r {
+                    return false;
+                }
+                let b = &e.bodies;
+                (0..b.len()).all(|i| {
+                    let ri = e.shapes.shapes[b.shape[i] as usize].radius * b.scale[i];
+                    (b.pos[i] - p).norm() > r + ri
+                })
+            })
+            .map_err(|e| format!("feed at t = {t:.6} s: {e}"))?;
+        if t >= self.next_discharge {
+            self.next_discharge += DISCHARGE_INTERVAL;
+            self.discharge_now();
+        }
+        self.cells_max = self.cells_max.max(self.engine.bodies.len());
+        let w = &self.engine.walls[self.mantle];
+        let g = self.engine.config.gravity.norm();
+        let pressure = self.machine.pressure(w.force.z, g);
+        let power = w.power;
+        let phase = w.gyration.map_or(0.0, |g| g.phase);
+        self.sensors.sample(dt, power, pressure);
+        let end = WindowEnd {
+            t,
+            holdup_kg: self.holdup_kg(),
+            cells: self.engine.bodies.len(),
+            choked: self.feeder.choked,
+            css_m: self.machine.css(self.mantle_offset()),
+        };
+        self.sensors.maybe_close(phase, end);
+        Ok(())
+    }
+
+    fn discharge_now(&mut self) {
+        let t = self.engine.time;
+        let r = discharge(&mut self.engine, &self.bounds, t);
+        for p in &r.products {
+            self.product_kg += p.mass;
+        }
+        self.lost_kg += r.lost_mass;
+        self.lost_bodies += r.lost_bodies;
+        self.sensors.add_product(&r.products);
+        self.products.extend(r.products);
+    }
+
+    /// Free spin: the rocks' torque about the mantle axis against Coulomb bearing friction.
+    fn update_free_spin(&mut self, dt: f64) {
+        let Spin::Free { inertia, friction } = self.machine.spin else {
+            return;
+        };
+        let w = &self.engine.walls[self.mantle];
+        let axis = w.rotation * V3::z();
+        // Torque of the rocks on the mantle about its axis.
+        let tau = w.torque.dot(&axis);
+        let s = self.spin_speed;
+        let next = if s == 0.0 && tau.abs() <= friction {
+            0.0
+        } else {
+            let dir = if s != 0.0 { s.signum() } else { tau.signum() };
+            let n = s + dt * (tau - friction * dir) / inertia;
+            // Friction stops the spin; it never reverses it.
+            if s != 0.0 && n.signum() != s.signum() {
+                0.0
+            } else {
+                n
+            }
+        };
+        self.spin_speed = next;
+    }
+
+    /// Step until the simulated time reaches `t` (s); `progress` is called every `every`
+    /// steps. While the machine holds few cells the loop runs on the engine's one-thread pool.
+    pub fn advance_to(
+        &mut self,
+        t: f64,
+        every: u64,
+        progress: &mut (dyn FnMut(&Crusher) + Send),
+    ) -> Result<(), String> {
+        let dt = self.engine.dt();
+        let mut k = 0u64;
+        while self.engine.time + 0.5 * dt < t {
+            let small = self.engine.bodies.len() < SERIAL_BELOW;
+            let mut run = || -> Result<(), String> {
+                while self.engine.time + 0.5 * dt < t {
+                    self.step()?;
+                    k += 1;
+                    if every > 0 && k.is_multiple_of(every) {
+                        progress(self);
+                    }
+                    if (self.engine.bodies.len() < SERIAL_BELOW) != small {
+                        break;
+                    }
+                }
+                Ok(())
+            };
+            match serial_pool() {
+                Some(pool) if small => pool.install(run)?,
+                _ => run()?,
+            }
+        }
+        Ok(())
+    }
+
+    /// Outputs averaged over the last whole revolution (zeros before the first one closes).
+    pub fn outputs(&self) -> Outputs {
+        match self.sensors.revolutions.last() {
+            Some(r) => outputs_of(
+                std::slice::from_ref(r),
+                &self.products,
+                &self.sensors.sieves,
+            ),
+            None => Outputs {
+                power_kw: 0.0,
+                pressure_mpa: 0.0,
+                throughput_tph: 0.0,
+                p80_mm: 0.0,
+                holdup_kg: self.holdup_kg(),
+                passing: vec![0.0; self.sensors.sieves.len()],
+            },
+        }
+    }
+
+    /// Outputs averaged over the last `n` whole revolutions (all of them if fewer).
+    pub fn outputs_over_last(&self, n: usize) -> Outputs {
+        let revs = &self.sensors.revolutions;
+        if revs.is_empty() {
+            return self.outputs();
+        }
+        let from = revs.len().saturating_sub(n.max(1));
+        outputs_of(&revs[from..], &self.products, &self.sensors.sieves)
+    }
+}
+
+/// Time-weighted means over `revs`; PSD and P80 of the product discharged in them.
+fn outputs_of(revs: &[Revolution], products: &[Product], sieves: &[f64]) -> Outputs {
+    let t0 = revs.first().map_or(0.0, |r| r.t_start);
+    let t1 = revs.last().map_or(0.0, |r| r.t_end);
+    let d = (t1 - t0).max(f64::MIN_POSITIVE);
+    let mean = |f: &dyn Fn(&Revolution) -> f64| -> f64 {
+        (0.0 + revs
+            .iter()
+            .map(|r| f(r) * (r.t_end - r.t_start))
+            .sum::<f64>())
+            / d
+    };
+    let parts: Vec<(f64, f64)> = products
+        .iter()
+        .filter(|p| p.time > t0 && p.time <= t1)
+        .map(|p| (p.sieve, p.mass))
+        .collect();
+    Outputs {
+        power_kw: mean(&|r| r.power_w) / 1e3,
+        pressure_mpa: mean(&|r| r.pressure_pa) / 1e6,
+        throughput_tph: mean(&|r| r.throughput_kg_s) / TPH,
+        p80_mm: percentile(&parts, 0.8).map_or(0.0, |p| p / MM),
+        holdup_kg: revs.last().map_or(0.0, |r| r.holdup_kg),
+        passing: passing(&parts, sieves),
+    }
+}
+
+/// The time step: the scene's safety fraction of the critical step of the smallest rock the
+/// feed can bring (each template at the smallest feed size, tessellated or single), found by
+/// placing those rocks in the engine and removing them again before the run starts.
+fn probe_time_step(engine: &mut Engine, lib: &Library, scene: &Scene) -> Result<f64, String> {
+    let smallest = scene.feed.sizes_mm[0] * MM;
+    let mut rng = Rng::new(0);
+    let mut x = 0.0;
+    for k in 0..lib.tessellated.len() {
+        for r in [lib.pick(k, smallest), &lib.single[k]] {
+            let scale = smallest / r.sieve;
+            x += 3.0 * r.radius * scale;
+            engine
+                .spawn_rock(
+                    &r.template,
+                    r.first_shape,
+                    V3::new(x, 0.0, 0.0),
+                    nalgebra::UnitQuaternion::identity(),
+                    scale,
+                    V3::zeros(),
+                    V3::zeros(),
+                    &mut rng,
+                )
+                .map_err(|e| e.to_string())?;
+        }
+    }
+    let (crit, _, _) = engine.critical_time_step();
+    let n = engine.bodies.len();
+    engine.remove_bodies(&vec![true; n]);
+    if !(crit.is_finite() && crit > 0.0) {
+        return Err("cannot estimate a time step for the feed rocks".into());
+    }
+    Ok(scene.fidelity.time_step_safety * crit)
+}

@@ -1,0 +1,170 @@
+//! `conecrusher run [SCENE.json] [flags]`: simulate a crusher scene and write its responses.
+
+use crate::{emit, positive, Flags};
+use conecrusher::crusher::{Crusher, Scene};
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Flags of `run`.
+pub const RUN_FLAGS: &[&str] = &["time", "css", "speed", "feed", "seed", "out", "snapshots"];
+
+/// Run the command.
+pub fn run(args: &[String]) -> Result<(), String> {
+    let (scene_path, rest) = match args.first() {
+        Some(a) if !a.starts_with("--") => (Some(PathBuf::from(a)), &args[1..]),
+        _ => (None, args),
+    };
+    let f = Flags::parse(rest, &["json"])?;
+    f.check_known(RUN_FLAGS)?;
+    let json = f.has("json");
+    let mut scene = match &scene_path {
+        Some(p) => Scene::from_file(p)?,
+        None => Scene::lab(),
+    };
+    if let Some(v) = f.get::<f64>("css")? {
+        scene.css_mm = positive("css", v)?;
+    }
+    if let Some(v) = f.get::<f64>("speed")? {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(format!("--speed must be ≥ 0 rpm, got {v}"));
+        }
+        scene.eccentric_speed_rpm = v;
+    }
+    if let Some(v) = f.get::<f64>("feed")? {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(format!("--feed must be ≥ 0 t/h, got {v}"));
+        }
+        scene.feed.rate_tph = v;
+    }
+    if let Some(v) = f.get::<u64>("seed")? {
+        scene.seed = v;
+    }
+    if let Some(v) = f.get::<f64>("snapshots")? {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(format!("--snapshots must be ≥ 0 s, got {v}"));
+        }
+        scene.output.snapshot_interval_s = v;
+    }
+    let time = positive("time", f.get::<f64>("time")?.unwrap_or(1.0))?;
+    let out = PathBuf::from(f.get::<String>("out")?.unwrap_or_else(|| "out/run".into()));
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let start = Instant::now();
+    let mut c = Crusher::new(scene)?;
+    let snap = c.scene.output.snapshot_interval_s;
+    let mut progress = Progress::new(time, start);
+    let mut next_snap = 0.0;
+    let mut snap_k = 0;
+    // Advance in slices so that progress and snapshots come out as the run goes.
+    let slice = if snap > 0.0 { snap.min(0.01) } else { 0.01 };
+    while c.time() + 0.5 * c.engine.dt() < time {
+        if snap > 0.0 && c.time() + 0.5 * c.engine.dt() >= next_snap {
+            let p = out.join(format!("snapshot_{snap_k:04}.vtu"));
+            conecrusher::io::vtk::write_vtu(&c.engine, &p)?;
+            snap_k += 1;
+            next_snap += snap;
+        }
+        let t = (c.time() + slice).min(time);
+        c.advance_to(t, 0, &mut |_| {})?;
+        progress.show(&c);
+    }
+    progress.finish();
+    let wall = start.elapsed().as_secs_f64();
+    c.write_timeseries(&out)?;
+    c.write_product(&out)?;
+    let s = c.summary(wall);
+    let text = serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("summary.json"), text + "\n")
+        .map_err(|e| format!("cannot write summary.json: {e}"))?;
+    if let Err(e) = conecrusher::crusher::chart::write_chart(&c, &out.join("responses.png")) {
+        eprintln!("warning: no chart written: {e}");
+    }
+    emit(json, &s, || {
+        println!(
+            "{}: {:.3} s simulated in {:.1} s ({} revolutions, {:.3e} cell-steps/s)\n\
+             power {:.4} kW, pressure {:.4} MPa, throughput {:.4} t/h, P80 {:.2} mm\n\
+             fed {:.4} kg = product {:.4} + hold-up {:.4} + lost {:.4} (error {:.1e} kg){}\n\
+             outputs in {}",
+            s.scene,
+            s.sim_s,
+            s.wall_s,
+            s.revolutions,
+            s.cell_steps_per_s,
+            s.power_kw,
+            s.pressure_mpa,
+            s.throughput_tph,
+            s.p80_mm,
+            s.fed_kg,
+            s.product_kg,
+            s.holdup_kg,
+            s.lost_kg,
+            s.mass_balance_error_kg,
+            if s.choked { "; feed CHOKED" } else { "" },
+            out.display()
+        )
+    })
+}
+
+/// A progress line on stderr: simulated time, ETA, live cells and the current power.
+struct Progress {
+    total: f64,
+    start: Instant,
+    last: f64,
+    tty: bool,
+}
+
+impl Progress {
+    fn new(total: f64, start: Instant) -> Self {
+        Progress {
+            total,
+            start,
+            last: -1.0,
+            tty: std::io::stderr().is_terminal(),
+        }
+    }
+
+    fn show(&mut self, c: &Crusher) {
+        let el = self.start.elapsed().as_secs_f64();
+        let frac = (c.time() / self.total).clamp(0.0, 1.0);
+        // On a terminal redraw twice a second; in a log write a line per 10%.
+        let due = if self.tty {
+            el - self.last >= 0.5
+        } else {
+            (frac * 10.0).floor() > (self.last * 10.0).floor()
+        };
+        if !due {
+            return;
+        }
+        self.last = if self.tty { el } else { frac };
+        let eta = if frac > 0.0 {
+            el * (1.0 - frac) / frac
+        } else {
+            0.0
+        };
+        let width = 30;
+        let done = (frac * width as f64) as usize;
+        let line = format!(
+            "[{}{}] {:.3}/{:.3} s sim, ETA {:.0} s, {} cells, power {:.3} kW",
+            "#".repeat(done),
+            "-".repeat(width - done),
+            c.time(),
+            self.total,
+            eta,
+            c.engine.bodies.len(),
+            c.sensors.last_power / 1e3
+        );
+        let mut e = std::io::stderr();
+        if self.tty {
+            let _ = write!(e, "\r{line}");
+        } else {
+            let _ = writeln!(e, "{line}");
+        }
+        let _ = e.flush();
+    }
+
+    fn finish(&self) {
+        if self.tty {
+            eprintln!();
+        }
+    }
+}

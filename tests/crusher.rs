@@ -1,0 +1,154 @@
+//! The crusher scene on the lab machine: the CSS the mantle is set to is the gap measured
+//! over a revolution, mass is conserved, an empty machine draws no power and sits at the
+//! shaft's weight, runs repeat exactly, and bad settings are refused with a message.
+
+use conecrusher::crusher::{Crusher, Machine, Scene};
+use conecrusher::geom::V3;
+
+/// Smallest distance from the mantle surface to the concave, sampled over one revolution:
+/// mantle points (profile × azimuth) placed by the gyrating wall's own pose at each phase,
+/// measured by the concave wall's distance function.
+fn measured_gap(m: &Machine, h: f64) -> f64 {
+    let concave = m.concave_wall();
+    let mut best = f64::INFINITY;
+    for k in 0..24 {
+        let phase = 2.0 * std::f64::consts::PI * k as f64 / 24.0;
+        let mantle = m.mantle_wall(h, phase, 0.0, 0.0);
+        for w in m.mantle.points.windows(2) {
+            for s in 0..=200 {
+                let t = s as f64 / 200.0;
+                let (r, z) = (
+                    w[0][0] + t * (w[1][0] - w[0][0]),
+                    w[0][1] + t * (w[1][1] - w[0][1]),
+                );
+                for a in 0..720 {
+                    let az = 2.0 * std::f64::consts::PI * a as f64 / 720.0;
+                    let local = V3::new(r * az.cos(), r * az.sin(), z);
+                    let x = mantle.rotation * local + mantle.origin;
+                    best = best.min(concave.distance(&x));
+                }
+            }
+        }
+    }
+    best
+}
+
+#[test]
+fn css_set_is_the_smallest_gap_over_a_revolution() {
+    let s = Scene::lab();
+    let m = Machine::from_spec(&s.machine).unwrap();
+    for css_mm in [5.0, 7.0, 10.0] {
+        let h = m.offset_for_css(css_mm * 1e-3).unwrap();
+        let g = measured_gap(&m, h) * 1e3;
+        assert!(
+            (g - css_mm).abs() < 0.02 * css_mm,
+            "CSS {css_mm} mm: measured gap {g:.4} mm"
+        );
+        // OSS = CSS + throw (the stroke is horizontal; the gap is measured normal to the
+        // wall, so it comes out a little less than the full throw on a sloping wall).
+        let oss = m.oss(h) * 1e3;
+        assert!(
+            oss > css_mm + 0.8 * s.machine.throw_mm && oss < css_mm + 1.05 * s.machine.throw_mm
+        );
+    }
+}
+
+#[test]
+fn ch660_scene_reads_and_reaches_its_css() {
+    let s = Scene::from_json(conecrusher::crusher::scene::CH660_SCENE, None).unwrap();
+    let m = Machine::from_spec(&s.machine).unwrap();
+    let h = m.offset_for_css(s.css_mm * 1e-3).unwrap();
+    assert!((m.css(h) * 1e3 - s.css_mm).abs() < 1e-6);
+}
+
+fn short_run(mut s: Scene, t: f64) -> Crusher {
+    s.output.snapshot_interval_s = 0.0;
+    let mut c = Crusher::new(s).unwrap();
+    c.advance_to(t, 0, &mut |_| {}).unwrap();
+    c
+}
+
+#[test]
+fn mass_balance_holds_and_runs_repeat_exactly() {
+    let a = short_run(Scene::lab(), 0.3);
+    let total = a.feeder.fed;
+    assert!(
+        total > 0.0 && a.product_kg > 0.0,
+        "fed {total} kg, product {}",
+        a.product_kg
+    );
+    let err = a.mass_balance_error_kg().abs();
+    assert!(err < 1e-12 * total.max(1.0), "mass balance error {err} kg");
+    let b = short_run(Scene::lab(), 0.3);
+    let (sa, sb) = (a.summary(0.0), b.summary(0.0));
+    assert_eq!(sa, sb, "same seed, same scene: identical results");
+    let mut other = Scene::lab();
+    other.seed = 2;
+    let c = short_run(other, 0.3);
+    assert_ne!(c.feeder.fed, a.feeder.fed, "another seed draws other rocks");
+}
+
+#[test]
+fn empty_machine_draws_no_power_and_sits_at_the_shaft_weight() {
+    let mut s = Scene::lab();
+    s.feed.rate_tph = 0.0;
+    let c = short_run(s.clone(), 0.25);
+    let o = c.outputs();
+    assert_eq!(c.sensors.revolutions.len(), 2);
+    assert_eq!(o.throughput_tph, 0.0);
+    assert_eq!(o.power_kw, 0.0);
+    assert_eq!(c.feeder.fed, 0.0);
+    // Hydrostatic pressure of the bare shaft: m g / (π d² / 4).
+    let d = s.machine.piston_diameter_mm * 1e-3;
+    let p = s.machine.shaft_mass_kg * 9.81 / (std::f64::consts::PI * d * d / 4.0) / 1e6;
+    assert!(
+        (o.pressure_mpa - p).abs() < 1e-12 * p,
+        "{} vs {p}",
+        o.pressure_mpa
+    );
+}
+
+#[test]
+fn bad_settings_are_refused_with_a_message() {
+    let lab = Scene::lab();
+    let err = |mut f: Box<dyn FnMut(&mut Scene)>| {
+        let mut s = lab.clone();
+        f(&mut s);
+        match Crusher::new(s) {
+            Ok(_) => panic!("accepted"),
+            Err(e) => e,
+        }
+    };
+    assert!(err(Box::new(|s| s.css_mm = 0.0)).contains("css_mm"));
+    assert!(err(Box::new(|s| s.css_mm = 80.0)).contains("beyond the geometry"));
+    assert!(err(Box::new(|s| s.feed.rate_tph = -1.0)).contains("feed.rate_tph"));
+    assert!(err(Box::new(|s| s.eccentric_speed_rpm = 0.0)).contains("eccentric speed"));
+    assert!(err(Box::new(|s| s.feed.sizes_mm = vec![10.0, 13.0, 40.0])).contains("feed opening"));
+    assert!(err(Box::new(|s| s.fidelity.law = "glue".into())).contains("glue"));
+    assert!(Scene::from_json("{\"name\": 1}", None).is_err());
+    // Inputs changed on a running crusher are checked too, and a bad one changes nothing.
+    let mut c = Crusher::new(lab.clone()).unwrap();
+    assert!(c.set_css_mm(f64::NAN).is_err());
+    assert!(c.set_css_mm(-2.0).is_err());
+    assert!(c.set_feed_tph(-0.1).is_err());
+    assert!(c.set_speed_rpm(0.0).is_err());
+    assert_eq!(c.css_mm(), lab.css_mm);
+    assert!(c.set_css_mm(9.0).is_ok());
+}
+
+#[test]
+fn doubling_the_feed_below_choke_roughly_doubles_throughput() {
+    let run = |tph: f64| {
+        let mut s = Scene::lab();
+        s.feed.rate_tph = tph;
+        let c = short_run(s, 1.0);
+        assert!(!c.feeder.choked);
+        c.summary(0.0).throughput_tph
+    };
+    let (a, b) = (run(0.1), run(0.2));
+    let ratio = b / a;
+    assert!(
+        (1.5..=2.5).contains(&ratio),
+        "throughput {a} → {b} t/h, ratio {ratio}"
+    );
+}
