@@ -97,12 +97,14 @@ impl Sensors {
 
     /// Close the window if the eccentric angle `phase` has turned a whole revolution since it
     /// opened (or, with the eccentric stopped, a second has passed).
-    pub fn maybe_close(&mut self, phase: f64, end: WindowEnd) -> bool {
+    /// `end` is asked for only when the window closes.
+    pub fn maybe_close(&mut self, phase: f64, end: impl FnOnce() -> WindowEnd) -> bool {
         let turned = phase - self.phase_start >= 2.0 * std::f64::consts::PI;
         let idle_second = phase == self.phase_start && self.duration >= 1.0;
         if !(turned || idle_second) {
             return false;
         }
+        let end = end();
         let d = self.duration.max(f64::MIN_POSITIVE);
         let product_kg: f64 = self.product.iter().map(|p| p.1).sum();
         self.revolutions.push(Revolution {

@@ -202,11 +202,7 @@ impl Crusher {
 
     /// Mass in the machine now, kg.
     pub fn holdup_kg(&self) -> f64 {
-        let b = &self.engine.bodies;
-        (0..b.len())
-            .filter(|&i| b.motion[i] == Motion::Dynamic)
-            .map(|i| b.mass[i])
-            .sum()
+        holdup(&self.engine.bodies)
     }
 
     /// fed − product − lost − hold-up, kg (zero to rounding).
@@ -285,14 +281,15 @@ impl Crusher {
         let power = w.power;
         let phase = w.gyration.map_or(0.0, |g| g.phase);
         self.sensors.sample(dt, power, pressure);
-        let end = WindowEnd {
+        let (engine, feeder, machine, mantle) =
+            (&self.engine, &self.feeder, &self.machine, self.mantle);
+        self.sensors.maybe_close(phase, || WindowEnd {
             t,
-            holdup_kg: self.holdup_kg(),
-            cells: self.engine.bodies.len(),
-            choked: self.feeder.choked,
-            css_m: self.machine.css(self.mantle_offset()),
-        };
-        self.sensors.maybe_close(phase, end);
+            holdup_kg: holdup(&engine.bodies),
+            cells: engine.bodies.len(),
+            choked: feeder.choked,
+            css_m: machine.css(engine.walls[mantle].origin.z - machine.pivot_z),
+        });
         Ok(())
     }
 
@@ -394,6 +391,14 @@ impl Crusher {
         let from = revs.len().saturating_sub(n.max(1));
         outputs_of(&revs[from..], &self.products, &self.sensors.sieves)
     }
+}
+
+/// Mass of the dynamic bodies, kg.
+fn holdup(b: &crate::dem::state::Bodies) -> f64 {
+    (0..b.len())
+        .filter(|&i| b.motion[i] == Motion::Dynamic)
+        .map(|i| b.mass[i])
+        .sum()
 }
 
 /// Time-weighted means over `revs`; PSD and P80 of the product discharged in them.
