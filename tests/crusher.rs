@@ -1,6 +1,7 @@
 //! The crusher scene on the lab machine: the CSS the mantle is set to is the gap measured
 //! over a revolution, mass is conserved, an empty machine draws no power and sits at the
-//! shaft's weight, runs repeat exactly, and bad settings are refused with a message.
+//! shaft's weight, a closer setting gives a finer product, double feed gives double
+//! throughput, runs repeat exactly, and bad settings are refused with a message.
 
 use conecrusher::crusher::{Crusher, Machine, Scene};
 use conecrusher::geom::V3;
@@ -70,7 +71,7 @@ fn short_run(mut s: Scene, t: f64) -> Crusher {
 
 #[test]
 fn mass_balance_holds_and_runs_repeat_exactly() {
-    let a = short_run(Scene::lab(), 0.3);
+    let a = short_run(Scene::lab(), 0.6);
     let total = a.feeder.fed;
     assert!(
         total > 0.0 && a.product_kg > 0.0,
@@ -79,12 +80,12 @@ fn mass_balance_holds_and_runs_repeat_exactly() {
     );
     let err = a.mass_balance_error_kg().abs();
     assert!(err < 1e-12 * total.max(1.0), "mass balance error {err} kg");
-    let b = short_run(Scene::lab(), 0.3);
+    let b = short_run(Scene::lab(), 0.6);
     let (sa, sb) = (a.summary(0.0), b.summary(0.0));
     assert_eq!(sa, sb, "same seed, same scene: identical results");
     let mut other = Scene::lab();
     other.seed = 2;
-    let c = short_run(other, 0.3);
+    let c = short_run(other, 0.6);
     assert_ne!(c.feeder.fed, a.feeder.fed, "another seed draws other rocks");
 }
 
@@ -136,19 +137,38 @@ fn bad_settings_are_refused_with_a_message() {
     assert!(c.set_css_mm(9.0).is_ok());
 }
 
+/// Three 1 s runs of the lab machine, side by side on separate threads: (CSS 10 mm, 0.1 t/h),
+/// (CSS 10 mm, 0.2 t/h) and (CSS 5 mm, 0.2 t/h).
 #[test]
-fn doubling_the_feed_below_choke_roughly_doubles_throughput() {
-    let run = |tph: f64| {
+fn smaller_css_gives_finer_product_and_double_feed_double_throughput() {
+    let run = |css: f64, tph: f64| {
         let mut s = Scene::lab();
+        s.css_mm = css;
         s.feed.rate_tph = tph;
         let c = short_run(s, 1.0);
         assert!(!c.feeder.choked);
-        c.summary(0.0).throughput_tph
+        assert!(c.mass_balance_error_kg().abs() < 1e-12);
+        c.summary(0.0)
     };
-    let (a, b) = (run(0.1), run(0.2));
-    let ratio = b / a;
+    let (a, b, c) = std::thread::scope(|sc| {
+        let a = sc.spawn(|| run(10.0, 0.1));
+        let b = sc.spawn(|| run(10.0, 0.2));
+        let c = run(5.0, 0.2);
+        (a.join().unwrap(), b.join().unwrap(), c)
+    });
+    let ratio = b.throughput_tph / a.throughput_tph;
     assert!(
         (1.5..=2.5).contains(&ratio),
-        "throughput {a} → {b} t/h, ratio {ratio}"
+        "throughput {} → {} t/h, ratio {ratio}",
+        a.throughput_tph,
+        b.throughput_tph
     );
+    assert!(
+        c.p80_mm < 0.8 * b.p80_mm,
+        "P80 at CSS 5 mm {} vs CSS 10 mm {}",
+        c.p80_mm,
+        b.p80_mm
+    );
+    // The closer setting draws more power and pressure from the same feed.
+    assert!(c.power_kw > b.power_kw && c.pressure_mpa > b.pressure_mpa);
 }

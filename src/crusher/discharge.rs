@@ -19,6 +19,8 @@ pub struct Product {
     pub d_eq: f64,
     /// Cells in it.
     pub cells: usize,
+    /// Fines of a crumbled cell (see [`crumble`]), not a fragment that left by the outlet.
+    pub fines: bool,
 }
 
 /// Bounds outside which a body is lost.
@@ -90,6 +92,7 @@ pub fn discharge(engine: &mut Engine, bounds: &Bounds, t: f64) -> Removed {
                 sieve: f.sieve_size,
                 d_eq: f.d_eq,
                 cells: cells.len(),
+                fines: false,
             });
         } else {
             continue;
@@ -99,6 +102,60 @@ pub fn discharge(engine: &mut Engine, bounds: &Bounds, t: f64) -> Removed {
         }
     }
     if remove.iter().any(|&r| r) {
+        engine.remove_bodies(&remove);
+    }
+    out
+}
+
+/// Crumbling (approximation): a Voronoi cell is rigid and cannot break, so a cell pinched
+/// between the mantle and the concave or in a force chain would be squeezed without limit.
+/// A real grain crumbles there. A cell whose contacts overlap it by more than `threshold` of
+/// its volume is taken out as fines: product at once, with a sieve size of a quarter of its
+/// volume-equivalent diameter (an assumed fines size), flagged `fines`. Mass is kept exactly;
+/// the energy stored in its contacts counts as spent crushing it.
+pub fn crumble(engine: &mut Engine, threshold: f64, t: f64) -> Vec<Product> {
+    let b = &engine.bodies;
+    if engine.overlap.len() != b.len() {
+        return Vec::new();
+    }
+    // Squeeze through bond faces too (a pinched rock may not have broken yet): a face whose
+    // cells have come closer than its reference length l by δ overlaps each by about A δ / 2.
+    let mut squeeze = engine.overlap.clone();
+    let bo = &engine.bonds;
+    for f in 0..bo.face_count() {
+        if bo.face_contact[f] {
+            continue;
+        }
+        let (i, j) = (bo.face_bodies[f].0 as usize, bo.face_bodies[f].1 as usize);
+        let delta = bo.face_length[f] - (b.pos[j] - b.pos[i]).norm();
+        if delta > 0.0 {
+            let v = 0.5 * bo.face_area[f] * delta;
+            squeeze[i] += v;
+            squeeze[j] += v;
+        }
+    }
+    let mut remove = vec![false; b.len()];
+    let mut out = Vec::new();
+    for i in 0..b.len() {
+        if b.motion[i] != Motion::Dynamic {
+            continue;
+        }
+        let s = &engine.shapes.shapes[b.shape[i] as usize];
+        let v = s.volume * b.scale[i].powi(3);
+        if squeeze[i] > threshold * v {
+            remove[i] = true;
+            let d_eq = (6.0 * v / std::f64::consts::PI).cbrt();
+            out.push(Product {
+                time: t,
+                mass: b.mass[i],
+                sieve: 0.25 * d_eq,
+                d_eq: 0.25 * d_eq,
+                cells: 1,
+                fines: true,
+            });
+        }
+    }
+    if !out.is_empty() {
         engine.remove_bodies(&remove);
     }
     out

@@ -40,6 +40,8 @@ pub struct Summary {
     /// Mass lost out of bounds, kg (bodies thrown out of the machine other than through the
     /// outlet).
     pub lost_kg: f64,
+    /// Part of the product that left as fines of crumbled cells, kg.
+    pub fines_kg: f64,
     /// fed − product − hold-up − lost, kg.
     pub mass_balance_error_kg: f64,
     /// Whole revolutions simulated.
@@ -101,6 +103,7 @@ impl Crusher {
             product_kg: self.product_kg,
             holdup_kg: self.holdup_kg(),
             lost_kg: self.lost_kg,
+            fines_kg: self.fines_kg,
             mass_balance_error_kg: self.mass_balance_error_kg(),
             revolutions: n,
             revolutions_averaged: avg.min(n),
@@ -175,11 +178,20 @@ impl Crusher {
         let rows: Vec<Vec<f64>> = self
             .products
             .iter()
-            .map(|p| vec![p.time, p.mass, p.sieve * 1e3, p.d_eq * 1e3, p.cells as f64])
+            .map(|p| {
+                vec![
+                    p.time,
+                    p.mass,
+                    p.sieve * 1e3,
+                    p.d_eq * 1e3,
+                    p.cells as f64,
+                    if p.fines { 1.0 } else { 0.0 },
+                ]
+            })
             .collect();
         write_csv(
             &dir.join("product.csv"),
-            &["time_s", "mass_kg", "sieve_mm", "d_eq_mm", "cells"],
+            &["time_s", "mass_kg", "sieve_mm", "d_eq_mm", "cells", "fines"],
             &rows,
         )
     }

@@ -100,14 +100,19 @@ pub struct FidelitySpec {
     /// Contact stiffness relative to the bond stiffness (default: the material's).
     #[serde(default)]
     pub contact_stiffness_scale: Option<f64>,
-    /// Similitude factor on the rock's E, strengths, fracture energies and viscosity
-    /// (default 1). Strains and openings at failure are unchanged, forces and power scale by
-    /// it and the time step grows by 1/√it; gravity is not scaled.
+    /// Softened-rock similitude factor s (default 1): E × s, strengths and crack viscosity
+    /// × √s, fracture energies unchanged. This keeps the impact number σ / (v √(ρE)) and the
+    /// brittleness σ² l / (E G) of the real rock; strains at failure grow by 1/√s, quasi-static
+    /// forces and power scale by √s and the time step grows by 1/√s. Gravity is not scaled.
     #[serde(default = "d_one")]
     pub material_scale: f64,
     /// Fraction of the critical time step (default 0.5).
     #[serde(default = "d_safety")]
     pub time_step_safety: f64,
+    /// A cell overlapped by its contacts by more than this fraction of its volume crumbles
+    /// to fines (default 0.15; see `crusher::discharge::crumble`).
+    #[serde(default = "d_crumble")]
+    pub crumble_overlap: f64,
     /// Bond law (default linear-softening).
     #[serde(default = "d_law")]
     pub law: String,
@@ -125,6 +130,9 @@ fn d_one() -> f64 {
 fn d_safety() -> f64 {
     0.5
 }
+fn d_crumble() -> f64 {
+    0.15
+}
 fn d_law() -> String {
     "linear-softening".into()
 }
@@ -138,6 +146,7 @@ impl Default for FidelitySpec {
             contact_stiffness_scale: None,
             material_scale: 1.0,
             time_step_safety: d_safety(),
+            crumble_overlap: d_crumble(),
             law: d_law(),
         }
     }
@@ -249,13 +258,14 @@ impl Scene {
                 Material::from_file(&p)?
             }
         };
+        // Softened-rock similitude: E × s and strengths × √s keep the impact number
+        // σ / (v √(ρ E)) and, with the fracture energies unchanged, the brittleness
+        // σ² l / (E G) of the real rock. Strains at failure grow by 1/√s.
         let s = self.fidelity.material_scale;
         m.youngs_modulus *= s;
-        m.tensile_strength *= s;
-        m.shear_strength *= s;
-        m.fracture_energy_i *= s;
-        m.fracture_energy_ii = m.fracture_energy_ii.map(|g| g * s);
-        m.viscosity *= s;
+        m.tensile_strength *= s.sqrt();
+        m.shear_strength *= s.sqrt();
+        m.viscosity *= s.sqrt();
         if let Some(c) = self.fidelity.contact_stiffness_scale {
             m.contact_stiffness_scale = c;
         }
@@ -384,6 +394,7 @@ impl Scene {
                 q.time_step_safety
             ));
         }
+        pos("fidelity.crumble_overlap", q.crumble_overlap)?;
         crate::dem::bondlaw::law_by_name(&q.law).map_err(|e| e.to_string())?;
         if let Some(s) = &self.output.sieves_mm {
             if s.is_empty() {

@@ -2,13 +2,13 @@
 //! revolution-averaged responses. This is the one API the CLI and the FMU use: build from a
 //! scene, set the three inputs (each checked), advance to a time, read the outputs.
 
-use super::discharge::{discharge, Bounds, Product};
+use super::discharge::{crumble, discharge, Bounds, Product};
 use super::feed::{Feeder, Library};
 use super::machine::{Machine, Spin};
 use super::psd::{passing, percentile};
 use super::scene::Scene;
 use super::sensors::{Revolution, Sensors, WindowEnd};
-use crate::dem::engine::{serial_pool, SERIAL_BELOW};
+use crate::dem::engine::{with_serial_pool, SERIAL_BELOW};
 use crate::dem::{Engine, EngineConfig, Motion};
 use crate::geom::V3;
 use crate::rng::Rng;
@@ -58,6 +58,8 @@ pub struct Crusher {
     pub product_kg: f64,
     /// Mass lost out of bounds, kg.
     pub lost_kg: f64,
+    /// Part of the product that left as fines of crumbled cells, kg.
+    pub fines_kg: f64,
     /// Bodies lost out of bounds.
     pub lost_bodies: usize,
     /// Most cells in the machine at once.
@@ -125,6 +127,7 @@ impl Crusher {
             products: Vec::new(),
             product_kg: 0.0,
             lost_kg: 0.0,
+            fines_kg: 0.0,
             lost_bodies: 0,
             cells_max: 0,
             cell_steps: 0.0,
@@ -295,6 +298,13 @@ impl Crusher {
 
     fn discharge_now(&mut self) {
         let t = self.engine.time;
+        let fines = crumble(&mut self.engine, self.scene.fidelity.crumble_overlap, t);
+        for p in &fines {
+            self.product_kg += p.mass;
+            self.fines_kg += p.mass;
+        }
+        self.sensors.add_product(&fines);
+        self.products.extend(fines);
         let r = discharge(&mut self.engine, &self.bounds, t);
         for p in &r.products {
             self.product_kg += p.mass;
@@ -355,9 +365,13 @@ impl Crusher {
                 }
                 Ok(())
             };
-            match serial_pool() {
-                Some(pool) if small => pool.install(run)?,
-                _ => run()?,
+            if small && rayon::current_thread_index().is_none() {
+                with_serial_pool(|pool| match pool {
+                    Some(p) => p.install(run),
+                    None => run(),
+                })?;
+            } else {
+                run()?;
             }
         }
         Ok(())

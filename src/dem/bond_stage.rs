@@ -335,11 +335,12 @@ fn node(
     let (traction, energy, dissipated, broken) = {
         let was_broken = st.broken;
         let before = st.dissipated;
-        // Past a quarter of the face's size the node's small-displacement kinematics mean
-        // nothing (the cells have turned or slid past each other): an intact node there is
+        // Opened or slid past a quarter of the face's size, the node's small-displacement
+        // kinematics mean nothing (the cells have moved past each other; deep compression
+        // stays with the closure spring, which resists it): an intact node there is
         // broken outright, its stored energy released as dissipated, and a broken one no
         // longer closes (contact takes over once the whole face is broken).
-        let torn = f.torn || u_n.abs().max(u_t) > f.slide_limit;
+        let torn = f.torn || u_n.max(u_t) > f.slide_limit;
         let r = if was_broken {
             BondOutput::default()
         } else {

@@ -120,6 +120,8 @@ pub struct Engine {
     pub steps: u64,
     /// Contacts active after the last step.
     pub active_contacts: usize,
+    /// Overlap volume of each body's contacts (bodies and walls) at the last evaluation, m³.
+    pub overlap: Vec<f64>,
     law: Box<dyn BondLaw>,
     bond_material: BondMaterial,
     zeta: f64,
@@ -140,12 +142,15 @@ pub struct Engine {
 /// Below this many bodies a step runs on one thread.
 pub const SERIAL_BELOW: usize = 400;
 
-/// The shared one-thread pool for small scenes (`None` if no thread could be started; then
-/// small scenes use the global pool).
-pub fn serial_pool() -> Option<&'static rayon::ThreadPool> {
-    static POOL: std::sync::OnceLock<Option<rayon::ThreadPool>> = std::sync::OnceLock::new();
-    POOL.get_or_init(|| rayon::ThreadPoolBuilder::new().num_threads(1).build().ok())
-        .as_ref()
+/// Run `f` with the calling thread's one-thread pool for small scenes (`None` if no thread
+/// could be started; then small scenes use the global pool). Each calling thread has its own,
+/// so engines stepped from different threads (tests, FMU instances) do not queue on one.
+pub fn with_serial_pool<R>(f: impl FnOnce(Option<&rayon::ThreadPool>) -> R) -> R {
+    thread_local! {
+        static POOL: Option<rayon::ThreadPool> =
+            rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
+    }
+    POOL.with(|p| f(p.as_ref()))
 }
 
 impl Engine {
@@ -187,6 +192,7 @@ impl Engine {
             time: 0.0,
             steps: 0,
             active_contacts: 0,
+            overlap: Vec::new(),
             law,
             bond_material,
             zeta,
@@ -366,6 +372,13 @@ impl Engine {
             }
         }
         let keep: Vec<bool> = remove.iter().map(|r| !r).collect();
+        if self.overlap.len() == keep.len() {
+            let mut k = 0;
+            self.overlap.retain(|_| {
+                k += 1;
+                keep[k - 1]
+            });
+        }
         let map = self.bodies.retain(&keep);
         self.bonds.retain_bodies(&map);
         self.bonded = (0..self.bonds.face_count())
@@ -474,18 +487,19 @@ impl Engine {
         Ok(())
     }
 
-    /// Advance by one time step. Scenes with fewer than [`SERIAL_BELOW`] bodies step on the
-    /// one-thread pool of [`serial_pool`]: waking a pool of several threads costs more than it
-    /// saves there (results are the same either way). Callers that take many small steps run
-    /// their loop inside `serial_pool().install`, which saves the hand-over per step.
+    /// Advance by one time step. Scenes with fewer than [`SERIAL_BELOW`] bodies step on a
+    /// one-thread pool of the calling thread's own (see [`with_serial_pool`]): waking a pool of
+    /// several threads costs more than it saves there (results are the same either way).
+    /// Callers that take many small steps run their loop inside that pool, which saves the
+    /// hand-over per step.
     pub fn step(&mut self) -> Result<(), DemError> {
-        match serial_pool() {
-            Some(pool)
-                if self.bodies.len() < SERIAL_BELOW && pool.current_thread_index().is_none() =>
-            {
-                pool.install(|| self.step_here())
-            }
-            _ => self.step_here(),
+        if self.bodies.len() < SERIAL_BELOW && rayon::current_thread_index().is_none() {
+            with_serial_pool(|pool| match pool {
+                Some(p) => p.install(|| self.step_here()),
+                None => self.step_here(),
+            })
+        } else {
+            self.step_here()
         }
     }
 
@@ -854,6 +868,7 @@ impl Engine {
         let mut wall_force = vec![V3::zeros(); self.walls.len()];
         let mut wall_torque = vec![V3::zeros(); self.walls.len()];
         let mut wall_power = vec![0.0; self.walls.len()];
+        let mut overlap = vec![0.0; self.bodies.len()];
         for hit in body_hits.into_iter().chain(wall_hits).flatten() {
             let (key, a, bb, g, out, xi) = *hit;
             match bb {
@@ -877,6 +892,10 @@ impl Engine {
                 }
             }
             elastic += out.elastic;
+            overlap[a] += g.volume;
+            if let Some(j) = bb {
+                overlap[j] += g.volume;
+            }
             let partner = match bb {
                 Some(j) => Partner::Body(j),
                 None => Partner::Wall(((key >> 32) & 0x7fff_ffff) as usize),
@@ -890,6 +909,7 @@ impl Engine {
             wall.power = wall_power[w];
         }
         self.active_contacts = contacts.len();
+        self.overlap = overlap;
         self.energy.contact_elastic = elastic;
         self.contacts = contacts;
         self.settle = settle;
