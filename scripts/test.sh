@@ -9,6 +9,13 @@ if ! command -v cargo >/dev/null 2>&1; then
   exit 1
 fi
 
+# Charts draw their text with a system TrueType font (Debian: fonts-dejavu-core).
+if [ ! -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] && command -v apt-get >/dev/null 2>&1; then
+  SUDO=""
+  if [ "$(id -u)" != 0 ]; then SUDO="sudo"; fi
+  $SUDO apt-get install -y --no-install-recommends fonts-dejavu-core
+fi
+
 # Python suite: a venv with pinned packages (tests/python/requirements.txt).
 if [ ! -x .venv/bin/python ]; then
   python3 -m venv .venv

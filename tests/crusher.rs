@@ -107,6 +107,16 @@ fn empty_machine_draws_no_power_and_sits_at_the_shaft_weight() {
         "{} vs {p}",
         o.pressure_mpa
     );
+    // The chart is a real PNG of the stated size.
+    let dir = std::env::temp_dir().join(format!("conecrusher-chart-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("responses.png");
+    conecrusher::crusher::chart::write_chart(&c, &png).unwrap();
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let dim = |k: usize| u32::from_be_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]);
+    assert_eq!((dim(16), dim(20)), (1500, 900));
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
