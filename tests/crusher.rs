@@ -182,3 +182,96 @@ fn smaller_css_gives_finer_product_and_double_feed_double_throughput() {
     // The closer setting draws more power and pressure from the same feed.
     assert!(c.power_kw > b.power_kw && c.pressure_mpa > b.pressure_mpa);
 }
+
+#[test]
+fn feed_that_finds_no_room_is_reported_choked_and_keeps_its_mass() {
+    use conecrusher::crusher::feed::{Feeder, Library};
+    use conecrusher::dem::{Engine, EngineConfig};
+    let s = Scene::lab();
+    let mut e = Engine::new(s.material().unwrap(), EngineConfig::default()).unwrap();
+    let lib = Library::build(&s.fidelity, 1, &mut e).unwrap();
+    let rate = 0.1 / 3.6; // kg/s
+    let mut f = Feeder::new(&s.feed, rate, e.material.density, 1);
+    let dt = 1e-3;
+    // No room anywhere: nothing is released, what is owed grows at the feed rate, and once
+    // a rock has waited longer than the choke time the feed says so.
+    let mut t = 0.0;
+    // (the first rock falls due after about 0.1 s at this rate)
+    while t < s.feed.choke_wait_s + 0.4 {
+        t += dt;
+        f.feed(&mut e, &lib, t, dt, |_, _, _| false).unwrap();
+    }
+    assert!(f.choked && f.first_choke.is_some());
+    assert_eq!((f.rocks, e.bodies.len()), (0, 0));
+    assert!((f.owed - rate * t).abs() < 1e-12);
+    // Room again: the backlog is released, the mass fed is exactly the bodies' mass, and the
+    // choke clears.
+    f.feed(&mut e, &lib, t + dt, dt, |_, _, _| true).unwrap();
+    assert!(!f.choked && f.rocks > 0);
+    let bodies: f64 = e.bodies.mass.iter().sum();
+    assert!((f.fed - bodies).abs() < 1e-15);
+    assert!(f.owed < f.fed && f.owed >= 0.0);
+}
+
+#[test]
+fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
+    use std::process::Command;
+    let exe = env!("CARGO_BIN_EXE_conecrusher");
+    let dir = std::env::temp_dir().join(format!("conecrusher-cli-{}", std::process::id()));
+    let out = Command::new(exe)
+        .args(["run", "--time", "0.25", "--feed", "0", "--json", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in [
+        "power_kw",
+        "pressure_mpa",
+        "throughput_tph",
+        "p80_mm",
+        "psd",
+        "fed_kg",
+        "product_kg",
+        "holdup_kg",
+        "mass_balance_error_kg",
+        "sim_s",
+        "wall_s",
+        "cells_max",
+        "cell_steps_per_s",
+        "css_mm",
+        "speed_rpm",
+        "feed_tph",
+    ] {
+        assert!(j.get(k).is_some(), "summary lacks {k}");
+    }
+    assert_eq!(j["feed_tph"], 0.0);
+    let ts = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    assert_eq!(
+        ts.lines().count(),
+        1 + j["revolutions"].as_u64().unwrap() as usize
+    );
+    for f in ["product.csv", "summary.json", "responses.png"] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    for bad in [
+        vec!["run", "--css", "0"],
+        vec!["run", "--css", "90"],
+        vec!["run", "--feed", "-1"],
+        vec!["run", "--speed", "0"],
+        vec!["run", "/no/such/scene.json"],
+        vec!["run", "--time", "abc"],
+    ] {
+        let o = Command::new(exe).args(&bad).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{bad:?}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).starts_with("error: "),
+            "{bad:?}"
+        );
+    }
+}
