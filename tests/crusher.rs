@@ -275,3 +275,18 @@ fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
         );
     }
 }
+
+#[test]
+fn a_copy_of_the_crusher_steps_on_bit_identically() {
+    let mut a = short_run(Scene::lab(), 0.3);
+    assert!(!a.engine.bodies.is_empty() && a.engine.bonds.broken_nodes() > 0);
+    let mut b = a.clone();
+    a.advance_to(0.45, 0, &mut |_| {}).unwrap();
+    b.advance_to(0.45, 0, &mut |_| {}).unwrap();
+    assert_eq!(a.summary(0.0), b.summary(0.0));
+    assert_eq!(a.engine.bodies.pos, b.engine.bodies.pos);
+    assert_eq!(a.engine.energy, b.engine.energy);
+    // And the copy is independent: changing its setting leaves the original alone.
+    b.set_css_mm(9.0).unwrap();
+    assert_eq!(a.css_mm(), 7.0);
+}

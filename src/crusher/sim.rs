@@ -38,7 +38,9 @@ pub struct Outputs {
     pub passing: Vec<f64>,
 }
 
-/// The crusher simulation.
+/// The crusher simulation. A clone is a complete copy of the simulation state (what the FMU's
+/// get/set state needs): stepping the clone repeats the original bit for bit.
+#[derive(Clone)]
 pub struct Crusher {
     /// The scene it was built from.
     pub scene: Scene,

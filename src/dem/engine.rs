@@ -4,7 +4,7 @@
 //! into [`StageTimes`], which the benchmarks print.
 
 use super::bond_stage::{BondStage, StageParams};
-use super::bondlaw::{law_by_name, BondLaw, BondMaterial};
+use super::bondlaw::{law_maker, BondLaw, BondMaterial, LawMaker};
 use super::bonds::{Bonds, FaceBond};
 use super::broadphase::VerletList;
 use super::contact::narrow::{separating_axis, Placed};
@@ -123,6 +123,7 @@ pub struct Engine {
     /// Overlap volume of each body's contacts (bodies and walls) at the last evaluation, m³.
     pub overlap: Vec<f64>,
     law: Box<dyn BondLaw>,
+    make_law: LawMaker,
     bond_material: BondMaterial,
     zeta: f64,
     contacts: Vec<(u64, V3)>,
@@ -153,6 +154,43 @@ pub fn with_serial_pool<R>(f: impl FnOnce(Option<&rayon::ThreadPool>) -> R) -> R
     POOL.with(|p| f(p.as_ref()))
 }
 
+/// A deep copy: every array, history and counter, so that the copy steps on bit-identically
+/// (the bond laws keep their history in the node states, so the law is made anew by name).
+impl Clone for Engine {
+    fn clone(&self) -> Self {
+        Engine {
+            bodies: self.bodies.clone(),
+            shapes: self.shapes.clone(),
+            bonds: self.bonds.clone(),
+            walls: self.walls.clone(),
+            material: self.material.clone(),
+            config: self.config.clone(),
+            energy: self.energy,
+            times: self.times,
+            time: self.time,
+            steps: self.steps,
+            active_contacts: self.active_contacts,
+            overlap: self.overlap.clone(),
+            law: (self.make_law)(),
+            make_law: self.make_law,
+            bond_material: self.bond_material,
+            zeta: self.zeta,
+            contacts: self.contacts.clone(),
+            settle: self.settle.clone(),
+            separations: self.separations.clone(),
+            pair_list: self.pair_list.clone(),
+            pair_faces: self.pair_faces.clone(),
+            bond_stage: self.bond_stage.clone(),
+            bonded: self.bonded.clone(),
+            dt: self.dt,
+            dt_crit: self.dt_crit,
+            ready: self.ready,
+            potential_ref: self.potential_ref,
+            rocks: self.rocks,
+        }
+    }
+}
+
 impl Engine {
     /// An empty engine for `material`.
     pub fn new(material: Material, config: EngineConfig) -> Result<Self, DemError> {
@@ -170,7 +208,8 @@ impl Engine {
                 )));
             }
         }
-        let law = law_by_name(&config.law)?;
+        let make_law = law_maker(&config.law)?;
+        let law = make_law();
         let (k_n, k_t) = material.bond_stiffness();
         let bond_material = BondMaterial {
             k_n,
@@ -194,6 +233,7 @@ impl Engine {
             active_contacts: 0,
             overlap: Vec::new(),
             law,
+            make_law,
             bond_material,
             zeta,
             contacts: Vec::new(),

@@ -98,9 +98,14 @@ pub const LAWS: &[(&str, LawMaker)] = &[
 
 /// The law registered under `name`, or an error listing the known names.
 pub fn law_by_name(name: &str) -> Result<Box<dyn BondLaw>, String> {
+    law_maker(name).map(|make| make())
+}
+
+/// The registry's maker of the law called `name`.
+pub fn law_maker(name: &str) -> Result<LawMaker, String> {
     LAWS.iter()
         .find(|(n, _)| *n == name)
-        .map(|(_, make)| make())
+        .map(|(_, make)| *make)
         .ok_or_else(|| {
             let names: Vec<&str> = LAWS.iter().map(|(n, _)| *n).collect();
             format!("unknown bond law '{name}' (known: {})", names.join(", "))
