@@ -99,6 +99,8 @@ fn empty_machine_draws_no_power_and_sits_at_the_shaft_weight() {
     assert_eq!(o.throughput_tph, 0.0);
     assert_eq!(o.power_kw, 0.0);
     assert_eq!(c.feeder.fed, 0.0);
+    // Only the idle (no-load) power of the drive remains at the motor.
+    assert_eq!(c.summary(0.0).motor_power_kw, s.machine.no_load_power_kw);
     // Hydrostatic pressure of the bare shaft: m g / (π d² / 4).
     let d = s.machine.piston_diameter_mm * 1e-3;
     let p = s.machine.shaft_mass_kg * 9.81 / (std::f64::consts::PI * d * d / 4.0) / 1e6;

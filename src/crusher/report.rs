@@ -23,6 +23,9 @@ pub struct Summary {
     pub scene: String,
     /// Mean power draw, kW.
     pub power_kw: f64,
+    /// Motor power: power draw / drive efficiency + no-load power (scaled with the eccentric
+    /// speed), kW.
+    pub motor_power_kw: f64,
     /// Mean hydrostatic pressure, MPa.
     pub pressure_mpa: f64,
     /// Mean throughput, t/h.
@@ -92,6 +95,7 @@ impl Crusher {
         Summary {
             scene: self.scene.name.clone(),
             power_kw: o.power_kw,
+            motor_power_kw: self.motor_power_kw(o.power_kw),
             pressure_mpa: o.pressure_mpa,
             throughput_tph: o.throughput_tph,
             p80_mm: o.p80_mm,
@@ -124,6 +128,20 @@ impl Crusher {
             rocks_fed: self.feeder.rocks,
             product_particles: self.products.len(),
         }
+    }
+
+    /// Motor power (kW) for a power draw at the mantle of `power_kw`: power / drive
+    /// efficiency + the no-load power scaled with the eccentric speed (an approximation of
+    /// the drive's losses; the data sheet puts no-load power at tens of kW on a CH660).
+    pub fn motor_power_kw(&self, power_kw: f64) -> f64 {
+        let m = &self.scene.machine;
+        let nominal = self.scene.eccentric_speed_rpm;
+        let speed = if nominal > 0.0 {
+            self.speed_rpm() / nominal
+        } else {
+            0.0
+        };
+        power_kw / m.drive_efficiency + m.no_load_power_kw * speed
     }
 
     /// Write `timeseries.csv` (one row per revolution) into `dir`.

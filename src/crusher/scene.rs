@@ -58,6 +58,13 @@ pub struct MachineSpec {
     /// Open-side gap where the chamber first nips a rock: the largest rock the machine
     /// accepts, mm.
     pub feed_opening_mm: f64,
+    /// Motor power of the empty machine turning at the scene's eccentric speed, kW (default
+    /// 0); it scales with the eccentric speed.
+    #[serde(default)]
+    pub no_load_power_kw: f64,
+    /// Efficiency of the drive from motor to mantle (default 1).
+    #[serde(default = "d_one")]
+    pub drive_efficiency: f64,
     /// Outlet plane: a fragment whose centroid falls below it is product, mm.
     pub discharge_z_mm: f64,
 }
@@ -311,6 +318,13 @@ impl Scene {
         pos("machine.piston_diameter_mm", m.piston_diameter_mm)?;
         nonneg("machine.shaft_mass_kg", m.shaft_mass_kg)?;
         pos("machine.feed_opening_mm", m.feed_opening_mm)?;
+        nonneg("machine.no_load_power_kw", m.no_load_power_kw)?;
+        if !(m.drive_efficiency > 0.0 && m.drive_efficiency <= 1.0) {
+            return Err(format!(
+                "scene field 'machine.drive_efficiency' must be in (0, 1], got {}",
+                m.drive_efficiency
+            ));
+        }
         match &m.spin {
             SpinSpec::Prescribed { rpm } => finite("machine.spin.rpm", *rpm)?,
             SpinSpec::Free {
