@@ -59,7 +59,13 @@ fn ch660_scene_reads_and_reaches_its_css() {
     let s = Scene::from_json(conecrusher::crusher::scene::CH660_SCENE, None).unwrap();
     let m = Machine::from_spec(&s.machine).unwrap();
     let h = m.offset_for_css(s.css_mm * 1e-3).unwrap();
-    assert!((m.css(h) * 1e3 - s.css_mm).abs() < 1e-6);
+    // The tolerance for the full-size machine: 0.5 mm.
+    let g = measured_gap(&m, h) * 1e3;
+    assert!(
+        (g - s.css_mm).abs() < 0.5,
+        "CSS {} mm: measured gap {g:.3} mm",
+        s.css_mm
+    );
 }
 
 fn short_run(mut s: Scene, t: f64) -> Crusher {

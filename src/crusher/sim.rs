@@ -8,7 +8,7 @@ use super::machine::{Machine, Spin};
 use super::psd::{passing, percentile};
 use super::scene::Scene;
 use super::sensors::{Revolution, Sensors, WindowEnd};
-use crate::dem::engine::{with_serial_pool, SERIAL_BELOW};
+use crate::dem::engine::{run_small, SERIAL_BELOW};
 use crate::dem::{Engine, EngineConfig, Motion};
 use crate::geom::V3;
 use crate::rng::Rng;
@@ -354,7 +354,7 @@ impl Crusher {
         let mut k = 0u64;
         while self.engine.time + 0.5 * dt < t {
             let small = self.engine.bodies.len() < SERIAL_BELOW;
-            let mut run = || -> Result<(), String> {
+            let run = || -> Result<(), String> {
                 while self.engine.time + 0.5 * dt < t {
                     self.step()?;
                     k += 1;
@@ -367,14 +367,7 @@ impl Crusher {
                 }
                 Ok(())
             };
-            if small && rayon::current_thread_index().is_none() {
-                with_serial_pool(|pool| match pool {
-                    Some(p) => p.install(run),
-                    None => run(),
-                })?;
-            } else {
-                run()?;
-            }
+            run_small(small, run)?;
         }
         Ok(())
     }

@@ -16,7 +16,7 @@ use super::error::DemError;
 use super::integrate;
 use super::material::Material;
 use super::shapes::{Shape, ShapeTable};
-use super::state::{Bodies, Motion};
+use super::state::{retain_by_mask, Bodies, Motion};
 use super::timestep::{critical_time_step, Limit};
 use super::walls::Wall;
 use crate::geom::{M3, V3};
@@ -143,15 +143,22 @@ pub struct Engine {
 /// Below this many bodies a step runs on one thread.
 pub const SERIAL_BELOW: usize = 400;
 
-/// Run `f` with the calling thread's one-thread pool for small scenes (`None` if no thread
-/// could be started; then small scenes use the global pool). Each calling thread has its own,
-/// so engines stepped from different threads (tests, FMU instances) do not queue on one.
-pub fn with_serial_pool<R>(f: impl FnOnce(Option<&rayon::ThreadPool>) -> R) -> R {
+/// Run `f` on the calling thread's own one-thread pool when `small` (and not already inside a
+/// pool), otherwise here. Each calling thread has its own pool, so engines stepped from
+/// different threads (tests, FMU instances) do not queue on one; without a thread to start,
+/// `f` runs here.
+pub fn run_small<R: Send>(small: bool, f: impl FnOnce() -> R + Send) -> R {
     thread_local! {
         static POOL: Option<rayon::ThreadPool> =
             rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
     }
-    POOL.with(|p| f(p.as_ref()))
+    if !small || rayon::current_thread_index().is_some() {
+        return f();
+    }
+    POOL.with(|p| match p {
+        Some(pool) => pool.install(f),
+        None => f(),
+    })
 }
 
 /// A deep copy: every array, history and counter, so that the copy steps on bit-identically
@@ -413,11 +420,7 @@ impl Engine {
         }
         let keep: Vec<bool> = remove.iter().map(|r| !r).collect();
         if self.overlap.len() == keep.len() {
-            let mut k = 0;
-            self.overlap.retain(|_| {
-                k += 1;
-                keep[k - 1]
-            });
+            retain_by_mask(&mut self.overlap, &keep);
         }
         let map = self.bodies.retain(&keep);
         self.bonds.retain_bodies(&map);
@@ -528,19 +531,12 @@ impl Engine {
     }
 
     /// Advance by one time step. Scenes with fewer than [`SERIAL_BELOW`] bodies step on a
-    /// one-thread pool of the calling thread's own (see [`with_serial_pool`]): waking a pool of
+    /// one-thread pool of the calling thread's own (see [`run_small`]): waking a pool of
     /// several threads costs more than it saves there (results are the same either way).
     /// Callers that take many small steps run their loop inside that pool, which saves the
     /// hand-over per step.
     pub fn step(&mut self) -> Result<(), DemError> {
-        if self.bodies.len() < SERIAL_BELOW && rayon::current_thread_index().is_none() {
-            with_serial_pool(|pool| match pool {
-                Some(p) => p.install(|| self.step_here()),
-                None => self.step_here(),
-            })
-        } else {
-            self.step_here()
-        }
+        run_small(self.bodies.len() < SERIAL_BELOW, || self.step_here())
     }
 
     fn step_here(&mut self) -> Result<(), DemError> {

@@ -4,6 +4,15 @@
 use crate::geom::{M3, V3};
 use nalgebra::UnitQuaternion;
 
+/// Keep the entries of `v` whose flag in `keep` (one per entry) is set, in order.
+pub fn retain_by_mask<T>(v: &mut Vec<T>, keep: &[bool]) {
+    let mut k = 0;
+    v.retain(|_| {
+        k += 1;
+        keep[k - 1]
+    });
+}
+
 /// How a body moves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Motion {
@@ -87,25 +96,18 @@ impl Bodies {
     /// Keep the bodies whose `keep` flag is set, in order; returns the new index of every old
     /// body (`u32::MAX` for a removed one).
     pub fn retain(&mut self, keep: &[bool]) -> Vec<u32> {
-        fn filter<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
-            let mut k = 0;
-            v.retain(|_| {
-                k += 1;
-                keep[k - 1]
-            });
-        }
-        filter(&mut self.pos, keep);
-        filter(&mut self.vel, keep);
-        filter(&mut self.quat, keep);
-        filter(&mut self.angvel, keep);
-        filter(&mut self.mass, keep);
-        filter(&mut self.inertia, keep);
-        filter(&mut self.shape, keep);
-        filter(&mut self.scale, keep);
-        filter(&mut self.rock, keep);
-        filter(&mut self.motion, keep);
-        filter(&mut self.force, keep);
-        filter(&mut self.torque, keep);
+        retain_by_mask(&mut self.pos, keep);
+        retain_by_mask(&mut self.vel, keep);
+        retain_by_mask(&mut self.quat, keep);
+        retain_by_mask(&mut self.angvel, keep);
+        retain_by_mask(&mut self.mass, keep);
+        retain_by_mask(&mut self.inertia, keep);
+        retain_by_mask(&mut self.shape, keep);
+        retain_by_mask(&mut self.scale, keep);
+        retain_by_mask(&mut self.rock, keep);
+        retain_by_mask(&mut self.motion, keep);
+        retain_by_mask(&mut self.force, keep);
+        retain_by_mask(&mut self.torque, keep);
         let mut next = 0u32;
         keep.iter()
             .map(|&k| {
