@@ -10,3 +10,4 @@ pub mod geom;
 pub mod io;
 pub mod rng;
 pub mod rock;
+pub mod fmu;

@@ -16,6 +16,7 @@ mod run_cmd;
 
 const USAGE: &str = "usage:
   conecrusher run [SCENE.json] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--snapshots S] [--json]
+  conecrusher pack [--lib target/release/libconecrusher.so] [--out fmu/ConeCrusher.fmu]
   conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--json]
   conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench brazilian|ucs [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
@@ -362,11 +363,42 @@ fn bench(args: &[String]) -> Result<(), String> {
     }
 }
 
+/// `pack`: write the FMU from modelDescription.xml, the built cdylib and resources/ (paths
+/// relative to the working directory, the repository root).
+fn pack(args: &[String]) -> Result<(), String> {
+    let f = Flags::parse(args, &[])?;
+    f.check_known(&["lib", "out"])?;
+    let lib: PathBuf = f
+        .get("lib")?
+        .unwrap_or_else(|| PathBuf::from("target/release/libconecrusher.so"));
+    let out: PathBuf = f
+        .get("out")?
+        .unwrap_or_else(|| PathBuf::from("fmu/ConeCrusher.fmu"));
+    if !lib.is_file() {
+        return Err(format!(
+            "{} not found: build it first (cargo build --release --lib)",
+            lib.display()
+        ));
+    }
+    let names = conecrusher::fmu::pack::pack(
+        std::path::Path::new("modelDescription.xml"),
+        &lib,
+        std::path::Path::new("resources"),
+        &out,
+    )?;
+    println!("{}: {} files", out.display(), names.len());
+    for n in names {
+        println!("  {n}");
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("bench") => bench(&args[1..]),
         Some("run") => run_cmd::run(&args[1..]),
+        Some("pack") => pack(&args[1..]),
         Some("--help") | Some("-h") | Some("help") => {
             println!("{USAGE}");
             Ok(())

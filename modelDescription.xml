@@ -1,0 +1,101 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription
+  fmiVersion="3.0"
+  modelName="ConeCrusher"
+  instantiationToken="{5b0f3c8e-7d41-4c2a-9e36-0c1f6a2d8b17}"
+  description="Cone crusher simulated with the discrete element method: rocks are bonded Voronoi-cell clusters that break by the bond law. Inputs set the machine; outputs are averaged over the last whole eccentric revolution."
+  version="0.1.0"
+  generationTool="conecrusher (build.rs reads this file for the value-reference table)"
+  license="MIT"
+  variableNamingConvention="flat">
+
+  <CoSimulation
+    modelIdentifier="ConeCrusher"
+    canHandleVariableCommunicationStepSize="true"
+    canGetAndSetFMUState="true"
+    canSerializeFMUState="true"
+    canBeInstantiatedOnlyOncePerProcess="false"
+    hasEventMode="false"
+    providesIntermediateUpdate="false"
+    canReturnEarlyAfterIntermediateUpdate="false"/>
+
+  <UnitDefinitions>
+    <Unit name="s"><BaseUnit s="1"/></Unit>
+    <Unit name="mm"><BaseUnit m="1" factor="0.001"/></Unit>
+    <Unit name="rpm"><BaseUnit s="-1" rad="1" factor="0.10471975511965977"/></Unit>
+    <Unit name="t/h"><BaseUnit kg="1" s="-1" factor="0.2777777777777778"/></Unit>
+    <Unit name="kW"><BaseUnit kg="1" m="2" s="-3" factor="1000"/></Unit>
+    <Unit name="MPa"><BaseUnit kg="1" m="-1" s="-2" factor="1000000"/></Unit>
+    <Unit name="kg"><BaseUnit kg="1"/></Unit>
+  </UnitDefinitions>
+
+  <TypeDefinitions>
+    <Float64Type name="Time" quantity="Time" unit="s"/>
+    <Float64Type name="Length" quantity="Length" unit="mm"/>
+    <Float64Type name="RotationalSpeed" quantity="AngularVelocity" unit="rpm"/>
+    <Float64Type name="MassFlowRate" quantity="MassFlowRate" unit="t/h"/>
+    <Float64Type name="Power" quantity="Power" unit="kW"/>
+    <Float64Type name="Pressure" quantity="Pressure" unit="MPa"/>
+    <Float64Type name="Mass" quantity="Mass" unit="kg"/>
+  </TypeDefinitions>
+
+  <LogCategories>
+    <Category name="logStatusWarning" description="Warnings: a choked feed, a hydraulic relief"/>
+    <Category name="logStatusError" description="Errors: a bad input, a call in the wrong state, a scene that does not load"/>
+    <Category name="logStatusFatal" description="Fatal errors: a failure inside the simulation"/>
+    <Category name="logEvents" description="Lifecycle: scene loaded, initialization, state saved and restored"/>
+  </LogCategories>
+
+  <DefaultExperiment startTime="0" stopTime="1" stepSize="0.1"/>
+
+  <ModelVariables>
+    <Float64 name="time" valueReference="0" causality="independent" variability="continuous" declaredType="Time" description="Simulated time"/>
+
+    <Float64 name="css" valueReference="1" causality="input" variability="continuous" declaredType="Length" start="7" min="0" description="Closed-side setting; checked against the travel of the scene's mantle"/>
+    <Float64 name="eccentricSpeed" valueReference="2" causality="input" variability="continuous" declaredType="RotationalSpeed" start="600" min="0" max="3000" description="Eccentric speed"/>
+    <Float64 name="feedRate" valueReference="3" causality="input" variability="continuous" declaredType="MassFlowRate" start="0.1" min="0" description="Feed rate"/>
+
+    <Float64 name="power" valueReference="10" causality="output" variability="continuous" declaredType="Power" description="Motor power draw: power at the mantle over the drive efficiency plus the no-load power"/>
+    <Float64 name="pressure" valueReference="11" causality="output" variability="continuous" declaredType="Pressure" description="Hydrostatic pressure under the main shaft"/>
+    <Float64 name="throughput" valueReference="12" causality="output" variability="continuous" declaredType="MassFlowRate" description="Product discharged per hour"/>
+    <Float64 name="p80" valueReference="13" causality="output" variability="continuous" declaredType="Length" description="80 % passing size of the product (0 without product)"/>
+    <Float64 name="holdup" valueReference="14" causality="output" variability="continuous" declaredType="Mass" description="Rock mass in the chamber at the end of the step"/>
+    <Float64 name="psd" valueReference="15" causality="output" variability="continuous" description="Cumulative passing fraction of the product at each of sieveSizes">
+      <Dimension start="10"/>
+    </Float64>
+    <Boolean name="choked" valueReference="16" causality="output" variability="discrete" description="The feed found no room for longer than the scene's choke time"/>
+
+    <Float64 name="sieveSizes" valueReference="20" causality="parameter" variability="fixed" declaredType="Length" start="1 1.4 2 2.8 4 5.6 8 11.2 16 22.4" min="0" description="Sieve apertures of psd, increasing">
+      <Dimension start="10"/>
+    </Float64>
+    <String name="scene" valueReference="21" causality="parameter" variability="fixed" description="Scene file (JSON): a path, absolute or relative to the FMU's resources folder">
+      <Start value="lab-crusher.json"/>
+    </String>
+    <UInt64 name="seed" valueReference="22" causality="parameter" variability="fixed" start="0" description="Seed of every random choice (0: the scene's seed)"/>
+    <Int32 name="cellsPerRock" valueReference="23" causality="parameter" variability="fixed" start="0" min="0" max="2000" description="Voronoi cells per feed rock (0: the scene's)"/>
+    <Float64 name="timeStepSafety" valueReference="24" causality="parameter" variability="fixed" start="0" min="0" max="0.9" description="Time step as a fraction of the critical one (0: the scene's)"/>
+    <String name="bondLaw" valueReference="25" causality="parameter" variability="fixed" description="Bond law: brittle, linear-softening, sda-linear, sda-exponential or viscoplastic (empty: the scene's)">
+      <Start value=""/>
+    </String>
+    <String name="backend" valueReference="26" causality="parameter" variability="fixed" description="Engine backend: cpu (the CPU reference engine, f64)">
+      <Start value="cpu"/>
+    </String>
+  </ModelVariables>
+
+  <ModelStructure>
+    <Output valueReference="10"/>
+    <Output valueReference="11"/>
+    <Output valueReference="12"/>
+    <Output valueReference="13"/>
+    <Output valueReference="14"/>
+    <Output valueReference="15"/>
+    <Output valueReference="16"/>
+    <InitialUnknown valueReference="10"/>
+    <InitialUnknown valueReference="11"/>
+    <InitialUnknown valueReference="12"/>
+    <InitialUnknown valueReference="13"/>
+    <InitialUnknown valueReference="14"/>
+    <InitialUnknown valueReference="15"/>
+    <InitialUnknown valueReference="16"/>
+  </ModelStructure>
+</fmiModelDescription>

@@ -1,0 +1,708 @@
+//! The C ABI of the FMU: every function declared in fmi3Functions.h, with the types of
+//! `fmi-sys`. Each runs under `catch_unwind`: a panic becomes fmi3Fatal and a log message,
+//! never an unwind into the importer. Functions of interfaces this FMU does not implement
+//! (model exchange, scheduled execution, event and configuration modes, clocks, derivatives)
+//! log why and return fmi3Error.
+
+#![allow(non_snake_case)]
+#![allow(clippy::missing_safety_doc)]
+
+use super::instance::{Core, Failure, Instance, Outcome, Severity};
+use super::logger::Logger;
+use super::state;
+use fmi_sys::fmi3::*;
+use std::ffi::{c_char, CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
+
+/// What an `fmi3Instance` points to.
+pub struct Handle {
+    /// The instance.
+    pub inst: Instance,
+    /// The importer's logger.
+    pub log: Logger,
+    /// Strings returned by the last fmi3GetString (valid until the next call).
+    strings: Vec<CString>,
+}
+
+const OK: fmi3Status = fmi3Status_fmi3OK;
+const WARNING: fmi3Status = fmi3Status_fmi3Warning;
+const ERROR: fmi3Status = fmi3Status_fmi3Error;
+const FATAL: fmi3Status = fmi3Status_fmi3Fatal;
+
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic".into()
+    }
+}
+
+/// Run `f` on the instance behind `instance`, catching panics, logging failures.
+fn with(instance: fmi3Instance, call: &str, f: impl FnOnce(&mut Handle) -> Outcome<()>) -> fmi3Status {
+    if instance.is_null() {
+        return ERROR;
+    }
+    let ptr = instance as *mut Handle;
+    // SAFETY: a non-null fmi3Instance is a Handle this library made and has not freed.
+    let r = catch_unwind(AssertUnwindSafe(|| f(unsafe { &mut *ptr })));
+    // SAFETY: as above; the closure's borrow has ended.
+    let h = unsafe { &mut *ptr };
+    match r {
+        Ok(Ok(())) => OK,
+        Ok(Err(fail)) => report(h, call, &fail),
+        Err(p) => {
+            h.inst.set_fatal();
+            let msg = format!("{call}: internal error: {}", panic_text(p.as_ref()));
+            h.log.log(FATAL, "logStatusFatal", &msg);
+            FATAL
+        }
+    }
+}
+
+fn report(h: &mut Handle, call: &str, fail: &Failure) -> fmi3Status {
+    let status = match fail.severity {
+        Severity::Warning => WARNING,
+        Severity::Error => ERROR,
+        Severity::Fatal => {
+            h.inst.set_fatal();
+            FATAL
+        }
+    };
+    let msg = format!("{}: {call}: {}", h.inst.name, fail.message);
+    h.log.log(status, Logger::category(status), &msg);
+    status
+}
+
+/// A slice from a C array (empty when `n` is 0; an error when the pointer is null).
+unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Outcome<&'a [T]> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if p.is_null() {
+        return Err(Failure::error(format!("{what} is NULL")));
+    }
+    // SAFETY: the importer passes `n` valid elements at `p` (FMI 3.0 calling convention).
+    Ok(unsafe { std::slice::from_raw_parts(p, n) })
+}
+
+/// A mutable slice from a C array.
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Outcome<&'a mut [T]> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if p.is_null() {
+        return Err(Failure::error(format!("{what} is NULL")));
+    }
+    // SAFETY: as for `slice`, writable.
+    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
+}
+
+/// A C string, or an error naming it.
+unsafe fn text(p: fmi3String, what: &str) -> Result<String, String> {
+    if p.is_null() {
+        return Err(format!("{what} is NULL"));
+    }
+    // SAFETY: the importer passes a NUL-terminated string.
+    Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+}
+
+static VERSION: &[u8] = b"3.0\0";
+
+#[no_mangle]
+pub extern "C" fn fmi3GetVersion() -> *const c_char {
+    VERSION.as_ptr() as *const c_char
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetDebugLogging(
+    instance: fmi3Instance,
+    loggingOn: fmi3Boolean,
+    nCategories: usize,
+    categories: *const fmi3String,
+) -> fmi3Status {
+    with(instance, "fmi3SetDebugLogging", |h| {
+        let cats = unsafe { slice(categories, nCategories, "categories") }?;
+        let mut names = Vec::new();
+        for &c in cats {
+            let name = unsafe { text(c, "category") }.map_err(Failure::error)?;
+            if !super::logger::CATEGORIES.contains(&name.as_str()) {
+                return Err(Failure::error(format!(
+                    "unknown log category '{name}' (known: {})",
+                    super::logger::CATEGORIES.join(", ")
+                )));
+            }
+            names.push(name);
+        }
+        h.log.on = loggingOn;
+        h.log.enabled = if names.is_empty() {
+            super::logger::CATEGORIES.iter().map(|c| c.to_string()).collect()
+        } else {
+            names
+        };
+        Ok(())
+    })
+}
+
+/// Log through a callback that has no instance yet.
+fn log_without_instance(
+    log: fmi3LogMessageCallback,
+    env: fmi3InstanceEnvironment,
+    msg: &str,
+) {
+    Logger::new(log, env, true).log(ERROR, "logStatusError", msg);
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateModelExchange(
+    _instanceName: fmi3String,
+    _instantiationToken: fmi3String,
+    _resourcePath: fmi3String,
+    _visible: fmi3Boolean,
+    _loggingOn: fmi3Boolean,
+    instanceEnvironment: fmi3InstanceEnvironment,
+    logMessage: fmi3LogMessageCallback,
+) -> fmi3Instance {
+    log_without_instance(
+        logMessage,
+        instanceEnvironment,
+        "ConeCrusher is a co-simulation FMU: model exchange is not supported",
+    );
+    std::ptr::null_mut()
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
+    _instanceName: fmi3String,
+    _instantiationToken: fmi3String,
+    _resourcePath: fmi3String,
+    _visible: fmi3Boolean,
+    _loggingOn: fmi3Boolean,
+    instanceEnvironment: fmi3InstanceEnvironment,
+    logMessage: fmi3LogMessageCallback,
+    _clockUpdate: fmi3ClockUpdateCallback,
+    _lockPreemption: fmi3LockPreemptionCallback,
+    _unlockPreemption: fmi3UnlockPreemptionCallback,
+) -> fmi3Instance {
+    log_without_instance(
+        logMessage,
+        instanceEnvironment,
+        "ConeCrusher is a co-simulation FMU: scheduled execution is not supported",
+    );
+    std::ptr::null_mut()
+}
+
+/// The resources folder from the importer's `resourcePath` (a path, or a file URI as some
+/// importers of FMI 2.0 habit pass).
+fn resources_dir(p: &str) -> PathBuf {
+    let p = p.strip_prefix("file://").unwrap_or(p);
+    PathBuf::from(p)
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
+    instanceName: fmi3String,
+    instantiationToken: fmi3String,
+    resourcePath: fmi3String,
+    _visible: fmi3Boolean,
+    loggingOn: fmi3Boolean,
+    eventModeUsed: fmi3Boolean,
+    _earlyReturnAllowed: fmi3Boolean,
+    _requiredIntermediateVariables: *const fmi3ValueReference,
+    _nRequiredIntermediateVariables: usize,
+    instanceEnvironment: fmi3InstanceEnvironment,
+    logMessage: fmi3LogMessageCallback,
+    _intermediateUpdate: fmi3IntermediateUpdateCallback,
+) -> fmi3Instance {
+    let made = catch_unwind(AssertUnwindSafe(|| -> Result<Box<Handle>, String> {
+        let name = unsafe { text(instanceName, "instanceName") }?;
+        let token = unsafe { text(instantiationToken, "instantiationToken") }?;
+        let res = unsafe { text(resourcePath, "resourcePath") }
+            .map_err(|e| format!("{e}: the FMU needs its resources folder for the scene"))?;
+        if eventModeUsed {
+            return Err("event mode is not supported (hasEventMode is false)".into());
+        }
+        let inst = Instance::new(&name, &token, &resources_dir(&res))
+            .map_err(|e| format!("{name}: {e}"))?;
+        let log = Logger::new(logMessage, instanceEnvironment, loggingOn);
+        log.event(&format!(
+            "{name}: instantiated with scene {}",
+            inst.core.settings.scene
+        ));
+        Ok(Box::new(Handle {
+            inst,
+            log,
+            strings: Vec::new(),
+        }))
+    }));
+    match made {
+        Ok(Ok(h)) => Box::into_raw(h) as fmi3Instance,
+        Ok(Err(msg)) => {
+            log_without_instance(logMessage, instanceEnvironment, &msg);
+            std::ptr::null_mut()
+        }
+        Err(p) => {
+            let msg = format!("fmi3InstantiateCoSimulation: internal error: {}", panic_text(p.as_ref()));
+            Logger::new(logMessage, instanceEnvironment, true).log(FATAL, "logStatusFatal", &msg);
+            std::ptr::null_mut()
+        }
+    }
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
+    if instance.is_null() {
+        return;
+    }
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: made by Box::into_raw in fmi3InstantiateCoSimulation, freed once.
+        drop(unsafe { Box::from_raw(instance as *mut Handle) });
+    }));
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterInitializationMode(
+    instance: fmi3Instance,
+    _toleranceDefined: fmi3Boolean,
+    _tolerance: fmi3Float64,
+    startTime: fmi3Float64,
+    _stopTimeDefined: fmi3Boolean,
+    _stopTime: fmi3Float64,
+) -> fmi3Status {
+    with(instance, "fmi3EnterInitializationMode", |h| {
+        h.inst.enter_initialization(startTime)
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
+    with(instance, "fmi3ExitInitializationMode", |h| {
+        h.inst.exit_initialization()?;
+        h.log.event(&format!("{}: initialized, step mode", h.inst.name));
+        Ok(())
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3Terminate(instance: fmi3Instance) -> fmi3Status {
+    with(instance, "fmi3Terminate", |h| h.inst.terminate())
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
+    with(instance, "fmi3Reset", |h| h.inst.reset())
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3DoStep(
+    instance: fmi3Instance,
+    currentCommunicationPoint: fmi3Float64,
+    communicationStepSize: fmi3Float64,
+    _noSetFMUStatePriorToCurrentPoint: fmi3Boolean,
+    eventHandlingNeeded: *mut fmi3Boolean,
+    terminateSimulation: *mut fmi3Boolean,
+    earlyReturn: *mut fmi3Boolean,
+    lastSuccessfulTime: *mut fmi3Float64,
+) -> fmi3Status {
+    with(instance, "fmi3DoStep", |h| {
+        let r = h.inst.do_step(currentCommunicationPoint, communicationStepSize);
+        let reached = h.inst.core.time;
+        // SAFETY: each output pointer is either NULL or points to one writable value.
+        unsafe {
+            if !eventHandlingNeeded.is_null() {
+                *eventHandlingNeeded = false;
+            }
+            if !terminateSimulation.is_null() {
+                *terminateSimulation = false;
+            }
+            if !earlyReturn.is_null() {
+                *earlyReturn = false;
+            }
+            if !lastSuccessfulTime.is_null() {
+                *lastSuccessfulTime = reached;
+            }
+        }
+        r.map(|_| ())
+    })
+}
+
+macro_rules! getter {
+    ($fname:ident, $t:ty, $method:ident) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $fname(
+            instance: fmi3Instance,
+            valueReferences: *const fmi3ValueReference,
+            nValueReferences: usize,
+            values: *mut $t,
+            nValues: usize,
+        ) -> fmi3Status {
+            with(instance, stringify!($fname), |h| {
+                let vrs = unsafe { slice(valueReferences, nValueReferences, "valueReferences") }?;
+                let out = unsafe { slice_mut(values, nValues, "values") }?;
+                h.inst.$method(vrs, out)
+            })
+        }
+    };
+}
+
+macro_rules! setter {
+    ($fname:ident, $t:ty, $method:ident) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $fname(
+            instance: fmi3Instance,
+            valueReferences: *const fmi3ValueReference,
+            nValueReferences: usize,
+            values: *const $t,
+            nValues: usize,
+        ) -> fmi3Status {
+            with(instance, stringify!($fname), |h| {
+                let vrs = unsafe { slice(valueReferences, nValueReferences, "valueReferences") }?;
+                let vals = unsafe { slice(values, nValues, "values") }?;
+                h.inst.$method(vrs, vals)
+            })
+        }
+    };
+}
+
+getter!(fmi3GetFloat64, fmi3Float64, get_f64);
+setter!(fmi3SetFloat64, fmi3Float64, set_f64);
+getter!(fmi3GetBoolean, fmi3Boolean, get_bool);
+getter!(fmi3GetUInt64, fmi3UInt64, get_u64);
+setter!(fmi3SetUInt64, fmi3UInt64, set_u64);
+getter!(fmi3GetInt32, fmi3Int32, get_i32);
+setter!(fmi3SetInt32, fmi3Int32, set_i32);
+
+/// Get/Set of a type the FMU has no variables of: any value reference is an error.
+macro_rules! absent_type {
+    ($get:ident, $set:ident, $t:ty, $name:literal) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $get(
+            instance: fmi3Instance,
+            valueReferences: *const fmi3ValueReference,
+            nValueReferences: usize,
+            _values: *mut $t,
+            _nValues: usize,
+        ) -> fmi3Status {
+            with(instance, stringify!($get), |_| {
+                let vrs = unsafe { slice(valueReferences, nValueReferences, "valueReferences") }?;
+                if vrs.is_empty() {
+                    Ok(())
+                } else {
+                    Err(Failure::error(concat!("the FMU has no ", $name, " variables")))
+                }
+            })
+        }
+
+        #[no_mangle]
+        pub unsafe extern "C" fn $set(
+            instance: fmi3Instance,
+            valueReferences: *const fmi3ValueReference,
+            nValueReferences: usize,
+            _values: *const $t,
+            _nValues: usize,
+        ) -> fmi3Status {
+            with(instance, stringify!($set), |_| {
+                let vrs = unsafe { slice(valueReferences, nValueReferences, "valueReferences") }?;
+                if vrs.is_empty() {
+                    Ok(())
+                } else {
+                    Err(Failure::error(concat!("the FMU has no ", $name, " variables")))
+                }
+            })
+        }
+    };
+}
+
+absent_type!(fmi3GetFloat32, fmi3SetFloat32, fmi3Float32, "Float32");
+absent_type!(fmi3GetInt8, fmi3SetInt8, fmi3Int8, "Int8");
+absent_type!(fmi3GetUInt8, fmi3SetUInt8, fmi3UInt8, "UInt8");
+absent_type!(fmi3GetInt16, fmi3SetInt16, fmi3Int16, "Int16");
+absent_type!(fmi3GetUInt16, fmi3SetUInt16, fmi3UInt16, "UInt16");
+absent_type!(fmi3GetUInt32, fmi3SetUInt32, fmi3UInt32, "UInt32");
+absent_type!(fmi3GetInt64, fmi3SetInt64, fmi3Int64, "Int64");
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetBoolean(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    _values: *const fmi3Boolean,
+    _nValues: usize,
+) -> fmi3Status {
+    with(instance, "fmi3SetBoolean", |_| {
+        let vrs = unsafe { slice(valueReferences, nValueReferences, "valueReferences") }?;
+        if vrs.is_empty() {
+            Ok(())
+        } else {
+            Err(Failure::error("the only Boolean variable, choked, is an output"))
+        }
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetString(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *mut fmi3String,
+    nValues: usize,
+) -> fmi3Status {
+    with(instance, "fmi3GetString", |h| {
+        let vrs = unsafe { slice(valueReferences, nValueReferences, "valueReferences") }?;
+        let out = unsafe { slice_mut(values, nValues, "values") }?;
+        if out.len() != vrs.len() {
+            return Err(Failure::error(format!(
+                "nValues is {} but {} String variables were asked for",
+                out.len(),
+                vrs.len()
+            )));
+        }
+        let got = h.inst.get_string(vrs)?;
+        h.strings = got
+            .into_iter()
+            .map(|s| CString::new(s.replace('\0', " ")).unwrap_or_default())
+            .collect();
+        for (o, s) in out.iter_mut().zip(&h.strings) {
+            *o = s.as_ptr();
+        }
+        Ok(())
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetString(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *const fmi3String,
+    nValues: usize,
+) -> fmi3Status {
+    with(instance, "fmi3SetString", |h| {
+        let vrs = unsafe { slice(valueReferences, nValueReferences, "valueReferences") }?;
+        let vals = unsafe { slice(values, nValues, "values") }?;
+        let strs = vals
+            .iter()
+            .map(|&p| unsafe { text(p, "value") })
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(Failure::error)?;
+        h.inst.set_string(vrs, &strs)?;
+        h.log.event(&format!("{}: strings set: {strs:?}", h.inst.name));
+        Ok(())
+    })
+}
+
+/// An unsupported call on an instance: log why, return fmi3Error.
+macro_rules! unsupported {
+    ($fname:ident, $why:literal $(, $arg:ident : $t:ty)*) => {
+        #[no_mangle]
+        pub unsafe extern "C" fn $fname(instance: fmi3Instance $(, $arg: $t)*) -> fmi3Status {
+            $(let _ = $arg;)*
+            with(instance, stringify!($fname), |_| Err(Failure::error($why)))
+        }
+    };
+}
+
+unsupported!(fmi3GetBinary, "the FMU has no Binary variables",
+    a: *const fmi3ValueReference, b: usize, c: *mut usize, d: *mut fmi3Binary, e: usize);
+unsupported!(fmi3SetBinary, "the FMU has no Binary variables",
+    a: *const fmi3ValueReference, b: usize, c: *const usize, d: *const fmi3Binary, e: usize);
+unsupported!(fmi3GetClock, "the FMU has no clocks",
+    a: *const fmi3ValueReference, b: usize, c: *mut fmi3Clock);
+unsupported!(fmi3SetClock, "the FMU has no clocks",
+    a: *const fmi3ValueReference, b: usize, c: *const fmi3Clock);
+unsupported!(fmi3GetNumberOfVariableDependencies,
+    "variable dependencies are not provided (ModelStructure lists none)",
+    a: fmi3ValueReference, b: *mut usize);
+unsupported!(fmi3GetVariableDependencies,
+    "variable dependencies are not provided (ModelStructure lists none)",
+    a: fmi3ValueReference, b: *mut usize, c: *mut fmi3ValueReference, d: *mut usize,
+    e: *mut fmi3DependencyKind, f: usize);
+unsupported!(fmi3GetDirectionalDerivative,
+    "directional derivatives are not provided (providesDirectionalDerivatives is false)",
+    a: *const fmi3ValueReference, b: usize, c: *const fmi3ValueReference, d: usize,
+    e: *const fmi3Float64, f: usize, g: *mut fmi3Float64, i: usize);
+unsupported!(fmi3GetAdjointDerivative,
+    "adjoint derivatives are not provided (providesAdjointDerivatives is false)",
+    a: *const fmi3ValueReference, b: usize, c: *const fmi3ValueReference, d: usize,
+    e: *const fmi3Float64, f: usize, g: *mut fmi3Float64, i: usize);
+unsupported!(fmi3EnterConfigurationMode, "the FMU has no structural parameters");
+unsupported!(fmi3ExitConfigurationMode, "the FMU has no structural parameters");
+unsupported!(fmi3GetIntervalDecimal, "the FMU has no clocks",
+    a: *const fmi3ValueReference, b: usize, c: *mut fmi3Float64, d: *mut fmi3IntervalQualifier);
+unsupported!(fmi3GetIntervalFraction, "the FMU has no clocks",
+    a: *const fmi3ValueReference, b: usize, c: *mut fmi3UInt64, d: *mut fmi3UInt64,
+    e: *mut fmi3IntervalQualifier);
+unsupported!(fmi3GetShiftDecimal, "the FMU has no clocks",
+    a: *const fmi3ValueReference, b: usize, c: *mut fmi3Float64);
+unsupported!(fmi3GetShiftFraction, "the FMU has no clocks",
+    a: *const fmi3ValueReference, b: usize, c: *mut fmi3UInt64, d: *mut fmi3UInt64);
+unsupported!(fmi3SetIntervalDecimal, "the FMU has no clocks",
+    a: *const fmi3ValueReference, b: usize, c: *const fmi3Float64);
+unsupported!(fmi3SetIntervalFraction, "the FMU has no clocks",
+    a: *const fmi3ValueReference, b: usize, c: *const fmi3UInt64, d: *const fmi3UInt64);
+unsupported!(fmi3SetShiftDecimal, "the FMU has no clocks",
+    a: *const fmi3ValueReference, b: usize, c: *const fmi3Float64);
+unsupported!(fmi3SetShiftFraction, "the FMU has no clocks",
+    a: *const fmi3ValueReference, b: usize, c: *const fmi3UInt64, d: *const fmi3UInt64);
+unsupported!(fmi3EvaluateDiscreteStates, "the FMU has no event mode");
+unsupported!(fmi3UpdateDiscreteStates, "the FMU has no event mode",
+    a: *mut fmi3Boolean, b: *mut fmi3Boolean, c: *mut fmi3Boolean, d: *mut fmi3Boolean,
+    e: *mut fmi3Boolean, f: *mut fmi3Float64);
+unsupported!(fmi3EnterEventMode, "the FMU has no event mode (hasEventMode is false)");
+unsupported!(fmi3EnterStepMode, "the FMU has no event mode, so it never leaves step mode");
+unsupported!(fmi3EnterContinuousTimeMode, "model exchange is not supported");
+unsupported!(fmi3CompletedIntegratorStep, "model exchange is not supported",
+    a: fmi3Boolean, b: *mut fmi3Boolean, c: *mut fmi3Boolean);
+unsupported!(fmi3SetTime, "model exchange is not supported", a: fmi3Float64);
+unsupported!(fmi3SetContinuousStates, "model exchange is not supported",
+    a: *const fmi3Float64, b: usize);
+unsupported!(fmi3GetContinuousStateDerivatives, "model exchange is not supported",
+    a: *mut fmi3Float64, b: usize);
+unsupported!(fmi3GetEventIndicators, "model exchange is not supported",
+    a: *mut fmi3Float64, b: usize);
+unsupported!(fmi3GetContinuousStates, "model exchange is not supported",
+    a: *mut fmi3Float64, b: usize);
+unsupported!(fmi3GetNominalsOfContinuousStates, "model exchange is not supported",
+    a: *mut fmi3Float64, b: usize);
+unsupported!(fmi3GetNumberOfEventIndicators, "model exchange is not supported", a: *mut usize);
+unsupported!(fmi3GetNumberOfContinuousStates, "model exchange is not supported", a: *mut usize);
+unsupported!(fmi3GetOutputDerivatives,
+    "output derivatives are not provided (maxOutputDerivativeOrder is 0)",
+    a: *const fmi3ValueReference, b: usize, c: *const fmi3Int32, d: *mut fmi3Float64, e: usize);
+unsupported!(fmi3ActivateModelPartition, "scheduled execution is not supported",
+    a: fmi3ValueReference, b: fmi3Float64);
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetFMUState(
+    instance: fmi3Instance,
+    FMUState: *mut fmi3FMUState,
+) -> fmi3Status {
+    with(instance, "fmi3GetFMUState", |h| {
+        if FMUState.is_null() {
+            return Err(Failure::error("FMUState is NULL"));
+        }
+        let core = h.inst.get_state()?;
+        // SAFETY: FMUState points to a writable fmi3FMUState, NULL or one made here.
+        unsafe {
+            let old = *FMUState;
+            if old.is_null() {
+                *FMUState = Box::into_raw(Box::new(core)) as fmi3FMUState;
+            } else {
+                *(old as *mut Core) = core;
+            }
+        }
+        h.log.event(&format!("{}: state saved at {} s", h.inst.name, h.inst.core.time));
+        Ok(())
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetFMUState(
+    instance: fmi3Instance,
+    FMUState: fmi3FMUState,
+) -> fmi3Status {
+    with(instance, "fmi3SetFMUState", |h| {
+        if FMUState.is_null() {
+            return Err(Failure::error("FMUState is NULL"));
+        }
+        // SAFETY: a state made by fmi3GetFMUState or fmi3DeserializeFMUState.
+        let core = unsafe { &*(FMUState as *const Core) };
+        h.inst.set_state(core)?;
+        h.log.event(&format!("{}: state restored at {} s", h.inst.name, core.time));
+        Ok(())
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3FreeFMUState(
+    instance: fmi3Instance,
+    FMUState: *mut fmi3FMUState,
+) -> fmi3Status {
+    with(instance, "fmi3FreeFMUState", |_| {
+        if FMUState.is_null() {
+            return Ok(());
+        }
+        // SAFETY: FMUState points to a state made here (or NULL); it is freed once and
+        // cleared.
+        unsafe {
+            let s = *FMUState;
+            if !s.is_null() {
+                drop(Box::from_raw(s as *mut Core));
+                *FMUState = std::ptr::null_mut();
+            }
+        }
+        Ok(())
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
+    instance: fmi3Instance,
+    FMUState: fmi3FMUState,
+    size: *mut usize,
+) -> fmi3Status {
+    with(instance, "fmi3SerializedFMUStateSize", |_| {
+        if FMUState.is_null() || size.is_null() {
+            return Err(Failure::error("FMUState or size is NULL"));
+        }
+        // SAFETY: a state made here; `size` is writable.
+        let core = unsafe { &*(FMUState as *const Core) };
+        let bytes = state::to_bytes(core).map_err(Failure::error)?;
+        unsafe { *size = bytes.len() };
+        Ok(())
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SerializeFMUState(
+    instance: fmi3Instance,
+    FMUState: fmi3FMUState,
+    serializedState: *mut fmi3Byte,
+    size: usize,
+) -> fmi3Status {
+    with(instance, "fmi3SerializeFMUState", |_| {
+        if FMUState.is_null() {
+            return Err(Failure::error("FMUState is NULL"));
+        }
+        // SAFETY: a state made here.
+        let core = unsafe { &*(FMUState as *const Core) };
+        let bytes = state::to_bytes(core).map_err(Failure::error)?;
+        if bytes.len() != size {
+            return Err(Failure::error(format!(
+                "size is {size} bytes, the state needs {} (ask fmi3SerializedFMUStateSize)",
+                bytes.len()
+            )));
+        }
+        let out = unsafe { slice_mut(serializedState, size, "serializedState") }?;
+        out.copy_from_slice(&bytes);
+        Ok(())
+    })
+}
+
+#[no_mangle]
+pub unsafe extern "C" fn fmi3DeserializeFMUState(
+    instance: fmi3Instance,
+    serializedState: *const fmi3Byte,
+    size: usize,
+    FMUState: *mut fmi3FMUState,
+) -> fmi3Status {
+    with(instance, "fmi3DeserializeFMUState", |_| {
+        if FMUState.is_null() {
+            return Err(Failure::error("FMUState is NULL"));
+        }
+        let bytes = unsafe { slice(serializedState, size, "serializedState") }?;
+        let core = state::from_bytes(bytes).map_err(Failure::error)?;
+        // SAFETY: FMUState points to a writable fmi3FMUState, NULL or one made here.
+        unsafe {
+            let old = *FMUState;
+            if old.is_null() {
+                *FMUState = Box::into_raw(Box::new(core)) as fmi3FMUState;
+            } else {
+                *(old as *mut Core) = core;
+            }
+        }
+        Ok(())
+    })
+}
