@@ -4,7 +4,7 @@
 //! the same rock, the same strengths and the same feed, on every machine.
 
 /// Deterministic pseudo-random generator (xoshiro256**), seeded with SplitMix64.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Rng {
     s: [u64; 4],
 }

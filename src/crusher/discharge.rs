@@ -7,7 +7,7 @@ use crate::dem::{Engine, Motion};
 use crate::rock::fragments::{describe, labels};
 
 /// One product particle.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Product {
     /// Time it crossed the outlet, s.
     pub time: f64,
@@ -24,7 +24,7 @@ pub struct Product {
 }
 
 /// Bounds outside which a body is lost.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Bounds {
     /// Outlet plane, m.
     pub outlet_z: f64,
@@ -35,7 +35,7 @@ pub struct Bounds {
 }
 
 /// What one discharge pass removed.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Removed {
     /// Product particles.
     pub products: Vec<Product>,

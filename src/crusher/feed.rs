@@ -13,7 +13,7 @@ use crate::rock::{generate_hull, HullSpec, RockTemplate, Seeding};
 const MM: f64 = 1e-3;
 
 /// One template in the library.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct LibraryRock {
     /// The tessellated rock at unit intermediate size.
     pub template: RockTemplate,
@@ -26,7 +26,7 @@ pub struct LibraryRock {
 }
 
 /// Tessellated templates and single-cell ones, each registered with the engine.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Library {
     /// Tessellated templates.
     pub tessellated: Vec<LibraryRock>,
@@ -79,7 +79,7 @@ impl Library {
 }
 
 /// The next rock to release.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 struct Due {
     size: f64,
     template: usize,
@@ -87,7 +87,7 @@ struct Due {
 }
 
 /// Feed state: what is owed, the next rock, waiting and choke.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Feeder {
     /// Feed rate, kg/s.
     pub rate: f64,

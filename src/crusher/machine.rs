@@ -16,7 +16,7 @@ use crate::geom::V3;
 const MM: f64 = 1e-3;
 
 /// Mantle spin, SI.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Spin {
     /// Prescribed spin speed relative to the ground, rad/s.
     Prescribed(f64),
@@ -30,7 +30,7 @@ pub enum Spin {
 }
 
 /// The machine in SI units.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Machine {
     /// Concave profile, machine frame, m.
     pub concave: Profile,

@@ -7,7 +7,7 @@ use serde::Serialize;
 use std::path::Path;
 
 /// PSD in the summary.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, PartialEq, serde::Deserialize)]
 pub struct PsdReport {
     /// Sieve sizes, mm.
     pub sieves_mm: Vec<f64>,
@@ -17,7 +17,7 @@ pub struct PsdReport {
 
 /// Summary of a run. Responses are averaged over the last half of the whole revolutions (the
 /// first half is the start-up transient), at least one.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, PartialEq, serde::Deserialize)]
 pub struct Summary {
     /// Scene name.
     pub scene: String,

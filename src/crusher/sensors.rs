@@ -8,7 +8,7 @@ use super::psd::{passing, percentile};
 use serde::Serialize;
 
 /// One closed revolution.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct Revolution {
     /// Revolution number (0 = first).
     pub index: usize,
@@ -39,7 +39,7 @@ pub struct Revolution {
 }
 
 /// Accumulates the present window.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Sensors {
     /// Closed revolutions.
     pub revolutions: Vec<Revolution>,

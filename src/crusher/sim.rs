@@ -22,7 +22,7 @@ const TPH: f64 = 1000.0 / 3600.0;
 const DISCHARGE_INTERVAL: f64 = 1e-3;
 
 /// The revolution-averaged outputs in engineering units.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, PartialEq, serde::Deserialize)]
 pub struct Outputs {
     /// Power draw, kW.
     pub power_kw: f64,
@@ -40,7 +40,7 @@ pub struct Outputs {
 
 /// The crusher simulation. A clone is a complete copy of the simulation state (what the FMU's
 /// get/set state needs): stepping the clone repeats the original bit for bit.
-#[derive(Clone)]
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 pub struct Crusher {
     /// The scene it was built from.
     pub scene: Scene,

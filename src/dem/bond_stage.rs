@@ -14,7 +14,7 @@ use crate::geom::{M3, V3};
 use rayon::prelude::*;
 
 /// Material constants the stage needs besides the bond material.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct StageParams {
     /// Damping ratio of the node dashpots.
     pub damping_ratio: f64,
@@ -25,7 +25,7 @@ pub struct StageParams {
 }
 
 /// One face's contribution in a step.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 struct FaceForce {
     /// Force on body i (its opposite acts on j), N.
     f_i: V3,
@@ -50,7 +50,7 @@ struct FaceForce {
 }
 
 /// Energies the stage reports.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct BondTotals {
     /// Elastic energy in bonds and closed cracks, J.
     pub elastic: f64,
@@ -59,7 +59,7 @@ pub struct BondTotals {
 }
 
 /// Buffers of the bond stage, kept between steps.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct BondStage {
     out: Vec<FaceForce>,
     incidence_start: Vec<u32>,

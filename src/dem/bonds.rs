@@ -11,7 +11,7 @@ use crate::geom::V3;
 /// law's own while the node is intact (for the damage laws, kappa is the largest effective
 /// opening reached past onset, m); once it is broken, `aux` holds the crack-closure slip (see
 /// [`super::closure`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NodeState {
     /// Damage D ∈ [0, 1] (1 = no traction left).
     pub damage: f64,
@@ -30,7 +30,7 @@ pub struct NodeState {
 }
 
 /// All bond nodes and faces (struct of arrays).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Bonds {
     /// Node position relative to body i's centroid, in i's body frame, m.
     pub anchor_i: Vec<V3>,
@@ -69,7 +69,7 @@ pub struct Bonds {
 }
 
 /// The data needed to add one face bond.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct FaceBond {
     /// First body.
     pub i: u32,

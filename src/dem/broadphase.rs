@@ -79,7 +79,7 @@ pub fn sphere_pairs(pos: &[V3], radius: &[f64]) -> Vec<(u32, u32)> {
 /// A Verlet list: sphere pairs found with every radius grown by half a skin, reused until some
 /// body has moved more than half the skin since the list was built. Any pair that can touch
 /// before then is already in the list.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct VerletList {
     pairs: Vec<(u32, u32)>,
     reference: Vec<V3>,

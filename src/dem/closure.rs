@@ -8,7 +8,7 @@
 use crate::geom::{M3, V3};
 
 /// A closure node's answer: tractions on body i per unit area and energies per unit area.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Closure {
     /// Normal traction σ ≤ 0, Pa (along n).
     pub sigma: f64,
@@ -21,7 +21,7 @@ pub struct Closure {
 }
 
 /// Penalties and friction of a closure node.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ClosureParams {
     /// Normal penalty K_n = k_n / l, Pa/m.
     pub kn: f64,

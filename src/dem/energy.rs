@@ -5,7 +5,7 @@
 //! put in means the step is unstable.
 
 /// Energies of the system, J. `potential` is gravitational, relative to the start.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EnergyLedger {
     /// Kinetic energy of dynamic bodies (translation + rotation), J.
     pub kinetic: f64,

@@ -28,7 +28,7 @@ use std::collections::HashMap;
 use std::time::Instant;
 
 /// Settings of the engine.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct EngineConfig {
     /// Fixed time step, s; `None` runs at `safety` × the critical estimate.
     pub dt: Option<f64>,
@@ -62,7 +62,7 @@ impl Default for EngineConfig {
 }
 
 /// Wall-clock seconds spent in each stage since the engine was made.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct StageTimes {
     /// Integration (both half kicks and the drift), s.
     pub integrate: f64,
@@ -82,7 +82,7 @@ pub struct StageTimes {
 pub const LEVER_RATIO: f64 = 0.96;
 
 /// What a contact's body `a` touches.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 enum Partner {
     Body(usize),
     Wall(usize),
@@ -96,7 +96,10 @@ fn wall_key(w: usize, i: u32) -> u64 {
     (1u64 << 63) | ((w as u64) << 32) | i as u64
 }
 
-/// The DEM engine.
+/// The DEM engine. It serializes completely but for the bond law, which keeps no state of its
+/// own (its history is in the node states): a deserialized engine takes its law from the
+/// registry by name ([`Engine::relink_law`]).
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Engine {
     /// Body state.
     pub bodies: Bodies,
@@ -122,7 +125,9 @@ pub struct Engine {
     pub active_contacts: usize,
     /// Overlap volume of each body's contacts (bodies and walls) at the last evaluation, m³.
     pub overlap: Vec<f64>,
+    #[serde(skip, default = "unlinked_law")]
     law: Box<dyn BondLaw>,
+    #[serde(skip, default = "unlinked_maker")]
     make_law: LawMaker,
     bond_material: BondMaterial,
     zeta: f64,
@@ -134,10 +139,20 @@ pub struct Engine {
     bond_stage: BondStage,
     bonded: HashMap<u64, u32>,
     dt: f64,
+    #[serde(with = "crate::io::json_float")]
     dt_crit: f64,
     ready: bool,
     potential_ref: f64,
     rocks: u32,
+}
+
+/// Placeholder law of a freshly deserialized engine, replaced by [`Engine::relink_law`].
+fn unlinked_law() -> Box<dyn BondLaw> {
+    unlinked_maker()()
+}
+
+fn unlinked_maker() -> LawMaker {
+    super::bondlaw::LAWS[0].1
 }
 
 /// Below this many bodies a step runs on one thread.
@@ -199,6 +214,13 @@ impl Clone for Engine {
 }
 
 impl Engine {
+    /// Take the bond law named in the settings from the registry (after deserializing).
+    pub fn relink_law(&mut self) -> Result<(), DemError> {
+        self.make_law = law_maker(&self.config.law)?;
+        self.law = (self.make_law)();
+        Ok(())
+    }
+
     /// An empty engine for `material`.
     pub fn new(material: Material, config: EngineConfig) -> Result<Self, DemError> {
         material.validate()?;

@@ -3,7 +3,7 @@
 use std::fmt;
 
 /// Why a step could not be taken or completed.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum DemError {
     /// A position, velocity, force or orientation became NaN or infinite.
     NonFinite {

@@ -5,7 +5,7 @@
 use crate::geom::{mass_properties, Polyhedron, V3};
 
 /// One cell shape at unit scale.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Shape {
     /// The polyhedron in its body frame, m (at scale 1).
     pub poly: Polyhedron,
@@ -35,7 +35,7 @@ impl Shape {
 }
 
 /// All shapes.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ShapeTable {
     /// The shapes, by index.
     pub shapes: Vec<Shape>,

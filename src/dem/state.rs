@@ -14,7 +14,7 @@ pub fn retain_by_mask<T>(v: &mut Vec<T>, keep: &[bool]) {
 }
 
 /// How a body moves.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Motion {
     /// Integrated from forces and torques.
     Dynamic,
@@ -26,7 +26,7 @@ pub enum Motion {
 
 /// All bodies. Positions are centroids (m), orientations rotate body → world, velocities in
 /// m/s, angular velocities in rad/s (world frame), masses in kg, principal inertias in kg·m².
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Bodies {
     /// Centroid positions, m.
     pub pos: Vec<V3>,

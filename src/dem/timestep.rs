@@ -11,7 +11,7 @@ use super::shapes::ShapeTable;
 use super::state::{Bodies, Motion};
 
 /// Which mechanism limits the step.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Limit {
     /// Bond springs on translation.
     BondTranslation,

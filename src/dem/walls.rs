@@ -13,7 +13,7 @@ use crate::geom::{M3, V3};
 use nalgebra::{Rotation3, Vector3};
 
 /// Wall geometry, in the wall's own frame.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum WallShape {
     /// The half-space {x : normal·(x − point) < 0} is solid.
     HalfSpace {
@@ -30,7 +30,7 @@ pub enum WallShape {
 /// R(t) = R_z(φ) R_y(θ) R_z(ψ − φ), with φ the eccentric angle and ψ the spin angle, so the
 /// axis a = R e_z precesses at dφ/dt while the wall turns about its own axis at dψ/dt relative
 /// to the ground. Angular velocity ω = φ̇ e_z + (ψ̇ − φ̇) a.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Gyration {
     /// Nutation angle θ between the wall axis and the machine axis, rad.
     pub nutation: f64,
@@ -60,7 +60,7 @@ impl Gyration {
 }
 
 /// A rigid analytic wall.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Wall {
     /// Name used in outputs.
     pub name: String,

@@ -44,7 +44,7 @@ pub type Outcome<T> = Result<T, Failure>;
 
 /// FMI 3.0 co-simulation states (without event and configuration modes, which this FMU does
 /// not have).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Mode {
     /// After instantiation or reset: parameters and inputs may be set.
     Instantiated,
@@ -72,7 +72,7 @@ impl Mode {
 
 /// What the importer has set, in the units of modelDescription.xml. `None` and 0 / empty mean
 /// "the scene's value".
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Settings {
     /// CSS, mm.
     pub css_mm: Option<f64>,
@@ -119,8 +119,8 @@ impl Settings {
 pub const BACKENDS: &[&str] = &["cpu"];
 
 /// Everything an FMU state holds: settings, scene, simulation, time and the last outputs. A
-/// clone is a complete copy (get/set FMU state).
-#[derive(Clone)]
+/// clone is a complete copy (get/set FMU state); [`super::state`] serializes it.
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 pub struct Core {
     /// State of the state machine.
     pub mode: Mode,
@@ -197,6 +197,15 @@ fn fresh_core(resources: &Path) -> Result<Core, String> {
         outputs: zero_outputs(n),
         broken: None,
     })
+}
+
+/// The outputs of modelDescription.xml: the crusher's, averaged over the last whole
+/// revolution, with the power drawn by the motor (mantle power over the drive efficiency plus
+/// the no-load power).
+fn fmu_outputs(sim: &Crusher) -> Outputs {
+    let mut o = sim.outputs();
+    o.power_kw = sim.motor_power_kw(o.power_kw);
+    o
 }
 
 fn check_speed(rpm: f64) -> Result<(), String> {
@@ -314,7 +323,7 @@ impl Instance {
         let sim = Crusher::new(scene).map_err(|e| {
             Failure::error(format!("the crusher cannot be built from the settings: {e}"))
         })?;
-        self.core.outputs = sim.outputs();
+        self.core.outputs = fmu_outputs(&sim);
         self.core.sim = Some(sim);
         self.core.broken = None;
         self.core.mode = Mode::Step;
@@ -353,7 +362,7 @@ impl Instance {
             self.core.broken = Some(e.clone());
             return Err(Failure::error(format!("step to {} s failed: {e}", t + h)));
         }
-        let out = sim.outputs();
+        let out = fmu_outputs(sim);
         let finite = [
             out.power_kw,
             out.pressure_mpa,

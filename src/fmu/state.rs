@@ -1,13 +1,111 @@
-//! Serialized FMU states (placeholder until the simulation serializes).
+//! Serialized FMU states: a header line naming the format and this FMU's instantiation token,
+//! then the whole [`Core`] (settings, scene, machine, every array of the engine, feed,
+//! sensors and products) as JSON with exact float round trips, plus the folders the scenes were
+//! read from (which a scene does not serialize). The few fields that may hold an infinite
+//! value are written as strings ([`crate::io::json_float`]); [`to_bytes`] reads its result
+//! back before handing it out, so a state that would not restore is an error, never a file.
+//!
+//! The bond law is taken from the registry by name when the state is read, as a clone does.
 
 use super::instance::Core;
+use super::variables::INSTANTIATION_TOKEN;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
 
-/// The bytes of `core`.
-pub fn to_bytes(_core: &Core) -> Result<Vec<u8>, String> {
-    Err("not yet".into())
+/// First line of a serialized state.
+const MAGIC: &str = "ConeCrusher FMU state v1";
+
+#[derive(Serialize, Deserialize)]
+struct Envelope {
+    token: String,
+    scene_dir: Option<PathBuf>,
+    sim_scene_dir: Option<PathBuf>,
+    core: Core,
 }
 
-/// A state from bytes made by [`to_bytes`].
-pub fn from_bytes(_b: &[u8]) -> Result<Core, String> {
-    Err("not yet".into())
+/// The bytes of `core`.
+pub fn to_bytes(core: &Core) -> Result<Vec<u8>, String> {
+    let env = Envelope {
+        token: INSTANTIATION_TOKEN.to_string(),
+        scene_dir: core.scene.base_dir.clone(),
+        sim_scene_dir: core.sim.as_ref().and_then(|s| s.scene.base_dir.clone()),
+        core: core.clone(),
+    };
+    let mut out = format!("{MAGIC}\n").into_bytes();
+    serde_json::to_writer(&mut out, &env).map_err(|e| format!("serializing the state: {e}"))?;
+    from_bytes(&out).map_err(|e| format!("the serialized state does not read back: {e}"))?;
+    Ok(out)
+}
+
+/// A state from bytes made by [`to_bytes`] (by this FMU: the token must match).
+pub fn from_bytes(b: &[u8]) -> Result<Core, String> {
+    let head = format!("{MAGIC}\n");
+    let body = b
+        .strip_prefix(head.as_bytes())
+        .ok_or_else(|| format!("not a serialized state of this FMU (expected '{MAGIC}')"))?;
+    let env: Envelope =
+        serde_json::from_slice(body).map_err(|e| format!("reading the state: {e}"))?;
+    if env.token != INSTANTIATION_TOKEN {
+        return Err(format!(
+            "the state was saved by another FMU (token {}, this is {INSTANTIATION_TOKEN})",
+            env.token
+        ));
+    }
+    let mut core = env.core;
+    core.scene.base_dir = env.scene_dir;
+    if let Some(sim) = core.sim.as_mut() {
+        sim.scene.base_dir = env.sim_scene_dir;
+        sim.engine
+            .relink_law()
+            .map_err(|e| format!("reading the state: {e}"))?;
+    }
+    Ok(core)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fmu::instance::Instance;
+    use std::path::Path;
+
+    fn stepped(t: f64) -> Instance {
+        let res = Path::new(env!("CARGO_MANIFEST_DIR")).join("resources");
+        let mut i = Instance::new("t", INSTANTIATION_TOKEN, &res).expect("instance");
+        i.enter_initialization(0.0).expect("enter");
+        i.exit_initialization().expect("exit");
+        i.do_step(0.0, t).expect("step");
+        i
+    }
+
+    #[test]
+    fn a_state_read_back_steps_on_bit_identically() {
+        let mut a = stepped(0.25);
+        let bytes = to_bytes(&a.core).expect("serialize");
+        let mut b = stepped(0.01);
+        b.core = from_bytes(&bytes).expect("deserialize");
+        let t = a.core.time;
+        a.do_step(t, 0.05).expect("a");
+        b.do_step(t, 0.05).expect("b");
+        let (sa, sb) = (a.core.sim.as_ref().unwrap(), b.core.sim.as_ref().unwrap());
+        assert!(sa.engine.bodies.len() > 0, "rocks are in the machine");
+        assert_eq!(sa.engine.bodies.pos, sb.engine.bodies.pos);
+        assert_eq!(sa.engine.bodies.angvel, sb.engine.bodies.angvel);
+        assert_eq!(a.core.outputs, b.core.outputs);
+        assert_eq!(sa.engine.bodies.vel, sb.engine.bodies.vel);
+        assert_eq!(sa.engine.bodies.quat, sb.engine.bodies.quat);
+        assert_eq!(sa.engine.energy, sb.engine.energy);
+        assert_eq!(sa.products, sb.products);
+        assert_eq!(sa.feeder.fed, sb.feeder.fed);
+    }
+
+    #[test]
+    fn foreign_bytes_are_refused_with_a_reason() {
+        let e = from_bytes(b"hello").err().unwrap_or_default();
+        assert!(e.contains("not a serialized state"), "{e}");
+        let a = stepped(0.01);
+        let mut bytes = to_bytes(&a.core).unwrap();
+        bytes.truncate(bytes.len() / 2);
+        let e = from_bytes(&bytes).err().unwrap_or_default();
+        assert!(e.contains("reading the state"), "{e}");
+    }
 }

@@ -5,7 +5,7 @@ use super::{Polyhedron, M3, V3};
 
 /// Volume (m³), centroid (m) and inertia tensor about the centroid per unit density (m⁵;
 /// multiply by the density in kg/m³ to get kg·m²).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct MassProps {
     /// Volume, m³.
     pub volume: f64,

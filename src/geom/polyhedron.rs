@@ -10,7 +10,7 @@ pub const TAG_NONE: i64 = -1;
 
 /// A face: vertex indices counter-clockwise seen from outside, its outward unit normal and the
 /// plane offset (n·x = offset, metres). `tag` records which plane made the face.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Face {
     /// Vertex indices into [`Polyhedron::vertices`], counter-clockwise about `normal`.
     pub verts: Vec<usize>,
@@ -23,7 +23,7 @@ pub struct Face {
 }
 
 /// A half-space {x : normal·x ≤ offset} with a tag that is copied onto the face it creates.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Plane {
     /// Outward unit normal of the kept half-space.
     pub normal: V3,
@@ -41,7 +41,7 @@ impl Plane {
 }
 
 /// A convex polyhedron (metres).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Polyhedron {
     /// Vertex positions, metres.
     pub vertices: Vec<V3>,
@@ -336,7 +336,7 @@ impl Polyhedron {
 }
 
 /// Outcome of cutting a polyhedron by a half-space.
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub enum Cut {
     /// The polyhedron lies inside the half-space.
     Unchanged,

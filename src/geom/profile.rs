@@ -20,7 +20,7 @@ pub enum Solid {
 }
 
 /// A profile polyline in the (r, z) half-plane.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Profile {
     /// (r, z) vertices from top to bottom, m.
     pub points: Vec<[f64; 2]>,
@@ -29,7 +29,7 @@ pub struct Profile {
 }
 
 /// The nearest point of a profile to a query point, in the (r, z) half-plane.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Nearest {
     /// Signed distance, m: positive in the open domain, negative inside the solid.
     pub distance: f64,

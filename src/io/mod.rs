@@ -2,3 +2,4 @@
 
 pub mod csv;
 pub mod vtk;
+pub mod json_float;

@@ -10,7 +10,7 @@ use crate::geom::{M3, V3};
 use crate::rock::template::principal_frame;
 
 /// One fragment.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Fragment {
     /// Cell (body) indices in the fragment.
     pub cells: Vec<usize>,

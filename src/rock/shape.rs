@@ -6,7 +6,7 @@ use crate::rng::Rng;
 use std::path::PathBuf;
 
 /// Where a rock's hull comes from.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub enum HullSpec {
     /// An irregular hull: `size` is the intermediate diameter (m); the long axis is
     /// size/elongation and the short one size·flatness, each drawn in the given ranges;

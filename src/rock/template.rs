@@ -9,7 +9,7 @@ use crate::rng::Rng;
 use nalgebra::{Rotation3, UnitQuaternion};
 
 /// How seeds are placed in the hull.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Seeding {
     /// Uniform random placement followed by this many Lloyd iterations.
     Random {
@@ -31,7 +31,7 @@ impl Default for Seeding {
 
 /// One cell of a template: its polyhedron in its principal body frame (centroid at the origin)
 /// and its pose in the rock frame.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct CellTemplate {
     /// The cell in its body frame, m.
     pub shape: Polyhedron,
@@ -46,7 +46,7 @@ pub struct CellTemplate {
 }
 
 /// One bond node (a vertex of a shared face), in the two cells' body frames.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct NodeTemplate {
     /// The node relative to cell i's centroid, in i's body frame, m.
     pub anchor_i: V3,
@@ -55,7 +55,7 @@ pub struct NodeTemplate {
 }
 
 /// The bond across one shared face between cells i < j.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct FaceBondTemplate {
     /// Lower cell index.
     pub i: usize,
@@ -76,7 +76,7 @@ pub struct FaceBondTemplate {
 }
 
 /// A tessellated rock, reusable with any rotation and scale.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct RockTemplate {
     /// The rock's convex hull in the rock frame (centroid at the origin), m.
     pub hull: Polyhedron,

@@ -3,7 +3,7 @@
 use super::{BondInput, BondMaterial, BondOutput};
 
 /// Effective opening, onset and fracture energy of one node's current loading direction.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Effective {
     /// Normal penalty K_n = k_n / l, Pa/m.
     pub kn: f64,

@@ -20,7 +20,7 @@ pub mod viscoplastic;
 use super::bonds::NodeState;
 
 /// Elastic and fracture parameters shared by all nodes of a material.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct BondMaterial {
     /// Normal material stiffness k_n (σ = k_n ε), Pa.
     pub k_n: f64,
@@ -35,7 +35,7 @@ pub struct BondMaterial {
 }
 
 /// One node's kinematics for this step.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct BondInput {
     /// Normal opening u_n = d·n, m (positive opens).
     pub u_n: f64,
@@ -56,7 +56,7 @@ pub struct BondInput {
 }
 
 /// A law's answer for one node.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BondOutput {
     /// Normal traction σ, Pa (positive = tension).
     pub sigma: f64,

@@ -8,7 +8,7 @@ use super::narrow::ContactGeometry;
 use crate::geom::V3;
 
 /// Parameters of one contacting pair.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ContactParams {
     /// Volumetric stiffness k_v, Pa/m (N per m³ of overlap).
     pub k_v: f64,
@@ -25,7 +25,7 @@ pub struct ContactParams {
 }
 
 /// Force and energy flows of one contact over one step.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct ContactOutput {
     /// Force on body b (equal and opposite on a), N, acting at the contact point.
     pub force: V3,

@@ -17,7 +17,7 @@ const TAG_A: i64 = 0;
 const TAG_B: i64 = 1;
 
 /// What the narrow phase hands the contact law.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ContactGeometry {
     /// Unit normal from a to b (for a wall: out of the wall).
     pub normal: V3,
@@ -32,7 +32,7 @@ pub struct ContactGeometry {
 }
 
 /// A cell placed in the world: vertices and face planes in world coordinates.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct WorldPoly {
     /// The polyhedron in world coordinates, faces tagged 0.
     pub poly: Polyhedron,
