@@ -6,8 +6,8 @@
 pub mod bench;
 pub mod crusher;
 pub mod dem;
+pub mod fmu;
 pub mod geom;
 pub mod io;
 pub mod rng;
 pub mod rock;
-pub mod fmu;

@@ -41,7 +41,11 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
 }
 
 /// Run `f` on the instance behind `instance`, catching panics, logging failures.
-fn with(instance: fmi3Instance, call: &str, f: impl FnOnce(&mut Handle) -> Outcome<()>) -> fmi3Status {
+fn with(
+    instance: fmi3Instance,
+    call: &str,
+    f: impl FnOnce(&mut Handle) -> Outcome<()>,
+) -> fmi3Status {
     if instance.is_null() {
         return ERROR;
     }
@@ -138,7 +142,10 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
         }
         h.log.on = loggingOn;
         h.log.enabled = if names.is_empty() {
-            super::logger::CATEGORIES.iter().map(|c| c.to_string()).collect()
+            super::logger::CATEGORIES
+                .iter()
+                .map(|c| c.to_string())
+                .collect()
         } else {
             names
         };
@@ -147,11 +154,7 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
 }
 
 /// Log through a callback that has no instance yet.
-fn log_without_instance(
-    log: fmi3LogMessageCallback,
-    env: fmi3InstanceEnvironment,
-    msg: &str,
-) {
+fn log_without_instance(log: fmi3LogMessageCallback, env: fmi3InstanceEnvironment, msg: &str) {
     Logger::new(log, env, true).log(ERROR, "logStatusError", msg);
 }
 
@@ -244,7 +247,10 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
             std::ptr::null_mut()
         }
         Err(p) => {
-            let msg = format!("fmi3InstantiateCoSimulation: internal error: {}", panic_text(p.as_ref()));
+            let msg = format!(
+                "fmi3InstantiateCoSimulation: internal error: {}",
+                panic_text(p.as_ref())
+            );
             Logger::new(logMessage, instanceEnvironment, true).log(FATAL, "logStatusFatal", &msg);
             std::ptr::null_mut()
         }
@@ -280,7 +286,8 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
 pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
     with(instance, "fmi3ExitInitializationMode", |h| {
         h.inst.exit_initialization()?;
-        h.log.event(&format!("{}: initialized, step mode", h.inst.name));
+        h.log
+            .event(&format!("{}: initialized, step mode", h.inst.name));
         Ok(())
     })
 }
@@ -307,7 +314,9 @@ pub unsafe extern "C" fn fmi3DoStep(
     lastSuccessfulTime: *mut fmi3Float64,
 ) -> fmi3Status {
     with(instance, "fmi3DoStep", |h| {
-        let r = h.inst.do_step(currentCommunicationPoint, communicationStepSize);
+        let r = h
+            .inst
+            .do_step(currentCommunicationPoint, communicationStepSize);
         let reached = h.inst.core.time;
         // SAFETY: each output pointer is either NULL or points to one writable value.
         unsafe {
@@ -390,7 +399,11 @@ macro_rules! absent_type {
                 if vrs.is_empty() {
                     Ok(())
                 } else {
-                    Err(Failure::error(concat!("the FMU has no ", $name, " variables")))
+                    Err(Failure::error(concat!(
+                        "the FMU has no ",
+                        $name,
+                        " variables"
+                    )))
                 }
             })
         }
@@ -408,7 +421,11 @@ macro_rules! absent_type {
                 if vrs.is_empty() {
                     Ok(())
                 } else {
-                    Err(Failure::error(concat!("the FMU has no ", $name, " variables")))
+                    Err(Failure::error(concat!(
+                        "the FMU has no ",
+                        $name,
+                        " variables"
+                    )))
                 }
             })
         }
@@ -436,7 +453,9 @@ pub unsafe extern "C" fn fmi3SetBoolean(
         if vrs.is_empty() {
             Ok(())
         } else {
-            Err(Failure::error("the only Boolean variable, choked, is an output"))
+            Err(Failure::error(
+                "the only Boolean variable, choked, is an output",
+            ))
         }
     })
 }
@@ -488,7 +507,8 @@ pub unsafe extern "C" fn fmi3SetString(
             .collect::<Result<Vec<_>, _>>()
             .map_err(Failure::error)?;
         h.inst.set_string(vrs, &strs)?;
-        h.log.event(&format!("{}: strings set: {strs:?}", h.inst.name));
+        h.log
+            .event(&format!("{}: strings set: {strs:?}", h.inst.name));
         Ok(())
     })
 }
@@ -527,8 +547,14 @@ unsupported!(fmi3GetAdjointDerivative,
     "adjoint derivatives are not provided (providesAdjointDerivatives is false)",
     a: *const fmi3ValueReference, b: usize, c: *const fmi3ValueReference, d: usize,
     e: *const fmi3Float64, f: usize, g: *mut fmi3Float64, i: usize);
-unsupported!(fmi3EnterConfigurationMode, "the FMU has no structural parameters");
-unsupported!(fmi3ExitConfigurationMode, "the FMU has no structural parameters");
+unsupported!(
+    fmi3EnterConfigurationMode,
+    "the FMU has no structural parameters"
+);
+unsupported!(
+    fmi3ExitConfigurationMode,
+    "the FMU has no structural parameters"
+);
 unsupported!(fmi3GetIntervalDecimal, "the FMU has no clocks",
     a: *const fmi3ValueReference, b: usize, c: *mut fmi3Float64, d: *mut fmi3IntervalQualifier);
 unsupported!(fmi3GetIntervalFraction, "the FMU has no clocks",
@@ -550,9 +576,18 @@ unsupported!(fmi3EvaluateDiscreteStates, "the FMU has no event mode");
 unsupported!(fmi3UpdateDiscreteStates, "the FMU has no event mode",
     a: *mut fmi3Boolean, b: *mut fmi3Boolean, c: *mut fmi3Boolean, d: *mut fmi3Boolean,
     e: *mut fmi3Boolean, f: *mut fmi3Float64);
-unsupported!(fmi3EnterEventMode, "the FMU has no event mode (hasEventMode is false)");
-unsupported!(fmi3EnterStepMode, "the FMU has no event mode, so it never leaves step mode");
-unsupported!(fmi3EnterContinuousTimeMode, "model exchange is not supported");
+unsupported!(
+    fmi3EnterEventMode,
+    "the FMU has no event mode (hasEventMode is false)"
+);
+unsupported!(
+    fmi3EnterStepMode,
+    "the FMU has no event mode, so it never leaves step mode"
+);
+unsupported!(
+    fmi3EnterContinuousTimeMode,
+    "model exchange is not supported"
+);
 unsupported!(fmi3CompletedIntegratorStep, "model exchange is not supported",
     a: fmi3Boolean, b: *mut fmi3Boolean, c: *mut fmi3Boolean);
 unsupported!(fmi3SetTime, "model exchange is not supported", a: fmi3Float64);
@@ -593,7 +628,10 @@ pub unsafe extern "C" fn fmi3GetFMUState(
                 *(old as *mut Core) = core;
             }
         }
-        h.log.event(&format!("{}: state saved at {} s", h.inst.name, h.inst.core.time));
+        h.log.event(&format!(
+            "{}: state saved at {} s",
+            h.inst.name, h.inst.core.time
+        ));
         Ok(())
     })
 }
@@ -610,7 +648,10 @@ pub unsafe extern "C" fn fmi3SetFMUState(
         // SAFETY: a state made by fmi3GetFMUState or fmi3DeserializeFMUState.
         let core = unsafe { &*(FMUState as *const Core) };
         h.inst.set_state(core)?;
-        h.log.event(&format!("{}: state restored at {} s", h.inst.name, core.time));
+        h.log.event(&format!(
+            "{}: state restored at {} s",
+            h.inst.name, core.time
+        ));
         Ok(())
     })
 }

@@ -204,7 +204,15 @@ fn fresh_core(resources: &Path) -> Result<Core, String> {
 /// the no-load power).
 fn fmu_outputs(sim: &Crusher) -> Outputs {
     let mut o = sim.outputs();
-    o.power_kw = sim.motor_power_kw(o.power_kw);
+    // `+ 0.0` turns the −0.0 of an empty sum into +0.0.
+    o.power_kw = sim.motor_power_kw(o.power_kw) + 0.0;
+    o.pressure_mpa += 0.0;
+    o.throughput_tph += 0.0;
+    o.p80_mm += 0.0;
+    o.holdup_kg += 0.0;
+    for p in &mut o.passing {
+        *p += 0.0;
+    }
     o
 }
 
@@ -321,7 +329,9 @@ impl Instance {
         self.require(&[Mode::Initialization], "fmi3ExitInitializationMode")?;
         let scene = self.effective_scene();
         let sim = Crusher::new(scene).map_err(|e| {
-            Failure::error(format!("the crusher cannot be built from the settings: {e}"))
+            Failure::error(format!(
+                "the crusher cannot be built from the settings: {e}"
+            ))
         })?;
         self.core.outputs = fmu_outputs(&sim);
         self.core.sim = Some(sim);
@@ -403,7 +413,9 @@ impl Instance {
     /// fmi3Reset: back to the start values and the default scene.
     pub fn reset(&mut self) -> Outcome<()> {
         if self.core.mode == Mode::Fatal {
-            return Err(Failure::error("fmi3Reset is not allowed after a fatal error"));
+            return Err(Failure::error(
+                "fmi3Reset is not allowed after a fatal error",
+            ));
         }
         self.core = fresh_core(&self.resources).map_err(|e| Failure {
             severity: Severity::Fatal,
@@ -424,7 +436,9 @@ impl Instance {
                 "variable {} (value reference {vr}) is {:?}, not {kind:?}",
                 v.name, v.kind
             ))),
-            None => Err(Failure::error(format!("no variable has value reference {vr}"))),
+            None => Err(Failure::error(format!(
+                "no variable has value reference {vr}"
+            ))),
         }
     }
 
@@ -557,10 +571,10 @@ impl Instance {
         match v.vr {
             var::VR_CSS => {
                 let (lo, hi) = self.core.machine.css_range();
-                let range = format!("{:.3} to {:.3} mm", lo * 1e3, hi * 1e3);
-                let bad = |e: String| format!("css: {e} (range {range})");
-                if !x0.is_finite() {
-                    return Err(bad(format!("not a number: {x0}")));
+                let range = format!("{:.2} to {:.2} mm", lo * 1e3, hi * 1e3);
+                let bad = |e: String| format!("css: {e}");
+                if !(x0.is_finite() && x0 > 0.0) {
+                    return Err(bad(format!("must be a number in {range}, got {x0}")));
                 }
                 match self.core.sim.as_mut() {
                     Some(s) => s.set_css_mm(x0).map_err(bad)?,
@@ -573,7 +587,8 @@ impl Instance {
             var::VR_ECCENTRIC_SPEED => {
                 check_speed(x0)?;
                 if let Some(s) = self.core.sim.as_mut() {
-                    s.set_speed_rpm(x0).map_err(|e| format!("eccentricSpeed: {e}"))?;
+                    s.set_speed_rpm(x0)
+                        .map_err(|e| format!("eccentricSpeed: {e}"))?;
                 }
                 self.core.settings.speed_rpm = Some(x0);
             }

@@ -39,10 +39,16 @@ pub fn pack(
     out: &Path,
 ) -> Result<Vec<String>, String> {
     let mut files = vec![
-        (model_description.to_path_buf(), "modelDescription.xml".to_string()),
+        (
+            model_description.to_path_buf(),
+            "modelDescription.xml".to_string(),
+        ),
         (
             library.to_path_buf(),
-            format!("binaries/{PLATFORM}/{}.so", super::variables::MODEL_IDENTIFIER),
+            format!(
+                "binaries/{PLATFORM}/{}.so",
+                super::variables::MODEL_IDENTIFIER
+            ),
         ),
     ];
     walk(resources, "resources", &mut files)?;
@@ -63,6 +69,7 @@ pub fn pack(
         zip.write_all(&data).map_err(|e| format!("{name}: {e}"))?;
         names.push(name);
     }
-    zip.finish().map_err(|e| format!("{}: {e}", out.display()))?;
+    zip.finish()
+        .map_err(|e| format!("{}: {e}", out.display()))?;
     Ok(names)
 }

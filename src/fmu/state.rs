@@ -87,7 +87,7 @@ mod tests {
         a.do_step(t, 0.05).expect("a");
         b.do_step(t, 0.05).expect("b");
         let (sa, sb) = (a.core.sim.as_ref().unwrap(), b.core.sim.as_ref().unwrap());
-        assert!(sa.engine.bodies.len() > 0, "rocks are in the machine");
+        assert!(!sa.engine.bodies.is_empty(), "rocks are in the machine");
         assert_eq!(sa.engine.bodies.pos, sb.engine.bodies.pos);
         assert_eq!(sa.engine.bodies.angvel, sb.engine.bodies.angvel);
         assert_eq!(a.core.outputs, b.core.outputs);

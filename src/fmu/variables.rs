@@ -100,7 +100,10 @@ mod tests {
             assert!(xml.contains(&tag), "{tag} not in modelDescription.xml");
         }
         let declared = xml.split("<ModelStructure>").next().unwrap_or("");
-        assert_eq!(declared.matches("valueReference=\"").count(), VARIABLES.len());
+        assert_eq!(
+            declared.matches("valueReference=\"").count(),
+            VARIABLES.len()
+        );
         assert_eq!(by_name("psd").map(|v| v.len), Some(10));
         assert_eq!(float_start("sieveSizes").len(), 10);
         assert_eq!(by_vr(VR_CSS).map(|v| v.unit), Some(Some("mm")));

@@ -46,7 +46,15 @@ mod tests {
 
     #[test]
     fn every_float_round_trips() {
-        for x in [0.0, -0.0, 1.0 / 3.0, 2.666841994459315e-6, f64::MAX, f64::INFINITY, f64::NEG_INFINITY] {
+        for x in [
+            0.0,
+            -0.0,
+            1.0 / 3.0,
+            2.666841994459315e-6,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ] {
             let s = serde_json::to_string(&W(x)).unwrap();
             let y: W = serde_json::from_str(&s).unwrap();
             assert_eq!(x.to_bits(), y.0.to_bits(), "{x} via {s}");
