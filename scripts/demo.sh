@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# The main job on the embedded default scene: the laboratory cone crusher for half a second
-# (responses in out/run/), then the impact bench (a 200-cell granite rock dropped onto a plate,
-# VTK snapshots in out/impact/ for ParaView) and the direct tension test.
+# The main job on the embedded default scene (the laboratory cone crusher), through the FMU:
+# build and pack fmu/ConeCrusher.fmu, then fmpy simulates a CSS step from 5 to 10 mm and
+# writes out/fmu/scenario.csv and out/fmu/scenario.png. After it, the same scene through the
+# CLI for half a second (out/run/: per-revolution CSV, product list, summary, chart, VTK
+# snapshots for ParaView).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release
+bash scripts/setup.sh
+bash scripts/pack.sh
+.venv/bin/python scripts/fmu_scenario.py
 ./target/release/conecrusher run --time 0.5 --out out/run --snapshots 0.1
-mkdir -p out/impact
-./target/release/conecrusher bench impact --cells 200 --speed 20 --out out/impact --json | tee out/impact/summary.json
-./target/release/conecrusher bench tension --cells 200 --csv out/tension.csv --json | tee out/tension.json

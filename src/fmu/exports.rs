@@ -747,3 +747,49 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
         Ok(())
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Mutex;
+
+    static SEEN: Mutex<Vec<(fmi3Status, String)>> = Mutex::new(Vec::new());
+
+    unsafe extern "C" fn collect(
+        _env: fmi3InstanceEnvironment,
+        status: fmi3Status,
+        _category: fmi3String,
+        message: fmi3String,
+    ) {
+        let m = unsafe { CStr::from_ptr(message) }
+            .to_string_lossy()
+            .into_owned();
+        if let Ok(mut v) = SEEN.lock() {
+            v.push((status, m));
+        }
+    }
+
+    #[test]
+    fn a_panic_becomes_fatal_and_a_log_message_and_only_free_is_left() {
+        let res = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("resources");
+        let inst = Instance::new("p", super::super::variables::INSTANTIATION_TOKEN, &res)
+            .expect("instance");
+        let h = Box::new(Handle {
+            inst,
+            log: Logger::new(Some(collect), std::ptr::null_mut(), false),
+            strings: Vec::new(),
+        });
+        let ptr = Box::into_raw(h) as fmi3Instance;
+        let status = with(ptr, "fmi3Test", |_| panic!("boom"));
+        assert_eq!(status, FATAL);
+        let seen = SEEN.lock().map(|v| v.clone()).unwrap_or_default();
+        assert!(
+            seen.iter().any(|(s, m)| *s == FATAL && m.contains("boom")),
+            "{seen:?}"
+        );
+        // After the fatal error nothing but free works.
+        let st = unsafe { fmi3EnterInitializationMode(ptr, false, 0.0, 0.0, false, 0.0) };
+        assert_eq!(st, ERROR);
+        unsafe { fmi3FreeInstance(ptr) };
+    }
+}

@@ -1,0 +1,97 @@
+/* A small FMI 3.0 importer in C: loads ConeCrusher.so from an unpacked FMU, runs a short
+ * co-simulation (CSS set to 8 mm, five steps of 0.02 s) and prints one line per step:
+ * time, power, pressure, throughput, p80, holdup and the psd array. Built against the
+ * FMI 3.0 headers by tests/fmu_importers.rs; exits non-zero on any failed call. */
+#include <dlfcn.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi3FunctionTypes.h"
+
+#define N_SIEVES 10
+
+static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category,
+                   fmi3String message) {
+    (void)env;
+    fprintf(stderr, "[%d] %s: %s\n", (int)status, category, message);
+}
+
+static void *need(void *lib, const char *name) {
+    void *f = dlsym(lib, name);
+    if (!f) {
+        fprintf(stderr, "missing symbol %s\n", name);
+        exit(3);
+    }
+    return f;
+}
+
+#define CHECK(call)                                                     \
+    do {                                                                \
+        fmi3Status s_ = (call);                                         \
+        if (s_ > fmi3Warning) {                                         \
+            fprintf(stderr, "%s failed with status %d\n", #call, (int)s_); \
+            return 4;                                                   \
+        }                                                               \
+    } while (0)
+
+int main(int argc, char **argv) {
+    if (argc != 3) {
+        fprintf(stderr, "usage: %s UNPACKED_FMU_DIR INSTANTIATION_TOKEN\n", argv[0]);
+        return 2;
+    }
+    char so[4096], res[4096];
+    snprintf(so, sizeof so, "%s/binaries/x86_64-linux/ConeCrusher.so", argv[1]);
+    snprintf(res, sizeof res, "%s/resources/", argv[1]);
+    void *lib = dlopen(so, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        fprintf(stderr, "dlopen: %s\n", dlerror());
+        return 3;
+    }
+    fmi3GetVersionTYPE *getVersion = (fmi3GetVersionTYPE *)need(lib, "fmi3GetVersion");
+    fmi3InstantiateCoSimulationTYPE *instantiate =
+        (fmi3InstantiateCoSimulationTYPE *)need(lib, "fmi3InstantiateCoSimulation");
+    fmi3EnterInitializationModeTYPE *enterInit =
+        (fmi3EnterInitializationModeTYPE *)need(lib, "fmi3EnterInitializationMode");
+    fmi3ExitInitializationModeTYPE *exitInit =
+        (fmi3ExitInitializationModeTYPE *)need(lib, "fmi3ExitInitializationMode");
+    fmi3SetFloat64TYPE *setFloat64 = (fmi3SetFloat64TYPE *)need(lib, "fmi3SetFloat64");
+    fmi3GetFloat64TYPE *getFloat64 = (fmi3GetFloat64TYPE *)need(lib, "fmi3GetFloat64");
+    fmi3DoStepTYPE *doStep = (fmi3DoStepTYPE *)need(lib, "fmi3DoStep");
+    fmi3TerminateTYPE *terminate = (fmi3TerminateTYPE *)need(lib, "fmi3Terminate");
+    fmi3FreeInstanceTYPE *freeInstance = (fmi3FreeInstanceTYPE *)need(lib, "fmi3FreeInstance");
+
+    if (strcmp(getVersion(), "3.0") != 0) {
+        fprintf(stderr, "version %s\n", getVersion());
+        return 5;
+    }
+    fmi3Instance inst = instantiate("c-importer", argv[2], res, fmi3False, fmi3False, fmi3False,
+                                    fmi3False, NULL, 0, NULL, logger, NULL);
+    if (!inst) {
+        fprintf(stderr, "instantiation failed\n");
+        return 6;
+    }
+    const fmi3ValueReference css = 1;
+    const fmi3Float64 css_mm = 8.0;
+    CHECK(setFloat64(inst, &css, 1, &css_mm, 1));
+    CHECK(enterInit(inst, fmi3False, 0.0, 0.0, fmi3False, 0.0));
+    CHECK(exitInit(inst));
+    const fmi3ValueReference outs[] = {0, 10, 11, 12, 13, 14, 15};
+    fmi3Float64 v[6 + N_SIEVES];
+    double t = 0.0, h = 0.02;
+    for (int k = 0; k < 5; k++) {
+        fmi3Boolean event, term, early;
+        fmi3Float64 last;
+        CHECK(doStep(inst, t, h, fmi3True, &event, &term, &early, &last));
+        t += h;
+        CHECK(getFloat64(inst, outs, 7, v, 6 + N_SIEVES));
+        for (int i = 0; i < 6 + N_SIEVES; i++) {
+            printf(i ? ",%.17g" : "%.17g", v[i]);
+        }
+        printf("\n");
+    }
+    CHECK(terminate(inst));
+    freeInstance(inst);
+    dlclose(lib);
+    return 0;
+}
