@@ -1,7 +1,7 @@
 //! Generates the FMU's value-reference table from `modelDescription.xml`, the one source of
 //! truth of the FMI interface: a constant per variable and a table of every variable with its
 //! type, causality, size and start values. The FMU code includes the result
-//! (`src/fmu/variables.rs`), so a variable renamed or renumbered in the XML fails to compile
+//! (`src/fmi/variables.rs`), so a variable renamed or renumbered in the XML fails to compile
 //! where the code still uses the old one.
 
 use fmi_schema::fmi3::{Dimension, Fmi3ModelDescription, TypeDefinition, Variable};

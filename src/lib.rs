@@ -6,7 +6,7 @@
 pub mod bench;
 pub mod crusher;
 pub mod dem;
-pub mod fmu;
+pub mod fmi;
 pub mod geom;
 pub mod io;
 pub mod rng;

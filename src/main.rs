@@ -380,7 +380,7 @@ fn pack(args: &[String]) -> Result<(), String> {
             lib.display()
         ));
     }
-    let names = conecrusher::fmu::pack::pack(
+    let names = conecrusher::fmi::pack::pack(
         std::path::Path::new("modelDescription.xml"),
         &lib,
         std::path::Path::new("resources"),

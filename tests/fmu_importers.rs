@@ -140,7 +140,7 @@ fn run_with_c_program() -> Vec<Vec<f64>> {
     unpack(&fmu_path(), &unpacked);
     let run = Command::new(&exe)
         .arg(&unpacked)
-        .arg(conecrusher::fmu::variables::INSTANTIATION_TOKEN)
+        .arg(conecrusher::fmi::variables::INSTANTIATION_TOKEN)
         .output()
         .expect("C importer runs");
     assert!(

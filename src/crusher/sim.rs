@@ -180,6 +180,18 @@ impl Crusher {
         Ok(())
     }
 
+    /// The feed has found no room for longer than the scene's choke time.
+    pub fn choked(&self) -> bool {
+        self.feeder.choked
+    }
+
+    /// Finish a deserialized crusher: the scene's folder (which scenes do not serialize) and
+    /// the engine's bond law (taken from the registry by name).
+    pub fn relink(&mut self, scene_dir: Option<std::path::PathBuf>) -> Result<(), String> {
+        self.scene.base_dir = scene_dir;
+        self.engine.relink_law().map_err(|e| e.to_string())
+    }
+
     /// Present CSS setpoint, mm.
     pub fn css_mm(&self) -> f64 {
         self.css_target / MM

@@ -367,7 +367,7 @@ impl Instance {
             Some(s) => s,
             None => return Err(Failure::error("no simulation: exit initialization first")),
         };
-        let was_choked = sim.feeder.choked;
+        let was_choked = sim.choked();
         if let Err(e) = sim.advance_to(target, 0, &mut |_| {}) {
             self.core.broken = Some(e.clone());
             return Err(Failure::error(format!("step to {} s failed: {e}", t + h)));
@@ -388,7 +388,7 @@ impl Instance {
             self.core.broken = Some(why.clone());
             return Err(Failure::error(format!("step to {} s failed: {why}", t + h)));
         }
-        let choked_now = sim.feeder.choked && !was_choked;
+        let choked_now = sim.choked() && !was_choked;
         self.core.outputs = out;
         self.core.time = t + h;
         if choked_now {
@@ -623,7 +623,7 @@ impl Instance {
         let vars = Self::values_expected(vrs, Kind::Boolean, out.len())?;
         for (o, v) in out.iter_mut().zip(vars) {
             *o = match v.vr {
-                var::VR_CHOKED => self.core.sim.as_ref().is_some_and(|s| s.feeder.choked),
+                var::VR_CHOKED => self.core.sim.as_ref().is_some_and(|s| s.choked()),
                 _ => return Err(Failure::error(format!("{} cannot be read", v.name))),
             };
         }

@@ -54,9 +54,7 @@ pub fn from_bytes(b: &[u8]) -> Result<Core, String> {
     let mut core = env.core;
     core.scene.base_dir = env.scene_dir;
     if let Some(sim) = core.sim.as_mut() {
-        sim.scene.base_dir = env.sim_scene_dir;
-        sim.engine
-            .relink_law()
+        sim.relink(env.sim_scene_dir)
             .map_err(|e| format!("reading the state: {e}"))?;
     }
     Ok(core)
@@ -65,7 +63,7 @@ pub fn from_bytes(b: &[u8]) -> Result<Core, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fmu::instance::Instance;
+    use crate::fmi::instance::Instance;
     use std::path::Path;
 
     fn stepped(t: f64) -> Instance {
