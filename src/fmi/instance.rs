@@ -764,3 +764,71 @@ impl Instance {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn instance() -> Instance {
+        let res = Path::new(env!("CARGO_MANIFEST_DIR")).join("resources");
+        Instance::new("t", var::INSTANTIATION_TOKEN, &res).expect("instance")
+    }
+
+    #[test]
+    fn the_default_scene_matches_the_declared_start_values() {
+        let i = instance();
+        assert_eq!(
+            Some(i.core.scene.css_mm),
+            var::float_start("css").first().copied()
+        );
+        assert_eq!(
+            Some(i.core.scene.eccentric_speed_rpm),
+            var::float_start("eccentricSpeed").first().copied()
+        );
+        assert_eq!(
+            Some(i.core.scene.feed.rate_tph),
+            var::float_start("feedRate").first().copied()
+        );
+    }
+
+    #[test]
+    fn reset_returns_to_the_start_values_and_the_instance_runs_again() {
+        let mut i = instance();
+        assert!(
+            i.get_f64(&[var::VR_CSS], &mut [0.0]).is_err(),
+            "no get before init"
+        );
+        i.set_f64(&[var::VR_CSS], &[8.0]).expect("css");
+        i.enter_initialization(0.5).expect("enter");
+        i.exit_initialization().expect("exit");
+        i.do_step(0.5, 0.01).expect("step from the start time");
+        assert!(i.do_step(0.5, 0.01).is_err(), "the time moved on to 0.51 s");
+        i.terminate().expect("terminate");
+        assert!(i.do_step(0.51, 0.01).is_err());
+        i.reset().expect("reset");
+        assert_eq!(i.mode(), Mode::Instantiated);
+        i.enter_initialization(0.0).expect("enter again");
+        let mut css = [0.0];
+        i.get_f64(&[var::VR_CSS], &mut css).expect("css");
+        assert_eq!(css[0], 7.0, "back to the scene's CSS");
+        i.exit_initialization().expect("exit again");
+        i.do_step(0.0, 0.01).expect("steps again");
+    }
+
+    #[test]
+    fn a_css_the_new_scene_cannot_reach_fails_at_initialization_with_the_reason() {
+        let mut i = instance();
+        i.set_f64(&[var::VR_CSS], &[11.0])
+            .expect("reachable in the lab scene");
+        i.set_string(&[var::VR_SCENE], &["ch660.json".to_string()])
+            .expect("CH660 loads");
+        i.enter_initialization(0.0).expect("enter");
+        let e = i
+            .exit_initialization()
+            .err()
+            .map(|f| f.message)
+            .unwrap_or_default();
+        assert!(e.contains("CSS"), "{e}");
+        assert_eq!(i.mode(), Mode::Initialization, "the settings can be mended");
+    }
+}
