@@ -770,26 +770,33 @@ mod tests {
     }
 
     #[test]
-    fn a_panic_becomes_fatal_and_a_log_message_and_only_free_is_left() {
+    fn a_panic_becomes_fatal_and_a_log_message_and_only_free_is_left() -> Result<(), String> {
         let res = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("resources");
         let inst = Instance::new("p", super::super::variables::INSTANTIATION_TOKEN, &res)
-            .expect("instance");
+            .map_err(|e| format!("instance: {e:?}"))?;
         let h = Box::new(Handle {
             inst,
             log: Logger::new(Some(collect), std::ptr::null_mut(), false),
             strings: Vec::new(),
         });
         let ptr = Box::into_raw(h) as fmi3Instance;
-        let status = with(ptr, "fmi3Test", |_| panic!("boom"));
+        let status = with(ptr, "fmi3Test", |_| {
+            let empty: Vec<u8> = std::hint::black_box(Vec::new());
+            // Indexing past the end panics (the panic under test).
+            let _byte = empty[3];
+            Ok(())
+        });
         assert_eq!(status, FATAL);
         let seen = SEEN.lock().map(|v| v.clone()).unwrap_or_default();
         assert!(
-            seen.iter().any(|(s, m)| *s == FATAL && m.contains("boom")),
+            seen.iter()
+                .any(|(s, m)| *s == FATAL && m.contains("index out of bounds")),
             "{seen:?}"
         );
         // After the fatal error nothing but free works.
         let st = unsafe { fmi3EnterInitializationMode(ptr, false, 0.0, 0.0, false, 0.0) };
         assert_eq!(st, ERROR);
         unsafe { fmi3FreeInstance(ptr) };
+        Ok(())
     }
 }

@@ -769,14 +769,14 @@ impl Instance {
 mod tests {
     use super::*;
 
-    fn instance() -> Instance {
+    fn instance() -> Result<Instance, String> {
         let res = Path::new(env!("CARGO_MANIFEST_DIR")).join("resources");
-        Instance::new("t", var::INSTANTIATION_TOKEN, &res).expect("instance")
+        Instance::new("t", var::INSTANTIATION_TOKEN, &res).map_err(|e| format!("instance: {e:?}"))
     }
 
     #[test]
-    fn the_default_scene_matches_the_declared_start_values() {
-        let i = instance();
+    fn the_default_scene_matches_the_declared_start_values() -> Result<(), String> {
+        let i = instance()?;
         assert_eq!(
             Some(i.core.scene.css_mm),
             var::float_start("css").first().copied()
@@ -789,40 +789,52 @@ mod tests {
             Some(i.core.scene.feed.rate_tph),
             var::float_start("feedRate").first().copied()
         );
+        Ok(())
     }
 
     #[test]
-    fn reset_returns_to_the_start_values_and_the_instance_runs_again() {
-        let mut i = instance();
+    fn reset_returns_to_the_start_values_and_the_instance_runs_again() -> Result<(), String> {
+        let mut i = instance()?;
         assert!(
             i.get_f64(&[var::VR_CSS], &mut [0.0]).is_err(),
             "no get before init"
         );
-        i.set_f64(&[var::VR_CSS], &[8.0]).expect("css");
-        i.enter_initialization(0.5).expect("enter");
-        i.exit_initialization().expect("exit");
-        i.do_step(0.5, 0.01).expect("step from the start time");
+        i.set_f64(&[var::VR_CSS], &[8.0])
+            .map_err(|e| format!("css: {e:?}"))?;
+        i.enter_initialization(0.5)
+            .map_err(|e| format!("enter: {e:?}"))?;
+        i.exit_initialization()
+            .map_err(|e| format!("exit: {e:?}"))?;
+        i.do_step(0.5, 0.01)
+            .map_err(|e| format!("step from the start time: {e:?}"))?;
         assert!(i.do_step(0.5, 0.01).is_err(), "the time moved on to 0.51 s");
-        i.terminate().expect("terminate");
+        i.terminate().map_err(|e| format!("terminate: {e:?}"))?;
         assert!(i.do_step(0.51, 0.01).is_err());
-        i.reset().expect("reset");
+        i.reset().map_err(|e| format!("reset: {e:?}"))?;
         assert_eq!(i.mode(), Mode::Instantiated);
-        i.enter_initialization(0.0).expect("enter again");
+        i.enter_initialization(0.0)
+            .map_err(|e| format!("enter again: {e:?}"))?;
         let mut css = [0.0];
-        i.get_f64(&[var::VR_CSS], &mut css).expect("css");
+        i.get_f64(&[var::VR_CSS], &mut css)
+            .map_err(|e| format!("css: {e:?}"))?;
         assert_eq!(css[0], 7.0, "back to the scene's CSS");
-        i.exit_initialization().expect("exit again");
-        i.do_step(0.0, 0.01).expect("steps again");
+        i.exit_initialization()
+            .map_err(|e| format!("exit again: {e:?}"))?;
+        i.do_step(0.0, 0.01)
+            .map_err(|e| format!("steps again: {e:?}"))?;
+        Ok(())
     }
 
     #[test]
-    fn a_css_the_new_scene_cannot_reach_fails_at_initialization_with_the_reason() {
-        let mut i = instance();
+    fn a_css_the_new_scene_cannot_reach_fails_at_initialization_with_the_reason(
+    ) -> Result<(), String> {
+        let mut i = instance()?;
         i.set_f64(&[var::VR_CSS], &[11.0])
-            .expect("reachable in the lab scene");
+            .map_err(|e| format!("reachable in the lab scene: {e:?}"))?;
         i.set_string(&[var::VR_SCENE], &["ch660.json".to_string()])
-            .expect("CH660 loads");
-        i.enter_initialization(0.0).expect("enter");
+            .map_err(|e| format!("CH660 loads: {e:?}"))?;
+        i.enter_initialization(0.0)
+            .map_err(|e| format!("enter: {e:?}"))?;
         let e = i
             .exit_initialization()
             .err()
@@ -830,5 +842,6 @@ mod tests {
             .unwrap_or_default();
         assert!(e.contains("CSS"), "{e}");
         assert_eq!(i.mode(), Mode::Initialization, "the settings can be mended");
+        Ok(())
     }
 }

@@ -66,25 +66,31 @@ mod tests {
     use crate::fmi::instance::Instance;
     use std::path::Path;
 
-    fn stepped(t: f64) -> Instance {
+    fn stepped(t: f64) -> Result<Instance, String> {
         let res = Path::new(env!("CARGO_MANIFEST_DIR")).join("resources");
-        let mut i = Instance::new("t", INSTANTIATION_TOKEN, &res).expect("instance");
-        i.enter_initialization(0.0).expect("enter");
-        i.exit_initialization().expect("exit");
-        i.do_step(0.0, t).expect("step");
-        i
+        let mut i = Instance::new("t", INSTANTIATION_TOKEN, &res)
+            .map_err(|e| format!("instance: {e:?}"))?;
+        i.enter_initialization(0.0)
+            .map_err(|e| format!("enter: {e:?}"))?;
+        i.exit_initialization()
+            .map_err(|e| format!("exit: {e:?}"))?;
+        i.do_step(0.0, t).map_err(|e| format!("step: {e:?}"))?;
+        Ok(i)
     }
 
     #[test]
-    fn a_state_read_back_steps_on_bit_identically() {
-        let mut a = stepped(0.25);
-        let bytes = to_bytes(&a.core).expect("serialize");
-        let mut b = stepped(0.01);
-        b.core = from_bytes(&bytes).expect("deserialize");
+    fn a_state_read_back_steps_on_bit_identically() -> Result<(), String> {
+        let mut a = stepped(0.25)?;
+        let bytes = to_bytes(&a.core).map_err(|e| format!("serialize: {e:?}"))?;
+        let mut b = stepped(0.01)?;
+        b.core = from_bytes(&bytes).map_err(|e| format!("deserialize: {e:?}"))?;
         let t = a.core.time;
-        a.do_step(t, 0.05).expect("a");
-        b.do_step(t, 0.05).expect("b");
-        let (sa, sb) = (a.core.sim.as_ref().unwrap(), b.core.sim.as_ref().unwrap());
+        a.do_step(t, 0.05).map_err(|e| format!("a: {e:?}"))?;
+        b.do_step(t, 0.05).map_err(|e| format!("b: {e:?}"))?;
+        let (sa, sb) = (
+            a.core.sim.as_ref().ok_or("no simulation")?,
+            b.core.sim.as_ref().ok_or("no simulation")?,
+        );
         assert!(!sa.engine.bodies.is_empty(), "rocks are in the machine");
         assert_eq!(sa.engine.bodies.pos, sb.engine.bodies.pos);
         assert_eq!(sa.engine.bodies.angvel, sb.engine.bodies.angvel);
@@ -94,16 +100,18 @@ mod tests {
         assert_eq!(sa.engine.energy, sb.engine.energy);
         assert_eq!(sa.products, sb.products);
         assert_eq!(sa.feeder.fed, sb.feeder.fed);
+        Ok(())
     }
 
     #[test]
-    fn foreign_bytes_are_refused_with_a_reason() {
+    fn foreign_bytes_are_refused_with_a_reason() -> Result<(), String> {
         let e = from_bytes(b"hello").err().unwrap_or_default();
         assert!(e.contains("not a serialized state"), "{e}");
-        let a = stepped(0.01);
-        let mut bytes = to_bytes(&a.core).unwrap();
+        let a = stepped(0.01)?;
+        let mut bytes = to_bytes(&a.core).map_err(|e| format!("{e:?}"))?;
         bytes.truncate(bytes.len() / 2);
         let e = from_bytes(&bytes).err().unwrap_or_default();
         assert!(e.contains("reading the state"), "{e}");
+        Ok(())
     }
 }
