@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what the build, the main job and the tests need on a fresh Debian machine:
 # libclang (fmi-sys generates its FMI 3.0 bindings with bindgen), a TrueType font (chart
-# text), and the Python venv with the pinned packages of tests/python/requirements.txt.
+# text), a Vulkan loader and Mesa's drivers (lavapipe: the software GPU the GPU tests run on
+# where there is no real one), and the Python venv with the pinned packages of tests/python/requirements.txt.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -12,7 +13,9 @@ fi
 
 need=()
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
-dpkg -s libclang-dev >/dev/null 2>&1 || need+=(libclang-dev)
+for p in libclang-dev libvulkan1 mesa-vulkan-drivers; do
+  dpkg -s "$p" >/dev/null 2>&1 || need+=("$p")
+done
 if [ ${#need[@]} -gt 0 ]; then
   if ! command -v apt-get >/dev/null 2>&1; then
     echo "missing ${need[*]} and no apt-get to install them" >&2

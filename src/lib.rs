@@ -8,6 +8,7 @@ pub mod crusher;
 pub mod dem;
 pub mod fmi;
 pub mod geom;
+pub mod gpu;
 pub mod io;
 pub mod rng;
 pub mod rock;

@@ -18,6 +18,7 @@ const USAGE: &str = "usage:
   conecrusher run [SCENE.json] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--snapshots S] [--json]
   conecrusher pack [--lib target/release/libconecrusher.so] [--out fmu/ConeCrusher.fmu]
   conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--json]
+  conecrusher bench gpu-bonds [--nodes N] [--steps S] [--law L] [--json]
   conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench brazilian|ucs [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench dif [--rates R1,R2,..] [--cells N] [--law L] [--material FILE] [--csv FILE] [--json]
@@ -199,6 +200,26 @@ fn bench(args: &[String]) -> Result<(), String> {
                     r.energy_error_rel,
                     r.fragments,
                     100.0 * r.largest_fragment_mass_fraction
+                );
+            })
+        }
+        "gpu-bonds" => {
+            f.check_known(&["nodes", "steps", "law"])?;
+            let mut o = conecrusher::bench::gpu_bonds::GpuBondOptions::default();
+            if let Some(v) = f.get::<usize>("nodes")? {
+                o.nodes = v;
+            }
+            if let Some(v) = f.get::<u32>("steps")? {
+                o.steps = v;
+            }
+            if let Some(v) = f.get::<String>("law")? {
+                o.law = v;
+            }
+            let r = conecrusher::bench::gpu_bonds::run_gpu_bonds(&o)?;
+            emit(json, &r, || {
+                println!(
+                    "bond laws ({}), {} nodes × {} steps: CPU {:.3e} updates/s, GPU {:.3e} updates/s ({:.2}×) on {}, {} device bytes per node",
+                    r.law, r.nodes, r.steps, r.cpu_updates_per_s, r.gpu_updates_per_s, r.speedup, r.adapter, r.device_bytes_per_node
                 );
             })
         }

@@ -5,6 +5,7 @@ pub mod brazilian;
 pub mod calibrate;
 pub mod dif;
 pub mod drop_weight;
+pub mod gpu_bonds;
 pub mod impact;
 pub mod platens;
 pub mod tension;
