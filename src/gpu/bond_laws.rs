@@ -18,7 +18,10 @@ pub const DEVICE_LAWS: &[&str] = &[
     "viscoplastic",
 ];
 
-const SHADER: &str = include_str!("shaders/bond_laws.wgsl");
+const SHADER: &str = concat!(
+    include_str!("shaders/laws.wgsl"),
+    include_str!("shaders/bond_laws.wgsl")
+);
 const INPUT_F32S: usize = 8;
 const STATE_WORDS: usize = 7;
 const OUT_F32S: usize = 3;

@@ -1,22 +1,6 @@
-// Bond laws on the device, in f32: the same five laws as src/dem/bondlaw (brittle, linear
-// softening, SDA linear, SDA exponential, viscoplastic), line for line, for one node's
-// effective (mixed-mode) opening. Openings come in as small relative quantities (u_n, u_t in
-// metres, never absolute positions), so f32 keeps about 7 significant digits of each.
-//
-// Two entry points: `respond_nodes` updates every node once (one engine step), and
-// `respond_curves` drives each invocation's node through a whole opening path (the
-// traction–separation curves the tests compare with the CPU laws).
-
-const LAW_BRITTLE: u32 = 0u;
-const LAW_LINEAR_SOFTENING: u32 = 1u;
-const LAW_SDA_LINEAR: u32 = 2u;
-const LAW_SDA_EXPONENTIAL: u32 = 3u;
-const LAW_VISCOPLASTIC: u32 = 4u;
-
-const BROKEN: u32 = 1u;
-const COARSE: u32 = 2u;
-// Fraction of G left in the exponential tail when the node is declared broken (sda.rs).
-const EXP_TAIL: f32 = 1e-4;
+// The bond-law stage on its own (compiled after laws.wgsl). `respond_nodes` updates every
+// node once (one engine step); `respond_curves` drives each invocation's node through a whole
+// opening path (the traction–separation curves the tests compare with the CPU laws).
 
 struct Material {
     k_n: f32,
@@ -29,42 +13,6 @@ struct Material {
     steps: u32,  // points per curve (respond_curves)
 }
 
-struct Input {
-    u_n: f32,
-    u_t: f32,
-    kn: f32,
-    kt: f32,
-    strength_n: f32,
-    strength_t: f32,
-    dt: f32,
-    pad: f32,
-}
-
-struct State {
-    damage: f32,
-    kappa: f32,
-    a0: f32,
-    a1: f32,
-    a2: f32,
-    dissipated: f32,
-    flags: u32,
-}
-
-struct Out {
-    sigma: f32,
-    tau: f32,
-    energy: f32,
-}
-
-struct Effective {
-    kn: f32,
-    kt: f32,
-    delta: f32,
-    delta_0: f32,
-    has_onset: bool,
-    g_c: f32,
-}
-
 @group(0) @binding(0) var<uniform> mat: Material;
 @group(0) @binding(1) var<storage, read> inputs: array<Input>;
 @group(0) @binding(2) var<storage, read_write> states: array<State>;
@@ -72,200 +20,8 @@ struct Effective {
 // respond_curves: (u_n, u_t) per curve and point, curve-major.
 @group(0) @binding(4) var<storage, read> path: array<vec2<f32>>;
 
-fn effective(inp: Input) -> Effective {
-    var e: Effective;
-    e.kn = inp.kn;
-    e.kt = inp.kt;
-    let un = max(inp.u_n, 0.0);
-    let ut = inp.u_t;
-    e.delta = sqrt(un * un + (e.kt / e.kn) * ut * ut);
-    let sig = e.kn * un;
-    let tau = e.kt * ut;
-    let rs = sig / inp.strength_n;
-    let rt = tau / inp.strength_t;
-    let ratio = sqrt(rs * rs + rt * rt);
-    e.has_onset = ratio > 0.0;
-    e.delta_0 = select(0.0, e.delta / ratio, e.has_onset);
-    let en = e.kn * un * un;
-    let et = e.kt * ut * ut;
-    let beta = select(0.0, et / (en + et), en + et > 0.0);
-    e.g_c = 1.0 / ((1.0 - beta) / mat.g_i + beta / mat.g_ii);
-    return e;
-}
-
-// (σ/σ̄)² + (τ/τ̄)² < 1, in the ratio form (the multiplied-out form of the CPU overflows f32).
-fn below_onset(inp: Input) -> bool {
-    let sp = max(inp.kn * inp.u_n, 0.0) / inp.strength_n;
-    let tt = inp.kt * inp.u_t / inp.strength_t;
-    return sp * sp + tt * tt < 1.0;
-}
-
-fn elastic(inp: Input) -> Out {
-    let sigma = inp.kn * inp.u_n;
-    let tau = inp.kt * inp.u_t;
-    return Out(sigma, tau, 0.5 * (sigma * inp.u_n + tau * inp.u_t));
-}
-
-fn none() -> Out {
-    return Out(0.0, 0.0, 0.0);
-}
-
-fn brittle(inp: Input, st: ptr<function, State>) -> Out {
-    if (below_onset(inp)) {
-        return elastic(inp);
-    }
-    let e = effective(inp);
-    let un = max(inp.u_n, 0.0);
-    (*st).dissipated += 0.5 * e.kn * un * un + 0.5 * e.kt * inp.u_t * inp.u_t;
-    (*st).damage = 1.0;
-    (*st).flags |= BROKEN;
-    return none();
-}
-
-fn linear_softening(inp: Input, st: ptr<function, State>) -> Out {
-    if ((*st).kappa == 0.0 && below_onset(inp)) {
-        return elastic(inp);
-    }
-    let e = effective(inp);
-    let d0 = e.delta_0;
-    var df = 2.0 * e.g_c / (e.kn * d0);
-    if (df <= d0) {
-        df = d0;
-        if (e.delta >= d0) {
-            (*st).flags |= COARSE;
-        }
-    }
-    if (e.delta > (*st).kappa) {
-        let kappa_prev = (*st).kappa;
-        (*st).kappa = e.delta;
-        if ((*st).kappa >= df) {
-            (*st).dissipated += (1.0 - (*st).damage) * 0.5 * e.kn * e.delta * e.delta;
-            (*st).damage = 1.0;
-            (*st).flags |= BROKEN;
-            return none();
-        }
-        if ((*st).kappa > d0) {
-            let k = (*st).kappa;
-            let d = clamp(df * (k - d0) / (k * (df - d0)), 0.0, 1.0);
-            if (d > (*st).damage) {
-                let kp = max(kappa_prev, d0);
-                let psi0 = 0.25 * e.kn * (kp * kp + k * k);
-                (*st).dissipated += psi0 * (d - (*st).damage);
-                (*st).damage = d;
-            }
-        }
-    }
-    let keep = 1.0 - (*st).damage;
-    let sigma = select(e.kn * inp.u_n, keep * e.kn * inp.u_n, inp.u_n > 0.0);
-    let tau = keep * e.kt * inp.u_t;
-    let full = 0.5 * e.kn * inp.u_n * inp.u_n + 0.5 * e.kt * inp.u_t * inp.u_t;
-    let un = max(inp.u_n, 0.0);
-    let tension_part = 0.5 * e.kn * un * un + 0.5 * e.kt * inp.u_t * inp.u_t;
-    return Out(sigma, tau, full - (*st).damage * tension_part);
-}
-
-// Softening of the strong-discontinuity laws: exponential or linear.
-fn s_traction(expo: bool, t0: f32, g: f32, beta: f32) -> f32 {
-    if (expo) {
-        return t0 * exp(-t0 * beta / g);
-    }
-    return max(t0 - t0 * t0 / (2.0 * g) * beta, 0.0);
-}
-
-fn s_slope(expo: bool, t0: f32, g: f32, beta: f32) -> f32 {
-    if (expo) {
-        return -t0 / g * s_traction(true, t0, g, beta);
-    }
-    return -t0 * t0 / (2.0 * g);
-}
-
-fn s_beta_end(expo: bool, t0: f32, g: f32) -> f32 {
-    if (expo) {
-        return -log(EXP_TAIL) * g / t0;
-    }
-    return 2.0 * g / t0;
-}
-
-fn s_work(expo: bool, t0: f32, g: f32, b0: f32, b1: f32) -> f32 {
-    if (expo) {
-        return g * (exp(-t0 * b0 / g) - exp(-t0 * b1 / g));
-    }
-    let end = s_beta_end(false, t0, g);
-    let c0 = min(b0, end);
-    let c1 = min(b1, end);
-    return 0.5 * (s_traction(false, t0, g, c0) + s_traction(false, t0, g, c1)) * (c1 - c0);
-}
-
-fn sda_fail(e: Effective, st: ptr<function, State>, alpha: f32) -> Out {
-    if (e.delta > alpha) {
-        let d = e.delta - alpha;
-        (*st).dissipated += 0.5 * e.kn * d * d;
-    }
-    (*st).damage = 1.0;
-    (*st).flags |= BROKEN;
-    return none();
-}
-
-fn sda(inp: Input, st: ptr<function, State>, expo: bool, viscosity: f32) -> Out {
-    let e = effective(inp);
-    let t0 = select(inp.strength_n, e.kn * e.delta_0, e.has_onset);
-    let g = e.g_c;
-    let k = e.kn;
-    let alpha0 = (*st).a0;
-    let beta0 = (*st).a1;
-    let eta = select(0.0, viscosity / inp.dt, inp.dt > 0.0);
-    let trial = k * (e.delta - alpha0);
-    var d_beta = 0.0;
-    if (trial > s_traction(expo, t0, g, beta0)) {
-        if (k + s_slope(expo, t0, g, beta0) + eta <= 0.0) {
-            (*st).flags |= COARSE;
-            return sda_fail(e, st, alpha0);
-        }
-        for (var it = 0; it < 50; it++) {
-            let b = beta0 + d_beta;
-            let r = trial - k * d_beta - s_traction(expo, t0, g, b) - eta * d_beta;
-            let dr = -k - s_slope(expo, t0, g, b) - eta;
-            let step = -r / dr;
-            d_beta = max(d_beta + step, 0.0);
-            if (abs(step) <= 1e-7 * max(beta0 + d_beta, 1e-30)) {
-                break;
-            }
-        }
-        (*st).dissipated += s_work(expo, t0, g, beta0, beta0 + d_beta) + eta * d_beta * d_beta;
-        (*st).a0 = alpha0 + d_beta;
-        (*st).a1 = beta0 + d_beta;
-    }
-    (*st).a2 = select(0.0, d_beta / inp.dt, inp.dt > 0.0);
-    let alpha = (*st).a0;
-    let beta = (*st).a1;
-    let end = s_beta_end(expo, t0, g);
-    (*st).damage = min(beta / end, 1.0);
-    if (beta >= end) {
-        return sda_fail(e, st, alpha);
-    }
-    let t = max(k * (e.delta - alpha), 0.0);
-    let ratio = select(1.0, t / (k * e.delta), e.delta > 0.0);
-    let closing = min(inp.u_n, 0.0);
-    let sigma = ratio * e.kn * max(inp.u_n, 0.0) + e.kn * closing;
-    let tau = ratio * e.kt * inp.u_t;
-    var stored = 0.0;
-    if (e.delta > alpha) {
-        stored = 0.5 * k * (e.delta - alpha) * (e.delta - alpha);
-    }
-    return Out(sigma, tau, stored + 0.5 * e.kn * closing * closing);
-}
-
-fn respond(inp: Input, st: ptr<function, State>) -> Out {
-    if (((*st).flags & BROKEN) != 0u) {
-        return none();
-    }
-    switch mat.law {
-        case 0u: { return brittle(inp, st); }
-        case 1u: { return linear_softening(inp, st); }
-        case 2u: { return sda(inp, st, false, 0.0); }
-        case 3u: { return sda(inp, st, true, 0.0); }
-        default: { return sda(inp, st, false, mat.viscosity); }
-    }
+fn law_params() -> LawParams {
+    return LawParams(mat.g_i, mat.g_ii, mat.viscosity, mat.law);
 }
 
 @compute @workgroup_size(64)
@@ -275,7 +31,7 @@ fn respond_nodes(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     var st = states[i];
-    outs[i] = respond(inputs[i], &st);
+    outs[i] = respond(law_params(), inputs[i], &st);
     states[i] = st;
 }
 
@@ -291,7 +47,7 @@ fn respond_curves(@builtin(global_invocation_id) id: vec3<u32>) {
         let u = path[c * mat.steps + s];
         inp.u_n = u.x;
         inp.u_t = u.y;
-        outs[c * mat.steps + s] = respond(inp, &st);
+        outs[c * mat.steps + s] = respond(law_params(), inp, &st);
     }
     states[c] = st;
 }
