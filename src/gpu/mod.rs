@@ -4,3 +4,4 @@
 
 pub mod bond_laws;
 pub mod context;
+pub mod engine;

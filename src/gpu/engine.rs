@@ -1,0 +1,432 @@
+//! The engine step on the device (`shaders/step.wgsl`) for bonded rocks: integration, the
+//! bond stage with every bond law, crack closure and node dashpots, the CSR gather and the
+//! finiteness guard. State stays on the device between steps; [`DeviceEngine::read`] brings
+//! the bodies back at sensor points.
+//!
+//! Scope of this first device step: bodies that are dynamic or fixed, bonds, gravity. Cell
+//! contacts and analytic walls are not on the device yet, so an engine with walls is refused,
+//! and the step is exact only while no bonded face has failed completely and opened (a face
+//! that does is counted by [`DeviceEngine::faces_in_contact`], so a caller can tell when
+//! contact would have taken over).
+
+use super::bond_laws::law_id;
+use super::context::{f32_bytes, f32_values, Gpu};
+use crate::dem::state::Motion;
+use crate::dem::Engine;
+use crate::geom::V3;
+use nalgebra::{Quaternion, UnitQuaternion};
+
+const SHADER: &str = concat!(
+    include_str!("shaders/laws.wgsl"),
+    include_str!("shaders/step.wgsl")
+);
+const WORKGROUP: u32 = 64;
+const BODY_BYTES: usize = 144;
+const FACE_BYTES: usize = 96;
+const FACE_DYN_BYTES: usize = 96;
+const NODE_BYTES: usize = 32;
+const STATE_BYTES: usize = 28;
+const PARAMS_BYTES: usize = 64;
+
+/// Bodies as read back from the device (f32 widened to f64).
+#[derive(Clone, Debug, Default)]
+pub struct DeviceBodies {
+    /// Centroid positions, m.
+    pub pos: Vec<V3>,
+    /// Velocities, m/s.
+    pub vel: Vec<V3>,
+    /// Angular velocities (world frame), rad/s.
+    pub angvel: Vec<V3>,
+    /// Orientations (body → world).
+    pub quat: Vec<UnitQuaternion<f64>>,
+    /// Forces of the last step, N.
+    pub force: Vec<V3>,
+    /// Torques of the last step, N·m.
+    pub torque: Vec<V3>,
+}
+
+/// An engine's bodies and bonds on the device.
+pub struct DeviceEngine {
+    gpu: Gpu,
+    pipelines: [wgpu::ComputePipeline; 3],
+    group: wgpu::BindGroup,
+    bodies: wgpu::Buffer,
+    dyn_faces: wgpu::Buffer,
+    states: wgpu::Buffer,
+    guard: wgpu::Buffer,
+    _buffers: Vec<wgpu::Buffer>,
+    n_bodies: usize,
+    n_faces: usize,
+    n_nodes: usize,
+    /// Positions at upload (f64); the device adds its accumulated change.
+    pos0: Vec<V3>,
+    /// Steps taken on the device.
+    pub steps: u64,
+    /// Time step, s.
+    pub dt: f64,
+}
+
+fn v4(v: &V3, w: f64) -> [f32; 4] {
+    [v.x as f32, v.y as f32, v.z as f32, w as f32]
+}
+
+fn push4(b: &mut Vec<u8>, v: [f32; 4]) {
+    b.extend_from_slice(&f32_bytes(&v));
+}
+
+fn push_u32(b: &mut Vec<u8>, v: &[u32]) {
+    for x in v {
+        b.extend_from_slice(&x.to_le_bytes());
+    }
+}
+
+fn layout_entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+impl DeviceEngine {
+    /// Mirror `engine` (prepared, so that its time step and first forces exist) on `gpu`.
+    pub fn from_engine(engine: &mut Engine, gpu: Gpu) -> Result<Self, String> {
+        if !engine.walls.is_empty() {
+            return Err(
+                "the device step has no analytic walls yet: this scene runs on the CPU".into(),
+            );
+        }
+        engine.prepare().map_err(|e| e.to_string())?;
+        let b = &engine.bodies;
+        if b.motion.contains(&Motion::Kinematic) {
+            return Err("the device step has no kinematic bodies yet".into());
+        }
+        let law = law_id(&engine.config.law)?;
+        let m = &engine.material;
+        let (k_n, k_t) = m.bond_stiffness();
+        let dt = engine.dt();
+        let g = engine.config.gravity;
+        let n_bodies = b.len();
+        let bonds = &engine.bonds;
+        let n_faces = bonds.face_count();
+        let n_nodes = bonds.len();
+
+        let mut params = Vec::with_capacity(PARAMS_BYTES);
+        push4(&mut params, v4(&g, dt));
+        params.extend_from_slice(&f32_bytes(&[
+            k_n as f32,
+            k_t as f32,
+            m.fracture_energy_i as f32,
+            m.g_ii() as f32,
+            m.viscosity as f32,
+            m.friction as f32,
+        ]));
+        push_u32(
+            &mut params,
+            &[law, n_bodies as u32, n_faces as u32, 0, 0, 0],
+        );
+
+        let mut bb = Vec::with_capacity(BODY_BYTES * n_bodies);
+        for i in 0..n_bodies {
+            let dynamic = b.motion[i] == Motion::Dynamic;
+            let inv_m = if dynamic { 1.0 / b.mass[i] } else { 0.0 };
+            let q = b.quat[i].coords;
+            push4(&mut bb, v4(&b.pos[i], 0.0));
+            push4(&mut bb, [0.0; 4]);
+            push4(&mut bb, v4(&b.vel[i], inv_m));
+            push4(&mut bb, v4(&b.angvel[i], 0.0));
+            push4(&mut bb, [q.x as f32, q.y as f32, q.z as f32, q.w as f32]);
+            push4(&mut bb, v4(&b.inertia[i], b.mass[i]));
+            push4(&mut bb, v4(&b.force[i], 0.0));
+            push4(&mut bb, v4(&b.torque[i], 0.0));
+            push4(&mut bb, [0.0; 4]);
+        }
+
+        let zeta = m.bond_damping_ratio;
+        let mut fb = Vec::with_capacity(FACE_BYTES * n_faces);
+        let mut db = Vec::with_capacity(FACE_DYN_BYTES * n_faces);
+        for f in 0..n_faces {
+            let (i, j) = bonds.face_bodies[f];
+            let (start, count) = bonds.face_nodes[f];
+            push_u32(&mut fb, &[i, j, start, count]);
+            push4(&mut fb, v4(&bonds.face_normal_i[f], bonds.face_length[f]));
+            push4(
+                &mut fb,
+                v4(&bonds.face_normal_j[f], bonds.face_node_area[f]),
+            );
+            let k_node = k_n * bonds.face_node_area[f] / bonds.face_length[f];
+            let m_eff = b.effective_mass(i as usize, j as usize);
+            let damping = if zeta > 0.0 && m_eff.is_finite() {
+                2.0 * zeta * (m_eff * k_node).sqrt()
+            } else {
+                0.0
+            };
+            fb.extend_from_slice(&f32_bytes(&[
+                bonds.face_strength_n[f] as f32,
+                bonds.face_strength_t[f] as f32,
+                (0.25 * bonds.face_area[f].sqrt()) as f32,
+                damping as f32,
+            ]));
+            let (qi, qj) = (b.quat[i as usize], b.quat[j as usize]);
+            let qref = (qi.inverse() * qj).coords;
+            push4(
+                &mut fb,
+                [qref.x as f32, qref.y as f32, qref.z as f32, qref.w as f32],
+            );
+            let dx = b.pos[j as usize] - b.pos[i as usize];
+            push4(&mut fb, v4(&qi.inverse_transform_vector(&dx), 0.0));
+            push4(&mut db, [0.0; 4]);
+            push4(&mut db, [0.0; 4]);
+            for _ in 0..3 {
+                push4(&mut db, [0.0; 4]);
+            }
+            push_u32(
+                &mut db,
+                &[bonds.face_intact[f], u32::from(bonds.face_contact[f]), 0, 0],
+            );
+        }
+
+        let mut nb = Vec::with_capacity(NODE_BYTES * n_nodes);
+        let mut sb = Vec::with_capacity(STATE_BYTES * n_nodes);
+        for k in 0..n_nodes {
+            // The node's opening now, in f64, written in i's frame (small: it is what f32
+            // must not compute from the O(1) quantities it comes from).
+            let (i, j) = bonds.node_bodies(k);
+            let d0 = (b.pos[j] - b.pos[i]) + b.quat[j] * bonds.anchor_j[k]
+                - b.quat[i] * bonds.anchor_i[k];
+            push4(&mut nb, v4(&bonds.anchor_i[k], 0.0));
+            push4(&mut nb, v4(&b.quat[i].inverse_transform_vector(&d0), 0.0));
+            let s = &bonds.state[k];
+            sb.extend_from_slice(&f32_bytes(&[
+                s.damage as f32,
+                s.kappa as f32,
+                s.aux[0] as f32,
+                s.aux[1] as f32,
+                s.aux[2] as f32,
+                s.dissipated as f32,
+            ]));
+            let flags = u32::from(s.broken)
+                | (u32::from(s.coarse) << 1)
+                | (u32::from(!bonds.virgin[k]) << 2);
+            push_u32(&mut sb, &[flags]);
+        }
+
+        // CSR incidence: per body its faces (face << 1 | side), in face order, as the CPU.
+        let mut count = vec![0u32; n_bodies + 1];
+        for &(i, j) in &bonds.face_bodies {
+            count[i as usize + 1] += 1;
+            count[j as usize + 1] += 1;
+        }
+        for k in 0..n_bodies {
+            count[k + 1] += count[k];
+        }
+        let mut fill = count.clone();
+        let mut list = vec![0u32; count[n_bodies] as usize];
+        for (f, &(i, j)) in bonds.face_bodies.iter().enumerate() {
+            list[fill[i as usize] as usize] = (f as u32) << 1;
+            fill[i as usize] += 1;
+            list[fill[j as usize] as usize] = ((f as u32) << 1) | 1;
+            fill[j as usize] += 1;
+        }
+        let mut ib = Vec::new();
+        push_u32(&mut ib, &count);
+        push_u32(&mut ib, &list);
+
+        use wgpu::BufferUsages as U;
+        let p_buf = gpu.upload("params", &params, U::UNIFORM);
+        let bodies = gpu.upload("bodies", &bb, U::STORAGE | U::COPY_SRC);
+        let faces = gpu.upload("faces", &fb, U::STORAGE);
+        let dyn_faces = gpu.upload("face state", &db, U::STORAGE | U::COPY_SRC);
+        let nodes = gpu.upload("nodes", &nb, U::STORAGE);
+        let states = gpu.upload("node states", &sb, U::STORAGE | U::COPY_SRC);
+        let incidence = gpu.upload("incidence", &ib, U::STORAGE);
+        let guard = gpu.upload("guard", &[0u8; 16], U::STORAGE | U::COPY_SRC);
+
+        let (pipelines, group) = gpu.run("compiling the step shader", |g| {
+            let module = g.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("step.wgsl"),
+                source: wgpu::ShaderSource::Wgsl(SHADER.into()),
+            });
+            use wgpu::BufferBindingType as T;
+            let ro = T::Storage { read_only: true };
+            let rw = T::Storage { read_only: false };
+            let layout = g
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("step"),
+                    entries: &[
+                        layout_entry(0, T::Uniform),
+                        layout_entry(1, rw),
+                        layout_entry(2, ro),
+                        layout_entry(3, rw),
+                        layout_entry(4, ro),
+                        layout_entry(5, rw),
+                        layout_entry(6, ro),
+                        layout_entry(7, rw),
+                    ],
+                });
+            let pl = g
+                .device
+                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("step"),
+                    bind_group_layouts: &[Some(&layout)],
+                    immediate_size: 0,
+                });
+            let pipe = |entry: &str| {
+                g.device
+                    .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                        label: Some(entry),
+                        layout: Some(&pl),
+                        module: &module,
+                        entry_point: Some(entry),
+                        compilation_options: Default::default(),
+                        cache: None,
+                    })
+            };
+            let bufs = [
+                &p_buf, &bodies, &faces, &dyn_faces, &nodes, &states, &incidence, &guard,
+            ];
+            let entries: Vec<wgpu::BindGroupEntry> = bufs
+                .iter()
+                .enumerate()
+                .map(|(k, b)| wgpu::BindGroupEntry {
+                    binding: k as u32,
+                    resource: b.as_entire_binding(),
+                })
+                .collect();
+            let group = g.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("step"),
+                layout: &layout,
+                entries: &entries,
+            });
+            (
+                [pipe("kick_drift"), pipe("faces_stage"), pipe("gather")],
+                group,
+            )
+        })?;
+        Ok(DeviceEngine {
+            gpu,
+            pipelines,
+            group,
+            bodies,
+            dyn_faces,
+            states,
+            guard,
+            _buffers: vec![p_buf, faces, nodes, incidence],
+            n_bodies,
+            n_faces,
+            n_nodes,
+            pos0: engine.bodies.pos.clone(),
+            steps: 0,
+            dt,
+        })
+    }
+
+    /// The adapter the engine runs on.
+    pub fn adapter(&self) -> String {
+        self.gpu.adapter()
+    }
+
+    /// Take `n` steps on the device (submitted in batches; nothing is read back), then check
+    /// the guard: a non-finite body is an error naming it.
+    pub fn step(&mut self, n: u64) -> Result<(), String> {
+        const BATCH: u64 = 256;
+        let mut left = n;
+        while left > 0 {
+            let k = left.min(BATCH);
+            self.gpu.run("stepping on the device", |g| {
+                let mut enc = g.device.create_command_encoder(&Default::default());
+                {
+                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    pass.set_bind_group(0, &self.group, &[]);
+                    let wb = (self.n_bodies as u32).div_ceil(WORKGROUP);
+                    let wf = (self.n_faces as u32).div_ceil(WORKGROUP).max(1);
+                    for _ in 0..k {
+                        pass.set_pipeline(&self.pipelines[0]);
+                        pass.dispatch_workgroups(wb, 1, 1);
+                        pass.set_pipeline(&self.pipelines[1]);
+                        pass.dispatch_workgroups(wf, 1, 1);
+                        pass.set_pipeline(&self.pipelines[2]);
+                        pass.dispatch_workgroups(wb, 1, 1);
+                    }
+                }
+                g.queue.submit([enc.finish()]);
+            })?;
+            left -= k;
+            self.steps += k;
+        }
+        let flag = self.gpu.download(&self.guard, 4)?;
+        let first = u32::from_le_bytes([flag[0], flag[1], flag[2], flag[3]]);
+        if first != 0 {
+            return Err(format!(
+                "the device step went unstable: body {} is no longer finite after step {}",
+                first - 1,
+                self.steps
+            ));
+        }
+        Ok(())
+    }
+
+    /// Read the bodies back.
+    pub fn read(&self) -> Result<DeviceBodies, String> {
+        let raw = f32_values(
+            &self
+                .gpu
+                .download(&self.bodies, (BODY_BYTES * self.n_bodies) as u64)?,
+        );
+        let mut out = DeviceBodies::default();
+        for (k, b) in raw.chunks_exact(BODY_BYTES / 4).enumerate() {
+            let v = |o: usize| V3::new(b[o] as f64, b[o + 1] as f64, b[o + 2] as f64);
+            // The f64 position at upload plus the device's accumulated change.
+            out.pos.push(self.pos0[k] + v(4));
+            out.vel.push(v(8));
+            out.angvel.push(v(12));
+            out.quat
+                .push(UnitQuaternion::from_quaternion(Quaternion::new(
+                    b[19] as f64,
+                    b[16] as f64,
+                    b[17] as f64,
+                    b[18] as f64,
+                )));
+            out.force.push(v(24));
+            out.torque.push(v(28));
+        }
+        Ok(out)
+    }
+
+    /// Bond nodes broken so far.
+    pub fn broken_nodes(&self) -> Result<usize, String> {
+        let raw = self
+            .gpu
+            .download(&self.states, (STATE_BYTES * self.n_nodes) as u64)?;
+        Ok(raw
+            .chunks_exact(STATE_BYTES)
+            .filter(|c| c[24] & 1 != 0)
+            .count())
+    }
+
+    /// Faces whose nodes have all failed and opened (where contact would act).
+    pub fn faces_in_contact(&self) -> Result<usize, String> {
+        let raw = self
+            .gpu
+            .download(&self.dyn_faces, (FACE_DYN_BYTES * self.n_faces) as u64)?;
+        Ok(raw
+            .chunks_exact(FACE_DYN_BYTES)
+            .filter(|c| c[84] != 0)
+            .count())
+    }
+
+    /// Device bytes per body, face and node of this step's arrays.
+    pub fn bytes(&self) -> (usize, usize, usize) {
+        (
+            BODY_BYTES,
+            FACE_BYTES + FACE_DYN_BYTES,
+            NODE_BYTES + STATE_BYTES,
+        )
+    }
+}

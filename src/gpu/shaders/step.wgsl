@@ -1,0 +1,401 @@
+// The engine step on the device for bonded rocks (compiled after laws.wgsl), in f32:
+//   kick_drift (per body)  first half kick with last step's forces, then the drift
+//                          (positions; the symmetric 1-2-3-2-1 free-rotation splitting);
+//   faces      (per face)  the face's separation, every node's law or crack closure and
+//                          dashpot, summed into one force and two torques per face;
+//   gather     (per body)  gravity plus the body's faces through its CSR incidence list (no
+//                          atomics, the sum order fixed), then the second half kick and the
+//                          finiteness guard.
+// Same equations, in the same order, as src/dem/{integrate,bond_stage,closure}.rs.
+//
+// Precision: no bond opening is formed from absolute positions, nor from the difference of
+// two O(1) rotations. A node's opening, written in body i's frame, is
+//     d_b = s + Δ + (δ − I) b,
+// all small terms: s is the opening at upload (computed in f64 on the host), Δ the change of
+// the face's centroid separation in i's frame since upload, δ the change of the relative
+// rotation R_iᵀR_j since upload (a near-identity quaternion kept by its vector part), and
+// b = Q₀ a_j the node's anchor in i's frame. Δ and δ advance every step by exact
+// compositions of the step's own small increments (x_j − x_i gains (v_j − v_i) dt as the
+// CPU's x += v dt gives; each body's rotation increment is the product of its five splitting
+// rotations), so f32 keeps ~1e-7 of each small quantity, wherever the rock is in the machine
+// and however often it has turned. The bodies' positions (outputs) are a reference plus an
+// accumulated change for the same reason.
+
+const LOADED: u32 = 4u;
+
+struct Params {
+    gravity: vec4<f32>,   // xyz, w = dt
+    k_n: f32,
+    k_t: f32,
+    g_i: f32,
+    g_ii: f32,
+    viscosity: f32,
+    friction: f32,
+    law: u32,
+    n_bodies: u32,
+    n_faces: u32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
+}
+
+struct Body {
+    pos: vec4<f32>,      // xyz: position at upload (output only)
+    dpos: vec4<f32>,     // xyz: change since upload
+    vel: vec4<f32>,      // xyz, w = 1/m (0: not dynamic)
+    w: vec4<f32>,        // angular velocity (world), xyz
+    q: vec4<f32>,        // orientation (body → world), x y z w
+    inertia: vec4<f32>,  // principal moments, xyz; w = m
+    force: vec4<f32>,
+    torque: vec4<f32>,
+    dq: vec4<f32>,       // xyz: vector part of this step's rotation increment (body frame)
+}
+
+struct Face {
+    i: u32,
+    j: u32,
+    node_start: u32,
+    node_count: u32,
+    normal_i: vec4<f32>,  // xyz, w = reference length l
+    normal_j: vec4<f32>,  // xyz, w = area per node
+    strength_n: f32,
+    strength_t: f32,
+    slide_limit: f32,
+    damping: f32,         // node dashpot, N·s/m
+    qref: vec4<f32>,      // relative rotation R_iᵀR_j at upload (quaternion x y z w)
+    dxb0: vec4<f32>,      // centroid separation at upload, in i's frame
+}
+
+struct FaceDyn {
+    delta: vec4<f32>,     // Δ: change of the centroid separation since upload, i's frame
+    rel: vec4<f32>,       // δ: vector part of the relative rotation's change since upload
+    f_i: vec4<f32>,       // force on i, xyz; w = elastic energy (J)
+    t_i: vec4<f32>,       // torque on i, xyz; w = energy dissipated this step (J)
+    t_j: vec4<f32>,       // torque on j, xyz
+    intact: u32,          // nodes not yet broken
+    contact: u32,         // 1: every node failed and the crack opened (contact's business)
+    broke: u32,           // nodes that broke this step
+    pad: u32,
+}
+
+struct Node {
+    anchor_i: vec4<f32>,  // a_i, body i frame
+    s: vec4<f32>,         // opening at upload, body i frame
+}
+
+@group(0) @binding(0) var<uniform> prm: Params;
+@group(0) @binding(1) var<storage, read_write> bodies: array<Body>;
+@group(0) @binding(2) var<storage, read> faces: array<Face>;
+@group(0) @binding(3) var<storage, read_write> dyn: array<FaceDyn>;
+@group(0) @binding(4) var<storage, read> nodes: array<Node>;
+@group(0) @binding(5) var<storage, read_write> states: array<State>;
+// incidence[0..=n_bodies] are the list starts; the list follows (face << 1 | side).
+@group(0) @binding(6) var<storage, read> incidence: array<u32>;
+// guard[0]: 1 + index of the first body found non-finite (0: all finite).
+@group(0) @binding(7) var<storage, read_write> guard: array<atomic<u32>>;
+
+fn qrot(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
+    let u = q.xyz;
+    let t = 2.0 * cross(u, v);
+    return v + q.w * t + cross(u, t);
+}
+
+fn qinv_rot(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
+    return qrot(vec4<f32>(-q.xyz, q.w), v);
+}
+
+fn qmul(a: vec4<f32>, b: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(a.w * b.xyz + b.w * a.xyz + cross(a.xyz, b.xyz), a.w * b.w - dot(a.xyz, b.xyz));
+}
+
+// Product of two near-identity quaternions given by their vector parts (scalar parts from
+// the unit norm): the vector part of the result, every term small, so no digits are lost.
+fn small_mul(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    let wa = sqrt(max(1.0 - dot(a, a), 0.0));
+    let wb = sqrt(max(1.0 - dot(b, b), 0.0));
+    return wa * b + wb * a + cross(a, b);
+}
+
+// (R(v) − I) x for the near-identity rotation with vector part v, without cancellation.
+fn rot_minus_id(v: vec3<f32>, x: vec3<f32>) -> vec3<f32> {
+    let w = sqrt(max(1.0 - dot(v, v), 0.0));
+    let t = 2.0 * cross(v, x);
+    return w * t + cross(v, t);
+}
+
+fn axis(k: u32) -> vec3<f32> {
+    var e = vec3<f32>(0.0, 0.0, 0.0);
+    e[k] = 1.0;
+    return e;
+}
+
+// v += (h/m) F; π += h τ_body.
+fn half_kick(b: ptr<function, Body>, h: f32) {
+    let inv_m = (*b).vel.w;
+    if (inv_m == 0.0) {
+        return;
+    }
+    (*b).vel = vec4<f32>((*b).vel.xyz + (*b).force.xyz * (h * inv_m), inv_m);
+    let q = (*b).q;
+    let inertia = (*b).inertia.xyz;
+    var pi = qinv_rot(q, (*b).w.xyz) * inertia;
+    pi += qinv_rot(q, (*b).torque.xyz) * h;
+    (*b).w = vec4<f32>(qrot(q, pi / inertia), 0.0);
+}
+
+@compute @workgroup_size(64)
+fn kick_drift(@builtin(global_invocation_id) id: vec3<u32>) {
+    let k = id.x;
+    if (k >= prm.n_bodies) {
+        return;
+    }
+    var b = bodies[k];
+    if (b.vel.w == 0.0) {
+        return;
+    }
+    let dt = prm.gravity.w;
+    half_kick(&b, 0.5 * dt);
+    b.dpos = vec4<f32>(b.dpos.xyz + b.vel.xyz * dt, 0.0);
+    var q = b.q;
+    let inertia = b.inertia.xyz;
+    var pi = qinv_rot(q, b.w.xyz) * inertia;
+    // Sequence 1, 2, 3, 2, 1 with half, half, full, half, half steps.
+    let seq_axis = array<u32, 5>(0u, 1u, 2u, 1u, 0u);
+    let seq_frac = array<f32, 5>(0.5, 0.5, 1.0, 0.5, 0.5);
+    var inc = vec3<f32>(0.0);
+    for (var s = 0; s < 5; s++) {
+        let a = seq_axis[s];
+        let theta = seq_frac[s] * dt * pi[a] / inertia[a];
+        if (theta == 0.0) {
+            continue;
+        }
+        let r = vec4<f32>(axis(a) * sin(0.5 * theta), cos(0.5 * theta));
+        q = qmul(q, r);
+        pi = qinv_rot(r, pi);
+        inc = small_mul(inc, r.xyz);
+    }
+    b.dq = vec4<f32>(inc, 0.0);
+    q = normalize(q);
+    b.q = q;
+    b.w = vec4<f32>(qrot(q, pi / inertia), 0.0);
+    bodies[k] = b;
+}
+
+struct Acc {
+    f_i: vec3<f32>,
+    t_i: vec3<f32>,
+    t_j: vec3<f32>,
+    energy: f32,
+    dissipated: f32,
+    broke: u32,
+    closed: bool,
+}
+
+fn apply(acc: ptr<function, Acc>, area: f32, damping: f32, arm_i: vec3<f32>, arm_j: vec3<f32>,
+         traction: vec3<f32>, energy: f32, dissipated: f32, broken: bool,
+         bi: Body, bj: Body) {
+    var force = traction * area;
+    if (damping > 0.0 && !broken) {
+        let v_rel = (bj.vel.xyz + cross(bj.w.xyz, arm_j)) - (bi.vel.xyz + cross(bi.w.xyz, arm_i));
+        force += v_rel * damping;
+    }
+    (*acc).f_i += force;
+    (*acc).t_i += cross(arm_i, force);
+    (*acc).t_j -= cross(arm_j, force);
+    (*acc).energy += energy * area;
+    (*acc).dissipated += dissipated * area;
+}
+
+@compute @workgroup_size(64)
+fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
+    let f = id.x;
+    if (f >= prm.n_faces) {
+        return;
+    }
+    let face = faces[f];
+    var d = dyn[f];
+    let bi = bodies[face.i];
+    let bj = bodies[face.j];
+    let dt = prm.gravity.w;
+    // Relative rotation: δ ← dq_iᵀ δ (Q₀ dq_j Q₀ᵀ).
+    let ej = qrot(face.qref, bj.dq.xyz);
+    let rel = small_mul(-bi.dq.xyz, small_mul(d.rel.xyz, ej));
+    d.rel = vec4<f32>(rel, 0.0);
+    // Separation in i's frame: x_j − x_i gains (v_j − v_i) dt in the world; written in i's
+    // new frame, dx_b ← ΔRᵀ (dx_b + R_i(t)ᵀ (v_j − v_i) dt), R_i(t)ᵀ = ΔR R_i(t+dt)ᵀ.
+    let u = qrot(vec4<f32>(bi.dq.xyz, sqrt(max(1.0 - dot(bi.dq.xyz, bi.dq.xyz), 0.0))),
+                 qinv_rot(bi.q, (bj.vel.xyz - bi.vel.xyz) * dt));
+    let full = face.dxb0.xyz + d.delta.xyz + u;
+    let delta = d.delta.xyz + u + rot_minus_id(-bi.dq.xyz, full);
+    d.delta = vec4<f32>(delta, 0.0);
+    let dx_world = qrot(bi.q, face.dxb0.xyz + delta);
+    var acc: Acc;
+    acc.f_i = vec3<f32>(0.0);
+    acc.t_i = vec3<f32>(0.0);
+    acc.t_j = vec3<f32>(0.0);
+    acc.energy = 0.0;
+    acc.dissipated = 0.0;
+    acc.broke = 0u;
+    acc.closed = false;
+    if (d.contact == 0u) {
+        let ni = qrot(bi.q, face.normal_i.xyz);
+        let nj = qrot(bj.q, face.normal_j.xyz);
+        let torn_face = -dot(ni, nj) < 0.5;
+        var n = ni;
+        if (!torn_face) {
+            n = normalize(ni - nj);
+        }
+        let l = face.normal_i.w;
+        let area = face.normal_j.w;
+        let kn = prm.k_n / l;
+        let kt = prm.k_t / l;
+        let lp = LawParams(prm.g_i, prm.g_ii, prm.viscosity, prm.law);
+        for (var m = 0u; m < face.node_count; m++) {
+            let k = face.node_start + m;
+            let a_i = nodes[k].anchor_i.xyz;
+            let s0 = nodes[k].s.xyz;
+            let b = a_i + s0 - face.dxb0.xyz;
+            let dv = qrot(bi.q, s0 + delta + rot_minus_id(rel, b));
+            let arm_i = qrot(bi.q, a_i);
+            let arm_j = arm_i + dv - dx_world;
+            let u_n = dot(dv, n);
+            let d_t = dv - n * u_n;
+            let ut2 = dot(d_t, d_t);
+            var st = states[k];
+            if ((st.flags & LOADED) == 0u && !torn_face) {
+                let sp = max(kn * u_n, 0.0) / face.strength_n;
+                let tt2 = kt * kt * ut2 / (face.strength_t * face.strength_t);
+                if (sp * sp + tt2 < 1.0) {
+                    let sigma = kn * u_n;
+                    apply(&acc, area, face.damping, arm_i, arm_j, n * sigma + d_t * kt,
+                          0.5 * (sigma * u_n + kt * ut2), 0.0, false, bi, bj);
+                    continue;
+                }
+            }
+            st.flags |= LOADED;
+            let u_t = sqrt(ut2);
+            let inp = Input(u_n, u_t, kn, kt, face.strength_n, face.strength_t, dt, 0.0);
+            let was_broken = (st.flags & BROKEN) != 0u;
+            let before = st.dissipated;
+            let torn = torn_face || max(u_n, u_t) > face.slide_limit;
+            var r = Out(0.0, 0.0, 0.0);
+            if (!was_broken) {
+                r = respond(lp, inp, &st);
+            }
+            var t = n * r.sigma;
+            if (u_t > 0.0) {
+                t += d_t * (r.tau / u_t);
+            }
+            var energy = r.energy;
+            var dissipated = st.dissipated - before;
+            if (torn && (st.flags & BROKEN) == 0u) {
+                st.flags |= BROKEN;
+                st.damage = 1.0;
+                dissipated += energy;
+                st.dissipated += energy;
+                energy = 0.0;
+                t = vec3<f32>(0.0);
+            }
+            if ((st.flags & BROKEN) != 0u) {
+                if (!was_broken) {
+                    // The closure's slip anchor starts at the tangential opening (body i frame).
+                    let s0 = qinv_rot(bi.q, d_t);
+                    st.a0 = s0.x;
+                    st.a1 = s0.y;
+                    st.a2 = s0.z;
+                    acc.broke += 1u;
+                }
+                if (torn) {
+                    t = vec3<f32>(0.0);
+                    energy = 0.0;
+                } else if (u_n >= 0.0) {
+                    // Open crack: nothing carried; the faces meet again where they are.
+                    let s0 = qinv_rot(bi.q, d_t);
+                    st.a0 = s0.x;
+                    st.a1 = s0.y;
+                    st.a2 = s0.z;
+                    t = vec3<f32>(0.0);
+                    energy = 0.0;
+                } else {
+                    // Closed crack: compression and Coulomb friction on a sliding anchor.
+                    let s = qrot(bi.q, vec3<f32>(st.a0, st.a1, st.a2));
+                    var e = d_t - s;
+                    let sigma = kn * u_n;
+                    let limit = prm.friction * abs(sigma);
+                    let trial = 0.5 * kt * dot(e, e);
+                    var slid = 0.0;
+                    let en = length(e);
+                    if (kt * en > limit) {
+                        var scale = 0.0;
+                        if (en > 0.0) {
+                            scale = limit / (kt * en);
+                        }
+                        e *= scale;
+                        slid = trial - 0.5 * kt * dot(e, e);
+                        let s1 = qinv_rot(bi.q, d_t - e);
+                        st.a0 = s1.x;
+                        st.a1 = s1.y;
+                        st.a2 = s1.z;
+                    }
+                    t = n * sigma + e * kt;
+                    energy = 0.5 * kn * u_n * u_n + 0.5 * kt * dot(e, e);
+                    dissipated += slid;
+                    acc.closed = true;
+                }
+            }
+            states[k] = st;
+            apply(&acc, area, face.damping, arm_i, arm_j, t, energy, dissipated,
+                  (st.flags & BROKEN) != 0u, bi, bj);
+        }
+    }
+    d.f_i = vec4<f32>(acc.f_i, acc.energy);
+    d.t_i = vec4<f32>(acc.t_i, acc.dissipated);
+    d.t_j = vec4<f32>(acc.t_j, 0.0);
+    d.broke = acc.broke;
+    if (acc.broke > 0u) {
+        d.intact = d.intact - min(acc.broke, d.intact);
+    }
+    if (d.intact == 0u && d.contact == 0u && !acc.closed) {
+        d.contact = 1u;
+    }
+    dyn[f] = d;
+}
+
+fn finite3(v: vec3<f32>) -> bool {
+    return all(abs(v) < vec3<f32>(1e30));
+}
+
+@compute @workgroup_size(64)
+fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
+    let k = id.x;
+    if (k >= prm.n_bodies) {
+        return;
+    }
+    var b = bodies[k];
+    var force = vec3<f32>(0.0);
+    var torque = vec3<f32>(0.0);
+    if (b.vel.w != 0.0) {
+        force = prm.gravity.xyz * b.inertia.w;
+    }
+    let base = prm.n_bodies + 1u;
+    for (var e = incidence[k]; e < incidence[k + 1u]; e++) {
+        let entry = incidence[base + e];
+        let o = dyn[entry >> 1u];
+        if ((entry & 1u) == 0u) {
+            force += o.f_i.xyz;
+            torque += o.t_i.xyz;
+        } else {
+            force -= o.f_i.xyz;
+            torque += o.t_j.xyz;
+        }
+    }
+    b.force = vec4<f32>(force, 0.0);
+    b.torque = vec4<f32>(torque, 0.0);
+    half_kick(&b, 0.5 * prm.gravity.w);
+    let ok = finite3(b.pos.xyz) && finite3(b.vel.xyz) && finite3(b.w.xyz) && finite3(b.q.xyz)
+        && abs(b.q.w) <= 1.5;
+    if (!ok) {
+        atomicCompareExchangeWeak(&guard[0], 0u, k + 1u);
+    }
+    bodies[k] = b;
+}

@@ -1,0 +1,90 @@
+//! The device step against the CPU engine on the same rock (lavapipe in CI): a 60-cell granite
+//! rock 2.4 m from the origin (where f32 resolves only ~0.2 µm of absolute position, against
+//! bond openings of ~0.1–1 µm), spinning at 200 rad/s and vibrating in free space below the
+//! bonds' onset, so the whole run is the elastic phase. Tolerance: f32 (the device) against
+//! f64 (the reference) over 5000 steps. The bond openings are exact to f32 on small
+//! quantities (see step.wgsl), so what remains is f32 rounding of forces and velocities
+//! (~1e-6 per step), which adds up: velocities agree to 2e-4 of the rock's velocity scale
+//! (5e-5 measured on lavapipe), and positions and orientations (as the displacement of a point
+//! at the rock's size) to 1e-3 of the distance travelled and turned (1.4e-4 measured).
+
+use conecrusher::bench::specimen;
+use conecrusher::dem::Material;
+use conecrusher::geom::V3;
+use conecrusher::gpu::context::Gpu;
+use conecrusher::gpu::engine::DeviceEngine;
+use conecrusher::rng::Rng;
+use conecrusher::rock::HullSpec;
+use nalgebra::UnitQuaternion;
+
+#[test]
+fn device_and_cpu_trajectories_agree_over_the_elastic_phase() -> Result<(), String> {
+    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let size = 0.05;
+    let (mut cpu, _) = specimen(
+        &HullSpec::irregular(size),
+        60,
+        7,
+        "linear-softening",
+        0.5,
+        &Material::granite(),
+        UnitQuaternion::identity(),
+    )?;
+    // Rigid spin plus a small random velocity per cell (elastic vibration).
+    let spin = V3::new(120.0, -80.0, 140.0);
+    let far = V3::new(2.0, 1.0, -0.8);
+    let mut rng = Rng::new(11);
+    let mut v_scale: f64 = 0.0;
+    for i in 0..cpu.bodies.len() {
+        let r = cpu.bodies.pos[i];
+        cpu.bodies.pos[i] += far;
+        let jitter = V3::new(
+            rng.uniform() - 0.5,
+            rng.uniform() - 0.5,
+            rng.uniform() - 0.5,
+        ) * 0.02;
+        cpu.bodies.vel[i] = spin.cross(&r) + jitter + V3::new(0.5, 0.0, 0.0);
+        cpu.bodies.angvel[i] = spin;
+        v_scale = v_scale.max(cpu.bodies.vel[i].norm());
+    }
+    cpu.prepare().map_err(|e| e.to_string())?;
+    let mut dev = DeviceEngine::from_engine(&mut cpu.clone(), gpu)?;
+    let steps: u64 = 5000;
+    let start = cpu.bodies.pos.clone();
+    cpu.run_steps(steps).map_err(|e| e.to_string())?;
+    dev.step(steps)?;
+    let d = dev.read()?;
+    let mut dv: f64 = 0.0;
+    let mut dx: f64 = 0.0;
+    let mut moved: f64 = 0.0;
+    let mut turned: f64 = 0.0;
+    for (i, x0) in start.iter().enumerate() {
+        dv = dv.max((d.vel[i] - cpu.bodies.vel[i]).norm());
+        dx = dx.max((d.pos[i] - cpu.bodies.pos[i]).norm());
+        moved = moved.max((cpu.bodies.pos[i] - x0).norm());
+        turned = turned.max(cpu.bodies.quat[i].angle());
+        dx = dx.max(d.quat[i].angle_to(&cpu.bodies.quat[i]) * size);
+    }
+    let broken_cpu = cpu.bonds.state.iter().filter(|s| s.broken).count();
+    let broken_dev = dev.broken_nodes()?;
+    eprintln!(
+        "{} cells, {} steps on {}: max |Δv| {:.3e} m/s (scale {:.3} m/s), max |Δx| {:.3e} m (moved {:.3e} m, turned {:.3} rad), broken {} / {}",
+        cpu.bodies.len(),
+        steps,
+        dev.adapter(),
+        dv,
+        v_scale,
+        dx,
+        moved,
+        turned,
+        broken_cpu,
+        broken_dev
+    );
+    assert_eq!(broken_cpu, 0, "the run stays elastic");
+    assert_eq!(broken_dev, 0);
+    assert!(turned > 0.2, "the rock turns");
+    assert!(dv < 2e-4 * v_scale, "velocity difference {dv}");
+    let travel = moved + turned * size;
+    assert!(dx < 1e-3 * travel, "position difference {dx} over {travel}");
+    Ok(())
+}
