@@ -88,3 +88,47 @@ fn device_and_cpu_trajectories_agree_over_the_elastic_phase() -> Result<(), Stri
     assert!(dx < 1e-3 * travel, "position difference {dx} over {travel}");
     Ok(())
 }
+
+fn small_rock() -> Result<conecrusher::dem::Engine, String> {
+    let (mut e, _) = specimen(
+        &HullSpec::irregular(0.05),
+        20,
+        3,
+        "brittle",
+        0.5,
+        &Material::granite(),
+        UnitQuaternion::identity(),
+    )?;
+    e.prepare().map_err(|x| x.to_string())?;
+    Ok(e)
+}
+
+#[test]
+fn a_non_finite_body_on_the_device_is_reported_by_index() -> Result<(), String> {
+    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let mut e = small_rock()?;
+    let mut dev = DeviceEngine::from_engine(&mut e, gpu)?;
+    dev.step(3)?;
+    dev.set_velocity(5, V3::new(f64::INFINITY, 0.0, 0.0))?;
+    let err = dev.step(3).err().unwrap_or_default();
+    assert!(err.contains("no longer finite"), "{err}");
+    assert!(err.contains("body"), "{err}");
+    assert!(dev.set_velocity(999, V3::zeros()).is_err());
+    Ok(())
+}
+
+#[test]
+fn a_scene_the_device_step_cannot_run_is_refused_with_the_reason() -> Result<(), String> {
+    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let mut e = small_rock()?;
+    e.add_wall(conecrusher::dem::walls::Wall::plane(
+        "floor",
+        V3::zeros(),
+        V3::z(),
+    ));
+    let err = DeviceEngine::from_engine(&mut e, gpu)
+        .err()
+        .unwrap_or_default();
+    assert!(err.contains("walls"), "{err}");
+    Ok(())
+}

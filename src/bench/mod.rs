@@ -6,6 +6,7 @@ pub mod calibrate;
 pub mod dif;
 pub mod drop_weight;
 pub mod gpu_bonds;
+pub mod gpu_step;
 pub mod impact;
 pub mod platens;
 pub mod tension;

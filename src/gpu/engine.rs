@@ -372,6 +372,21 @@ impl DeviceEngine {
         Ok(())
     }
 
+    /// Set the velocity of `body` (m/s) on the device, keeping its mass.
+    pub fn set_velocity(&self, body: usize, v: V3) -> Result<(), String> {
+        if body >= self.n_bodies {
+            return Err(format!("no body {body} (the engine has {})", self.n_bodies));
+        }
+        let raw = self
+            .gpu
+            .download(&self.bodies, (BODY_BYTES * self.n_bodies) as u64)?;
+        let at = BODY_BYTES * body + 32;
+        let inv_m = f32::from_le_bytes([raw[at + 12], raw[at + 13], raw[at + 14], raw[at + 15]]);
+        let bytes = f32_bytes(&[v.x as f32, v.y as f32, v.z as f32, inv_m]);
+        self.gpu.queue.write_buffer(&self.bodies, at as u64, &bytes);
+        Ok(())
+    }
+
     /// Read the bodies back.
     pub fn read(&self) -> Result<DeviceBodies, String> {
         let raw = f32_values(

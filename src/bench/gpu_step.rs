@@ -1,0 +1,109 @@
+//! Bench of the engine step on both backends: one bonded granite rock of `cells` cells,
+//! spinning in free space (no contacts, no walls: what the device step covers so far), stepped
+//! `steps` times by the CPU engine (f64, all threads; it also runs its broad phase) and by the
+//! device (f32), as cell-steps per second, with the device memory per cell.
+
+use crate::bench::specimen;
+use crate::dem::Material;
+use crate::geom::V3;
+use crate::gpu::context::Gpu;
+use crate::gpu::engine::DeviceEngine;
+use crate::rock::HullSpec;
+use nalgebra::UnitQuaternion;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Settings of the bench.
+#[derive(Clone, Debug)]
+pub struct GpuStepOptions {
+    /// Cells of the rock.
+    pub cells: usize,
+    /// Steps on each backend.
+    pub steps: u64,
+    /// Bond law.
+    pub law: String,
+    /// Seed of the tessellation.
+    pub seed: u64,
+}
+
+impl Default for GpuStepOptions {
+    fn default() -> Self {
+        GpuStepOptions {
+            cells: 2000,
+            steps: 200,
+            law: "linear-softening".into(),
+            seed: 1,
+        }
+    }
+}
+
+/// What the bench measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct GpuStepReport {
+    /// The adapter of the device run.
+    pub adapter: String,
+    /// Bond law.
+    pub law: String,
+    /// Cells.
+    pub cells: usize,
+    /// Bond nodes.
+    pub nodes: usize,
+    /// Steps on each backend.
+    pub steps: u64,
+    /// CPU cell-steps per second.
+    pub cpu_cell_steps_per_s: f64,
+    /// Device cell-steps per second (upload and read-back excluded).
+    pub gpu_cell_steps_per_s: f64,
+    /// gpu / cpu.
+    pub speedup: f64,
+    /// Device bytes per cell (bodies, faces, nodes, incidence).
+    pub device_bytes_per_cell: f64,
+}
+
+/// Run the bench on the first adapter.
+pub fn run_gpu_step(o: &GpuStepOptions) -> Result<GpuStepReport, String> {
+    if o.cells < 2 || o.steps == 0 {
+        return Err("cells must be at least 2 and steps positive".into());
+    }
+    let (mut cpu, _) = specimen(
+        &HullSpec::irregular(0.1),
+        o.cells,
+        o.seed,
+        &o.law,
+        0.5,
+        &Material::granite(),
+        UnitQuaternion::identity(),
+    )?;
+    let spin = V3::new(20.0, -10.0, 30.0);
+    for i in 0..cpu.bodies.len() {
+        cpu.bodies.vel[i] = spin.cross(&cpu.bodies.pos[i]);
+        cpu.bodies.angvel[i] = spin;
+    }
+    cpu.prepare().map_err(|e| e.to_string())?;
+    let mut dev = DeviceEngine::from_engine(&mut cpu.clone(), Gpu::open()?)?;
+    let n = cpu.bodies.len();
+    let t = Instant::now();
+    cpu.run_steps(o.steps).map_err(|e| e.to_string())?;
+    let cpu_rate = (n as u64 * o.steps) as f64 / t.elapsed().as_secs_f64();
+    dev.step(1)?; // warm-up: pipelines and first touch of the buffers
+    let t = Instant::now();
+    dev.step(o.steps)?;
+    let gpu_rate = (n as u64 * o.steps) as f64 / t.elapsed().as_secs_f64();
+    let (body, face, node) = dev.bytes();
+    let bonds = &cpu.bonds;
+    let bytes = body * n
+        + face * bonds.face_count()
+        + node * bonds.len()
+        + 4 * (n + 1 + 2 * bonds.face_count());
+    Ok(GpuStepReport {
+        adapter: dev.adapter(),
+        law: o.law.clone(),
+        cells: n,
+        nodes: bonds.len(),
+        steps: o.steps,
+        cpu_cell_steps_per_s: cpu_rate,
+        gpu_cell_steps_per_s: gpu_rate,
+        speedup: gpu_rate / cpu_rate,
+        device_bytes_per_cell: bytes as f64 / n as f64,
+    })
+}
