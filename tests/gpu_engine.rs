@@ -121,14 +121,88 @@ fn a_non_finite_body_on_the_device_is_reported_by_index() -> Result<(), String> 
 fn a_scene_the_device_step_cannot_run_is_refused_with_the_reason() -> Result<(), String> {
     let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
     let mut e = small_rock()?;
-    e.add_wall(conecrusher::dem::walls::Wall::plane(
-        "floor",
-        V3::zeros(),
-        V3::z(),
-    ));
+    let mut moving = conecrusher::dem::walls::Wall::plane("platen", V3::zeros(), V3::z());
+    moving.velocity = V3::new(0.0, 0.0, 0.1);
+    e.add_wall(moving);
     let err = DeviceEngine::from_engine(&mut e, gpu)
         .err()
         .unwrap_or_default();
-    assert!(err.contains("walls"), "{err}");
+    assert!(
+        err.contains("platen") && err.contains("fixed plane walls"),
+        "{err}"
+    );
+    Ok(())
+}
+
+/// A 60-cell rock dropped at 0.5 m/s onto a fixed plate with gravity, from 0.5 mm above it:
+/// contact, compression and rebound stay elastic (no node reaches onset), so the device and
+/// the CPU must agree over the whole impact. Tolerance as for free flight, with the contact's
+/// clipping in f32 (relative to the plate's point) added: 2e-3 of the impact speed (8e-4
+/// measured on lavapipe).
+#[test]
+fn device_and_cpu_agree_through_an_elastic_impact_on_a_plate() -> Result<(), String> {
+    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let size = 0.05;
+    let t = conecrusher::bench::template(&HullSpec::irregular(size), 60, 5)?;
+    let cfg = conecrusher::dem::EngineConfig {
+        law: "linear-softening".into(),
+        ..conecrusher::dem::EngineConfig::default()
+    };
+    let mut cpu =
+        conecrusher::dem::Engine::new(Material::granite(), cfg).map_err(|e| e.to_string())?;
+    let first = cpu.register_template(&t);
+    let low = t
+        .hull
+        .vertices
+        .iter()
+        .map(|v| v.z)
+        .fold(f64::INFINITY, f64::min);
+    let speed = 0.5;
+    cpu.spawn_rock(
+        &t,
+        first,
+        V3::new(0.0, 0.0, 5e-4 - low),
+        UnitQuaternion::identity(),
+        1.0,
+        V3::new(0.0, 0.0, -speed),
+        V3::zeros(),
+        &mut Rng::new(2),
+    )
+    .map_err(|e| e.to_string())?;
+    cpu.add_wall(conecrusher::dem::walls::Wall::plane(
+        "plate",
+        V3::zeros(),
+        V3::z(),
+    ));
+    cpu.prepare().map_err(|e| e.to_string())?;
+    let mut dev = DeviceEngine::from_engine(&mut cpu.clone(), gpu)?;
+    // Approach (1 ms) plus the contact and rebound.
+    let steps = (2.0e-3 / cpu.dt()).ceil() as u64;
+    let mut min_vz = f64::INFINITY;
+    let mut max_vz = f64::NEG_INFINITY;
+    let mut worst: f64 = 0.0;
+    let chunk = steps / 10;
+    for _ in 0..10 {
+        cpu.run_steps(chunk).map_err(|e| e.to_string())?;
+        dev.step(chunk)?;
+        let d = dev.read()?;
+        let n = cpu.bodies.len() as f64;
+        let vz: f64 = cpu.bodies.vel.iter().map(|v| v.z).sum::<f64>() / n;
+        min_vz = min_vz.min(vz);
+        max_vz = max_vz.max(vz);
+        for i in 0..cpu.bodies.len() {
+            worst = worst.max((d.vel[i] - cpu.bodies.vel[i]).norm());
+        }
+    }
+    let broken = cpu.bonds.state.iter().filter(|s| s.broken).count();
+    eprintln!(
+        "impact: {} steps, mean v_z from {min_vz:.3} to {max_vz:.3} m/s, max |Δv| {worst:.3e} m/s, broken {broken} / {}",
+        steps,
+        dev.broken_nodes()?
+    );
+    assert!(max_vz > 0.1, "the rock rebounds");
+    assert_eq!(broken, 0, "the impact stays elastic");
+    assert_eq!(dev.broken_nodes()?, 0);
+    assert!(worst < 2e-3 * speed, "velocity difference {worst}");
     Ok(())
 }

@@ -3,15 +3,19 @@
 //! finiteness guard. State stays on the device between steps; [`DeviceEngine::read`] brings
 //! the bodies back at sensor points.
 //!
-//! Scope of this first device step: bodies that are dynamic or fixed, bonds, gravity. Cell
-//! contacts and analytic walls are not on the device yet, so an engine with walls is refused,
-//! and the step is exact only while no bonded face has failed completely and opened (a face
-//! that does is counted by [`DeviceEngine::faces_in_contact`], so a caller can tell when
-//! contact would have taken over).
+//! Scope of this device step: bodies that are dynamic or fixed, bonds, gravity, and contacts
+//! with up to two fixed plane walls. Contacts between cells and the walls of revolution
+//! (the crusher's) are not on the device yet, so such engines are refused with the reason,
+//! and the step matches the CPU only while no bonded face has failed completely and opened
+//! (a face that does is counted by [`DeviceEngine::faces_in_contact`], so a caller can tell
+//! when cell contact would have taken over).
 
 use super::bond_laws::law_id;
 use super::context::{f32_bytes, f32_values, Gpu};
+use crate::dem::contact::restitution::damping_ratio_for;
+use crate::dem::engine::LEVER_RATIO;
 use crate::dem::state::Motion;
+use crate::dem::walls::WallShape;
 use crate::dem::Engine;
 use crate::geom::V3;
 use nalgebra::{Quaternion, UnitQuaternion};
@@ -21,12 +25,13 @@ const SHADER: &str = concat!(
     include_str!("shaders/step.wgsl")
 );
 const WORKGROUP: u32 = 64;
-const BODY_BYTES: usize = 144;
+const BODY_BYTES: usize = 192;
 const FACE_BYTES: usize = 96;
 const FACE_DYN_BYTES: usize = 96;
 const NODE_BYTES: usize = 32;
 const STATE_BYTES: usize = 28;
-const PARAMS_BYTES: usize = 64;
+const PARAMS_BYTES: usize = 144;
+const MAX_WALLS: usize = 2;
 
 /// Bodies as read back from the device (f32 widened to f64).
 #[derive(Clone, Debug, Default)]
@@ -96,10 +101,28 @@ fn layout_entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLay
 impl DeviceEngine {
     /// Mirror `engine` (prepared, so that its time step and first forces exist) on `gpu`.
     pub fn from_engine(engine: &mut Engine, gpu: Gpu) -> Result<Self, String> {
-        if !engine.walls.is_empty() {
-            return Err(
-                "the device step has no analytic walls yet: this scene runs on the CPU".into(),
-            );
+        if engine.walls.len() > MAX_WALLS {
+            return Err(format!(
+                "the device step takes at most {MAX_WALLS} walls, this engine has {}",
+                engine.walls.len()
+            ));
+        }
+        let mut planes = Vec::new();
+        for w in &engine.walls {
+            match &w.shape {
+                WallShape::HalfSpace { point, normal }
+                    if w.gyration.is_none() && w.velocity == V3::zeros() =>
+                {
+                    planes.push((w.origin + w.rotation * point, w.rotation * normal));
+                }
+                _ => {
+                    return Err(format!(
+                        "wall '{}': the device step has only fixed plane walls yet (walls of \
+                         revolution and moving walls run on the CPU)",
+                        w.name
+                    ))
+                }
+            }
         }
         engine.prepare().map_err(|e| e.to_string())?;
         let b = &engine.bodies;
@@ -126,17 +149,54 @@ impl DeviceEngine {
             m.viscosity as f32,
             m.friction as f32,
         ]));
+        let shapes = &engine.shapes.shapes;
+        // Geometry as integers: shape table, face table, face vertex indices, incidence.
+        let mut geom = Vec::new();
+        let mut verts: Vec<u8> = Vec::new();
+        let (mut nv, mut nf) = (0u32, 0u32);
+        for sh in shapes {
+            geom.extend_from_slice(&[
+                nv,
+                sh.poly.vertices.len() as u32,
+                nf,
+                sh.poly.faces.len() as u32,
+            ]);
+            nv += sh.poly.vertices.len() as u32;
+            nf += sh.poly.faces.len() as u32;
+            for v in &sh.poly.vertices {
+                push4(&mut verts, v4(v, 0.0));
+            }
+        }
+        let geom_faces = geom.len() as u32;
+        let mut idx = Vec::new();
+        for sh in shapes {
+            for f in &sh.poly.faces {
+                geom.extend_from_slice(&[idx.len() as u32, f.verts.len() as u32]);
+                idx.extend(f.verts.iter().map(|&v| v as u32));
+            }
+        }
+        let geom_index = geom.len() as u32;
+        geom.extend_from_slice(&idx);
+        let geom_incidence = geom.len() as u32;
         push_u32(
             &mut params,
-            &[law, n_bodies as u32, n_faces as u32, 0, 0, 0],
+            &[law, n_bodies as u32, n_faces as u32, planes.len() as u32],
         );
+        params.extend_from_slice(&f32_bytes(&[damping_ratio_for(m.restitution) as f32]));
+        push_u32(&mut params, &[geom_faces]);
+        for w in 0..MAX_WALLS {
+            let (p, n) = planes.get(w).copied().unwrap_or((V3::zeros(), V3::z()));
+            push4(&mut params, v4(&p, 0.0));
+            push4(&mut params, v4(&n, 0.0));
+        }
+        push_u32(&mut params, &[geom_index, geom_incidence, 0, 0]);
 
         let mut bb = Vec::with_capacity(BODY_BYTES * n_bodies);
         for i in 0..n_bodies {
             let dynamic = b.motion[i] == Motion::Dynamic;
             let inv_m = if dynamic { 1.0 / b.mass[i] } else { 0.0 };
             let q = b.quat[i].coords;
-            push4(&mut bb, v4(&b.pos[i], 0.0));
+            push4(&mut bb, v4(&b.pos[i], b.scale[i]));
             push4(&mut bb, [0.0; 4]);
             push4(&mut bb, v4(&b.vel[i], inv_m));
             push4(&mut bb, v4(&b.angvel[i], 0.0));
@@ -144,6 +204,24 @@ impl DeviceEngine {
             push4(&mut bb, v4(&b.inertia[i], b.mass[i]));
             push4(&mut bb, v4(&b.force[i], 0.0));
             push4(&mut bb, v4(&b.torque[i], 0.0));
+            push4(&mut bb, [0.0; 4]);
+            // Contact constants against a wall, as the CPU's contact_params(i, None).
+            let sh = &shapes[b.shape[i] as usize];
+            let lever = LEVER_RATIO * sh.r_eq * b.scale[i];
+            let k_v = m.contact_stiffness_scale * k_n / lever;
+            let r_ref = sh.r_eq * b.scale[i];
+            let nu = m.poisson_ratio;
+            let k_t = 2.0 * (1.0 - nu) / (2.0 - nu) * k_v * std::f64::consts::PI * r_ref * r_ref;
+            push4(
+                &mut bb,
+                [
+                    k_v as f32,
+                    k_t as f32,
+                    (sh.radius * b.scale[i]) as f32,
+                    b.shape[i] as f32,
+                ],
+            );
+            push4(&mut bb, [0.0; 4]);
             push4(&mut bb, [0.0; 4]);
         }
 
@@ -233,9 +311,10 @@ impl DeviceEngine {
             list[fill[j as usize] as usize] = ((f as u32) << 1) | 1;
             fill[j as usize] += 1;
         }
+        geom.extend_from_slice(&count);
+        geom.extend_from_slice(&list);
         let mut ib = Vec::new();
-        push_u32(&mut ib, &count);
-        push_u32(&mut ib, &list);
+        push_u32(&mut ib, &geom);
 
         use wgpu::BufferUsages as U;
         let p_buf = gpu.upload("params", &params, U::UNIFORM);
@@ -244,8 +323,9 @@ impl DeviceEngine {
         let dyn_faces = gpu.upload("face state", &db, U::STORAGE | U::COPY_SRC);
         let nodes = gpu.upload("nodes", &nb, U::STORAGE);
         let states = gpu.upload("node states", &sb, U::STORAGE | U::COPY_SRC);
-        let incidence = gpu.upload("incidence", &ib, U::STORAGE);
+        let incidence = gpu.upload("geometry integers", &ib, U::STORAGE);
         let guard = gpu.upload("guard", &[0u8; 16], U::STORAGE | U::COPY_SRC);
+        let geom_verts = gpu.upload("cell vertices", &verts, U::STORAGE);
 
         let (pipelines, group) = gpu.run("compiling the step shader", |g| {
             let module = g.device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -268,6 +348,7 @@ impl DeviceEngine {
                         layout_entry(5, rw),
                         layout_entry(6, ro),
                         layout_entry(7, rw),
+                        layout_entry(8, ro),
                     ],
                 });
             let pl = g
@@ -289,7 +370,15 @@ impl DeviceEngine {
                     })
             };
             let bufs = [
-                &p_buf, &bodies, &faces, &dyn_faces, &nodes, &states, &incidence, &guard,
+                &p_buf,
+                &bodies,
+                &faces,
+                &dyn_faces,
+                &nodes,
+                &states,
+                &incidence,
+                &guard,
+                &geom_verts,
             ];
             let entries: Vec<wgpu::BindGroupEntry> = bufs
                 .iter()
@@ -317,7 +406,7 @@ impl DeviceEngine {
             dyn_faces,
             states,
             guard,
-            _buffers: vec![p_buf, faces, nodes, incidence],
+            _buffers: vec![p_buf, faces, nodes, incidence, geom_verts],
             n_bodies,
             n_faces,
             n_nodes,

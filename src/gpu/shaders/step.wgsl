@@ -3,9 +3,11 @@
 //                          (positions; the symmetric 1-2-3-2-1 free-rotation splitting);
 //   faces      (per face)  the face's separation, every node's law or crack closure and
 //                          dashpot, summed into one force and two torques per face;
-//   gather     (per body)  gravity plus the body's faces through its CSR incidence list (no
-//                          atomics, the sum order fixed), then the second half kick and the
-//                          finiteness guard.
+//   gather     (per body)  gravity, the body's faces through its CSR incidence list (no
+//                          atomics, the sum order fixed) and its contacts with the plane
+//                          walls (overlap of the clipped cell, volumetric spring, dashpot,
+//                          Coulomb friction with a tangential spring per body and wall), then
+//                          the second half kick and the finiteness guard.
 // Same equations, in the same order, as src/dem/{integrate,bond_stage,closure}.rs.
 //
 // Precision: no bond opening is formed from absolute positions, nor from the difference of
@@ -22,6 +24,12 @@
 // accumulated change for the same reason.
 
 const LOADED: u32 = 4u;
+const MAX_WALLS: u32 = 2u;
+
+struct Wall {
+    point: vec4<f32>,     // a point of the plane, xyz
+    normal: vec4<f32>,    // unit normal into the domain, xyz
+}
 
 struct Params {
     gravity: vec4<f32>,   // xyz, w = dt
@@ -34,9 +42,14 @@ struct Params {
     law: u32,
     n_bodies: u32,
     n_faces: u32,
+    n_walls: u32,
+    zeta: f32,            // contact dashpot ratio (from the restitution)
+    geom_faces: u32,      // offset of the cell faces' (start, count) pairs in geom_u32
+    walls: array<Wall, 2>,
+    geom_index: u32,      // offset of the face vertex indices in geom_u32
+    geom_incidence: u32,  // offset of the incidence lists in geom_u32
     pad0: u32,
     pad1: u32,
-    pad2: u32,
 }
 
 struct Body {
@@ -49,6 +62,8 @@ struct Body {
     force: vec4<f32>,
     torque: vec4<f32>,
     dq: vec4<f32>,       // xyz: vector part of this step's rotation increment (body frame)
+    contact: vec4<f32>,  // k_v (Pa/m), k_t (N/m), bounding radius (m), shape index
+    ft: array<vec4<f32>, 2>, // tangential contact force held against each wall, N
 }
 
 struct Face {
@@ -89,10 +104,15 @@ struct Node {
 @group(0) @binding(3) var<storage, read_write> dyn: array<FaceDyn>;
 @group(0) @binding(4) var<storage, read> nodes: array<Node>;
 @group(0) @binding(5) var<storage, read_write> states: array<State>;
-// incidence[0..=n_bodies] are the list starts; the list follows (face << 1 | side).
-@group(0) @binding(6) var<storage, read> incidence: array<u32>;
+// Read-only integers: per shape (first vertex, vertex count, first face, face count); from
+// prm.geom_faces per cell face (first index, index count); from prm.geom_index the faces'
+// vertex indices (counter-clockwise about the outward normal); from prm.geom_incidence the
+// bodies' list starts (n_bodies + 1) and the lists (face << 1 | side).
+@group(0) @binding(6) var<storage, read> geom_u32: array<u32>;
 // guard[0]: 1 + index of the first body found non-finite (0: all finite).
 @group(0) @binding(7) var<storage, read_write> guard: array<atomic<u32>>;
+// Cell vertices in their body frames at unit scale, xyz.
+@group(0) @binding(8) var<storage, read> geom_verts: array<vec4<f32>>;
 
 fn qrot(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
     let u = q.xyz;
@@ -361,6 +381,134 @@ fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
     dyn[f] = d;
 }
 
+// The part of the cell inside the wall's solid {n·(x − p) < 0}: volume, centroid (relative to
+// p) and cut area, by clipping each face polygon (Sutherland–Hodgman) and summing the
+// tetrahedra from a point on the plane (the cap lies in the plane and adds no volume; its
+// area is minus the sum of the clipped faces' area vectors, along n). Coordinates are relative
+// to p, so the clip keeps f32's precision at the cell's size near the wall.
+struct Overlap {
+    volume: f32,
+    centroid: vec3<f32>,
+    area: f32,
+}
+
+fn clip_overlap(b: Body, center: vec3<f32>, n: vec3<f32>) -> Overlap {
+    var o: Overlap;
+    o.volume = 0.0;
+    o.centroid = vec3<f32>(0.0);
+    o.area = 0.0;
+    let shape = u32(b.contact.w);
+    let vstart = geom_u32[4u * shape];
+    let fstart = geom_u32[4u * shape + 2u];
+    let fcount = geom_u32[4u * shape + 3u];
+    let scale = b.pos.w;
+    // Apex of the tetrahedra: the centre's projection onto the plane.
+    let apex = center - n * dot(n, center);
+    var area_sum = vec3<f32>(0.0);
+    var moment = vec3<f32>(0.0);
+    var vol = 0.0;
+    for (var f = 0u; f < fcount; f++) {
+        let fi = prm.geom_faces + 2u * (fstart + f);
+        let istart = prm.geom_index + geom_u32[fi];
+        let icount = geom_u32[fi + 1u];
+        var count = 0u;
+        var root = vec3<f32>(0.0);
+        var prev = vec3<f32>(0.0);
+        let first = center + qrot(b.q, geom_verts[vstart + geom_u32[istart]].xyz * scale);
+        var a = first;
+        var sa = dot(n, a);
+        for (var k = 0u; k < icount; k++) {
+            var c = first;
+            if (k + 1u < icount) {
+                c = center + qrot(b.q, geom_verts[vstart + geom_u32[istart + k + 1u]].xyz * scale);
+            }
+            let sc = dot(n, c);
+            for (var emit_k = 0u; emit_k < 2u; emit_k++) {
+                var x = vec3<f32>(0.0);
+                var emit = false;
+                if (emit_k == 0u && sa < 0.0) {
+                    x = a;
+                    emit = true;
+                }
+                if (emit_k == 1u && (sa < 0.0) != (sc < 0.0)) {
+                    x = a + (c - a) * (sa / (sa - sc));
+                    emit = true;
+                }
+                if (emit) {
+                    if (count == 0u) {
+                        root = x;
+                    } else if (count >= 2u) {
+                        let t = dot(root - apex, cross(prev - apex, x - apex)) / 6.0;
+                        vol += t;
+                        moment += t * (apex + root + prev + x) * 0.25;
+                        area_sum += 0.5 * cross(prev - root, x - root);
+                    }
+                    prev = x;
+                    count++;
+                }
+            }
+            a = c;
+            sa = sc;
+        }
+    }
+    if (vol > 0.0) {
+        o.volume = vol;
+        o.centroid = moment / vol;
+        o.area = length(area_sum);
+    }
+    return o;
+}
+
+fn wall_contact(b: ptr<function, Body>, w: u32, force: ptr<function, vec3<f32>>,
+                torque: ptr<function, vec3<f32>>) {
+    let wall = prm.walls[w];
+    let n = wall.normal.xyz;
+    // The centroid relative to the wall point, from the reference and the change (small).
+    let center = ((*b).pos.xyz - wall.point.xyz) + (*b).dpos.xyz;
+    let radius = (*b).contact.z;
+    if (dot(n, center) > radius) {
+        (*b).ft[w] = vec4<f32>(0.0);
+        return;
+    }
+    let g = clip_overlap(*b, center, n);
+    if (g.volume <= 0.0) {
+        (*b).ft[w] = vec4<f32>(0.0);
+        return;
+    }
+    let dt = prm.gravity.w;
+    let k_v = (*b).contact.x;
+    let k_t = (*b).contact.y;
+    let m_eff = (*b).inertia.w;
+    let arm = g.centroid - center;
+    let v_rel = (*b).vel.xyz + cross((*b).w.xyz, arm);
+    let k_n = k_v * max(g.area, 1e-30);
+    let f_el = k_v * g.volume;
+    let c_n = 2.0 * prm.zeta * sqrt(m_eff * k_n);
+    let vn = dot(v_rel, n);
+    let f_n = max(f_el - c_n * vn, 0.0);
+    let vt = v_rel - n * vn;
+    let old = (*b).ft[w].xyz;
+    var fs = old - n * dot(old, n);
+    let fsn = length(fs);
+    if (fsn > 0.0) {
+        fs *= length(old) / fsn;
+    }
+    fs -= vt * (k_t * dt);
+    let c_t = 2.0 * prm.zeta * sqrt(m_eff * k_t);
+    let trial = fs - vt * c_t;
+    let limit = prm.friction * f_n;
+    var total_t = trial;
+    let tn = length(trial);
+    if (tn > limit) {
+        fs = select(vec3<f32>(0.0), trial * (limit / tn), tn > 0.0);
+        total_t = fs;
+    }
+    (*b).ft[w] = vec4<f32>(fs, 0.0);
+    let f = n * f_n + total_t;
+    *force += f;
+    *torque += cross(arm, f);
+}
+
 fn finite3(v: vec3<f32>) -> bool {
     return all(abs(v) < vec3<f32>(1e30));
 }
@@ -377,9 +525,10 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
     if (b.vel.w != 0.0) {
         force = prm.gravity.xyz * b.inertia.w;
     }
-    let base = prm.n_bodies + 1u;
-    for (var e = incidence[k]; e < incidence[k + 1u]; e++) {
-        let entry = incidence[base + e];
+    let inc = prm.geom_incidence;
+    let base = inc + prm.n_bodies + 1u;
+    for (var e = geom_u32[inc + k]; e < geom_u32[inc + k + 1u]; e++) {
+        let entry = geom_u32[base + e];
         let o = dyn[entry >> 1u];
         if ((entry & 1u) == 0u) {
             force += o.f_i.xyz;
@@ -387,6 +536,11 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
         } else {
             force -= o.f_i.xyz;
             torque += o.t_j.xyz;
+        }
+    }
+    if (b.vel.w != 0.0) {
+        for (var w = 0u; w < min(prm.n_walls, MAX_WALLS); w++) {
+            wall_contact(&b, w, &force, &torque);
         }
     }
     b.force = vec4<f32>(force, 0.0);
