@@ -2,12 +2,23 @@
 
 use crate::{emit, positive, Flags};
 use conecrusher::crusher::{Crusher, Scene};
+use conecrusher::gpu::context::Gpu;
+use conecrusher::gpu::select::{select, BackendChoice};
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::time::Instant;
 
 /// Flags of `run`.
-pub const RUN_FLAGS: &[&str] = &["time", "css", "speed", "feed", "seed", "out", "snapshots"];
+pub const RUN_FLAGS: &[&str] = &[
+    "time",
+    "css",
+    "speed",
+    "feed",
+    "seed",
+    "out",
+    "snapshots",
+    "backend",
+];
 
 /// Run the command.
 pub fn run(args: &[String]) -> Result<(), String> {
@@ -49,8 +60,18 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let time = positive("time", f.get::<f64>("time")?.unwrap_or(1.0))?;
     let out = PathBuf::from(f.get::<String>("out")?.unwrap_or_else(|| "out/run".into()));
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let choice: BackendChoice = f
+        .get::<String>("backend")?
+        .unwrap_or_else(|| "auto".into())
+        .parse()?;
     let start = Instant::now();
     let mut c = Crusher::new(scene)?;
+    // The crusher's walls of revolution are not on the device yet, so this says CPU (with
+    // the reason) for any choice but an explicit cpu.
+    let (selection, _) = select(choice, &c.engine, c.engine.bodies.len(), Gpu::open);
+    if let (BackendChoice::Gpu, Some(note)) = (choice, &selection.note) {
+        eprintln!("backend: {note}");
+    }
     let snap = c.scene.output.snapshot_interval_s;
     let mut progress = Progress::new(time, start);
     let mut next_snap = 0.0;
@@ -72,7 +93,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let wall = start.elapsed().as_secs_f64();
     c.write_timeseries(&out)?;
     c.write_product(&out)?;
-    let s = c.summary(wall);
+    let mut s = c.summary(wall);
+    s.backend = selection.backend.to_string();
+    s.adapter = selection.adapter.clone();
+    s.backend_note = selection.note.clone();
     let text = serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?;
     std::fs::write(out.join("summary.json"), text + "\n")
         .map_err(|e| format!("cannot write summary.json: {e}"))?;

@@ -21,6 +21,15 @@ pub struct PsdReport {
 pub struct Summary {
     /// Scene name.
     pub scene: String,
+    /// Backend that ran the engine: "cpu" or "gpu".
+    #[serde(default = "cpu_name")]
+    pub backend: String,
+    /// The GPU adapter when the device ran it.
+    #[serde(default)]
+    pub adapter: Option<String>,
+    /// Why the backend differs from the one asked for, when it does.
+    #[serde(default)]
+    pub backend_note: Option<String>,
     /// Mean power draw, kW.
     pub power_kw: f64,
     /// Motor power: power draw / drive efficiency + no-load power (scaled with the eccentric
@@ -93,6 +102,9 @@ impl Crusher {
         let o = self.outputs_over_last(avg);
         let h = self.mantle_offset();
         Summary {
+            backend: cpu_name(),
+            adapter: None,
+            backend_note: None,
             scene: self.scene.name.clone(),
             power_kw: o.power_kw,
             motor_power_kw: self.motor_power_kw(o.power_kw),
@@ -213,4 +225,8 @@ impl Crusher {
             &rows,
         )
     }
+}
+
+fn cpu_name() -> String {
+    "cpu".into()
 }

@@ -7,6 +7,8 @@ use crate::crusher::machine::Machine;
 use crate::crusher::scene::Scene;
 use crate::crusher::sim::{Crusher, Outputs};
 use crate::dem::bondlaw::law_maker;
+use crate::gpu::context::Gpu;
+use crate::gpu::select::{select, BackendChoice};
 use std::path::{Path, PathBuf};
 
 /// Status of a failed call (fmi3Warning, fmi3Error, fmi3Fatal).
@@ -115,8 +117,8 @@ impl Settings {
     }
 }
 
-/// Backends that can run the engine.
-pub const BACKENDS: &[&str] = &["cpu"];
+/// Backend choices (see [`crate::gpu::select`]).
+pub const BACKENDS: &[&str] = &["cpu", "gpu", "auto"];
 
 /// Everything an FMU state holds: settings, scene, simulation, time and the last outputs. A
 /// clone is a complete copy (get/set FMU state); [`super::state`] serializes it.
@@ -333,11 +335,26 @@ impl Instance {
                 "the crusher cannot be built from the settings: {e}"
             ))
         })?;
+        let choice: BackendChoice = self
+            .core
+            .settings
+            .backend
+            .parse()
+            .map_err(|e: String| Failure::error(format!("backend: {e}")))?;
+        // The crusher's walls of revolution are not on the device yet: the selection says
+        // CPU, and why, for gpu and auto alike.
+        let (selection, _) = select(choice, &sim.engine, sim.engine.bodies.len(), Gpu::open);
         self.core.outputs = fmu_outputs(&sim);
         self.core.sim = Some(sim);
         self.core.broken = None;
         self.core.mode = Mode::Step;
-        Ok(())
+        match (choice, selection.note) {
+            (BackendChoice::Gpu, Some(note)) => Err(Failure {
+                severity: Severity::Warning,
+                message: format!("backend gpu: {note}"),
+            }),
+            _ => Ok(()),
+        }
     }
 
     /// fmi3DoStep from `t` by `h` (s): advances the crusher to the next communication point.

@@ -99,36 +99,52 @@ fn layout_entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLay
 }
 
 impl DeviceEngine {
-    /// Mirror `engine` (prepared, so that its time step and first forces exist) on `gpu`.
-    pub fn from_engine(engine: &mut Engine, gpu: Gpu) -> Result<Self, String> {
+    /// Whether the device step covers everything `engine` needs; the error says what not.
+    pub fn supports(engine: &Engine) -> Result<(), String> {
         if engine.walls.len() > MAX_WALLS {
             return Err(format!(
                 "the device step takes at most {MAX_WALLS} walls, this engine has {}",
                 engine.walls.len()
             ));
         }
+        for w in &engine.walls {
+            let fixed_plane = matches!(w.shape, WallShape::HalfSpace { .. })
+                && w.gyration.is_none()
+                && w.velocity == V3::zeros();
+            if !fixed_plane {
+                return Err(format!(
+                    "wall '{}': the device step has only fixed plane walls yet (walls of \
+                     revolution and moving walls run on the CPU)",
+                    w.name
+                ));
+            }
+        }
+        if engine.bodies.motion.contains(&Motion::Kinematic) {
+            return Err("the device step has no kinematic bodies yet".into());
+        }
+        let mut rocks: Vec<u32> = engine.bodies.rock.clone();
+        rocks.sort_unstable();
+        rocks.dedup();
+        if rocks.len() > 1 {
+            return Err(format!(
+                "{} rocks would collide, and the device step has no cell–cell contacts yet",
+                rocks.len()
+            ));
+        }
+        law_id(&engine.config.law).map(|_| ())
+    }
+
+    /// Mirror `engine` (prepared, so that its time step and first forces exist) on `gpu`.
+    pub fn from_engine(engine: &mut Engine, gpu: Gpu) -> Result<Self, String> {
+        Self::supports(engine)?;
         let mut planes = Vec::new();
         for w in &engine.walls {
-            match &w.shape {
-                WallShape::HalfSpace { point, normal }
-                    if w.gyration.is_none() && w.velocity == V3::zeros() =>
-                {
-                    planes.push((w.origin + w.rotation * point, w.rotation * normal));
-                }
-                _ => {
-                    return Err(format!(
-                        "wall '{}': the device step has only fixed plane walls yet (walls of \
-                         revolution and moving walls run on the CPU)",
-                        w.name
-                    ))
-                }
+            if let WallShape::HalfSpace { point, normal } = &w.shape {
+                planes.push((w.origin + w.rotation * point, w.rotation * normal));
             }
         }
         engine.prepare().map_err(|e| e.to_string())?;
         let b = &engine.bodies;
-        if b.motion.contains(&Motion::Kinematic) {
-            return Err("the device step has no kinematic bodies yet".into());
-        }
         let law = law_id(&engine.config.law)?;
         let m = &engine.material;
         let (k_n, k_t) = m.bond_stiffness();

@@ -5,3 +5,4 @@
 pub mod bond_laws;
 pub mod context;
 pub mod engine;
+pub mod select;

@@ -1,0 +1,180 @@
+//! Which backend runs a scene: `cpu`, `gpu` or `auto`. The CPU engine is the reference and
+//! always available; the device runs a scene only when its step covers everything the scene
+//! needs ([`DeviceEngine::supports`]) and an adapter opens. Otherwise the run falls back to
+//! the CPU and the selection says why, so the physics is never a different one from what was
+//! asked, only slower. `auto` keeps small scenes on the CPU, where the device's launch costs
+//! outweigh its throughput.
+
+use super::context::Gpu;
+use super::engine::DeviceEngine;
+use crate::dem::Engine;
+use serde::Serialize;
+
+/// Cells from which `auto` tries the device.
+pub const AUTO_DEVICE_CELLS: usize = 20_000;
+
+/// What the user asked for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BackendChoice {
+    /// The CPU reference engine.
+    Cpu,
+    /// The device, falling back to the CPU (with the reason) when it cannot run the scene.
+    Gpu,
+    /// The device for large scenes it can run, the CPU otherwise.
+    Auto,
+}
+
+impl std::str::FromStr for BackendChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "cpu" => Ok(BackendChoice::Cpu),
+            "gpu" => Ok(BackendChoice::Gpu),
+            "auto" => Ok(BackendChoice::Auto),
+            other => Err(format!("backend must be cpu, gpu or auto, got '{other}'")),
+        }
+    }
+}
+
+/// The outcome of the selection.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Selection {
+    /// "cpu" or "gpu".
+    pub backend: &'static str,
+    /// The adapter when the device runs (or was found), e.g. "llvmpipe (Vulkan, llvmpipe)".
+    pub adapter: Option<String>,
+    /// Why the choice differs from what was asked, when it does.
+    pub note: Option<String>,
+}
+
+/// Choose for `engine` (a scene of `cells` cells, counted as it will be at its fullest):
+/// `open` opens the device (`Gpu::open` in use, a failing stand-in in tests of the fallback).
+pub fn select(
+    choice: BackendChoice,
+    engine: &Engine,
+    cells: usize,
+    open: impl FnOnce() -> Result<Gpu, String>,
+) -> (Selection, Option<Gpu>) {
+    let cpu = |note: Option<String>, adapter: Option<String>| {
+        (
+            Selection {
+                backend: "cpu",
+                adapter,
+                note,
+            },
+            None,
+        )
+    };
+    match choice {
+        BackendChoice::Cpu => cpu(None, None),
+        BackendChoice::Auto if cells < AUTO_DEVICE_CELLS => cpu(
+            Some(format!(
+                "auto: {cells} cells is a small scene (below {AUTO_DEVICE_CELLS}), the CPU runs it"
+            )),
+            None,
+        ),
+        _ => {
+            if let Err(why) = DeviceEngine::supports(engine) {
+                return cpu(
+                    Some(format!(
+                        "the device cannot run this scene: {why}; running on the CPU"
+                    )),
+                    None,
+                );
+            }
+            match open() {
+                Ok(gpu) => (
+                    Selection {
+                        backend: "gpu",
+                        adapter: Some(gpu.adapter()),
+                        note: None,
+                    },
+                    Some(gpu),
+                ),
+                Err(why) => cpu(Some(format!("{why}; running on the CPU")), None),
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::specimen;
+    use crate::dem::Material;
+    use crate::rock::HullSpec;
+    use nalgebra::UnitQuaternion;
+
+    fn rock() -> Result<Engine, String> {
+        let (mut e, _) = specimen(
+            &HullSpec::irregular(0.05),
+            20,
+            1,
+            "linear-softening",
+            0.5,
+            &Material::granite(),
+            UnitQuaternion::identity(),
+        )?;
+        e.prepare().map_err(|x| x.to_string())?;
+        Ok(e)
+    }
+
+    fn no_adapter() -> Result<Gpu, String> {
+        Gpu::open_with(wgpu::Backends::empty())
+    }
+
+    #[test]
+    fn without_an_adapter_the_run_falls_back_to_the_cpu_and_says_why() -> Result<(), String> {
+        let e = rock()?;
+        for choice in [BackendChoice::Gpu, BackendChoice::Auto] {
+            let (s, gpu) = select(choice, &e, 1_000_000, no_adapter);
+            assert_eq!(s.backend, "cpu");
+            assert!(gpu.is_none());
+            let note = s.note.unwrap_or_default();
+            assert!(
+                note.contains("no GPU adapter") && note.contains("CPU"),
+                "{note}"
+            );
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn explicit_cpu_small_auto_and_unsupported_scenes_stay_on_the_cpu() -> Result<(), String> {
+        let e = rock()?;
+        let (s, _) = select(BackendChoice::Cpu, &e, 1_000_000, no_adapter);
+        assert_eq!(
+            s,
+            Selection {
+                backend: "cpu",
+                adapter: None,
+                note: None
+            }
+        );
+        let (s, _) = select(BackendChoice::Auto, &e, 20, no_adapter);
+        assert!(s.note.unwrap_or_default().contains("small scene"));
+        let mut walled = rock()?;
+        walled.add_wall(crate::dem::walls::Wall::revolution(
+            "concave",
+            crate::geom::profile::Profile::new(
+                vec![[0.1, 0.0], [0.1, 0.2]],
+                crate::geom::profile::Solid::Outside,
+            )?,
+            crate::geom::V3::zeros(),
+        ));
+        let (s, _) = select(BackendChoice::Gpu, &walled, 1_000_000, no_adapter);
+        assert_eq!(s.backend, "cpu");
+        assert!(s.note.unwrap_or_default().contains("concave"));
+        Ok(())
+    }
+
+    #[test]
+    fn a_supported_large_scene_runs_on_the_adapter() -> Result<(), String> {
+        let e = rock()?;
+        let (s, gpu) = select(BackendChoice::Auto, &e, 1_000_000, Gpu::open);
+        assert_eq!(s.backend, "gpu", "{:?}", s.note);
+        assert!(gpu.is_some());
+        assert!(s.adapter.is_some());
+        Ok(())
+    }
+}
