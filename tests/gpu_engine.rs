@@ -206,3 +206,115 @@ fn device_and_cpu_agree_through_an_elastic_impact_on_a_plate() -> Result<(), Str
     assert!(worst < 2e-3 * speed, "velocity difference {worst}");
     Ok(())
 }
+
+/// Two 30-cell rocks flying at each other at 1 m/s (no gravity) meet, press and part: the
+/// cell–cell contacts on the device against the CPU's, through the whole collision (elastic:
+/// no node reaches onset). Tolerance 2e-3 of the closing speed, as for the plate.
+#[test]
+fn device_and_cpu_agree_through_a_collision_of_two_rocks() -> Result<(), String> {
+    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let size = 0.04;
+    let t = conecrusher::bench::template(&HullSpec::irregular(size), 30, 9)?;
+    let cfg = conecrusher::dem::EngineConfig {
+        law: "linear-softening".into(),
+        gravity: V3::zeros(),
+        ..conecrusher::dem::EngineConfig::default()
+    };
+    let mut cpu =
+        conecrusher::dem::Engine::new(Material::granite(), cfg).map_err(|e| e.to_string())?;
+    let first = cpu.register_template(&t);
+    let max_x = t
+        .hull
+        .vertices
+        .iter()
+        .map(|v| v.x)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let min_x = t
+        .hull
+        .vertices
+        .iter()
+        .map(|v| v.x)
+        .fold(f64::INFINITY, f64::min);
+    let speed = 0.5;
+    let mut rng = Rng::new(4);
+    for (side, turn) in [(-1.0, 0.0), (1.0, 0.4)] {
+        cpu.spawn_rock(
+            &t,
+            first,
+            // Facing sides 0.2 mm from the middle plane (a turn about x keeps x extents).
+            V3::new(
+                if side < 0.0 {
+                    -max_x - 2e-4
+                } else {
+                    -min_x + 2e-4
+                },
+                0.003 * side,
+                0.0,
+            ),
+            UnitQuaternion::from_euler_angles(turn, 0.0, 0.0),
+            1.0,
+            V3::new(-side * speed, 0.0, 0.0),
+            V3::zeros(),
+            &mut rng,
+        )
+        .map_err(|e| e.to_string())?;
+    }
+    // Slide the right rock along x until its cells are 0.2 mm from touching the left rock's.
+    let n = cpu.bodies.len() / 2;
+    let overlaps = |e: &conecrusher::dem::Engine, dx: f64| {
+        use conecrusher::dem::contact::narrow::{poly_poly, WorldPoly};
+        let world = |i: usize, shift: f64| {
+            let b = &e.bodies;
+            let rot = b.quat[i].to_rotation_matrix().into_inner();
+            WorldPoly::new(
+                &e.shapes.shapes[b.shape[i] as usize],
+                &(b.pos[i] + V3::new(shift, 0.0, 0.0)),
+                &rot,
+                b.scale[i],
+            )
+        };
+        (0..n).any(|i| (n..2 * n).any(|j| poly_poly(&world(i, 0.0), &world(j, -dx)).is_some()))
+    };
+    let (mut lo, mut hi) = (0.0, 0.1);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if overlaps(&cpu, mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    for i in n..2 * n {
+        cpu.bodies.pos[i].x -= lo - 2e-4;
+    }
+    cpu.prepare().map_err(|e| e.to_string())?;
+    let mut dev = DeviceEngine::from_engine(&mut cpu.clone(), gpu)?;
+    let steps = (1.5e-3 / cpu.dt()).ceil() as u64;
+    let chunk = steps / 6;
+    let mut worst: f64 = 0.0;
+    let mut touched = false;
+    for _ in 0..6 {
+        cpu.run_steps(chunk).map_err(|e| e.to_string())?;
+        dev.step(chunk)?;
+        touched |= cpu.active_contacts > 0;
+        let d = dev.read()?;
+        for i in 0..cpu.bodies.len() {
+            worst = worst.max((d.vel[i] - cpu.bodies.vel[i]).norm());
+        }
+    }
+    let vx_left: f64 = cpu.bodies.vel[..n].iter().map(|v| v.x).sum::<f64>() / n as f64;
+    let broken = cpu.bonds.state.iter().filter(|s| s.broken).count();
+    eprintln!(
+        "collision: {} steps, left rock's mean v_x {vx_left:.3} m/s after, max |Δv| {worst:.3e} m/s, broken {broken} / {}",
+        steps,
+        dev.broken_nodes()?
+    );
+    assert!(touched, "the rocks met");
+    assert!(
+        vx_left < 0.2 * speed,
+        "the left rock was stopped or thrown back"
+    );
+    assert_eq!(broken, 0, "the collision stays elastic");
+    assert!(worst < 2e-3 * 2.0 * speed, "velocity difference {worst}");
+    Ok(())
+}

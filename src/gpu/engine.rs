@@ -3,12 +3,12 @@
 //! finiteness guard. State stays on the device between steps; [`DeviceEngine::read`] brings
 //! the bodies back at sensor points.
 //!
-//! Scope of this device step: bodies that are dynamic or fixed, bonds, gravity, and contacts
-//! with up to two fixed plane walls. Contacts between cells and the walls of revolution
-//! (the crusher's) are not on the device yet, so such engines are refused with the reason,
-//! and the step matches the CPU only while no bonded face has failed completely and opened
-//! (a face that does is counted by [`DeviceEngine::faces_in_contact`], so a caller can tell
-//! when cell contact would have taken over).
+//! Scope of this device step: bodies that are dynamic or fixed, bonds, gravity, contacts
+//! between cells (a hashed grid rebuilt each step by counting sort, separating-plane tests,
+//! the overlap of two cells by clipping each one's faces against the other's planes, the
+//! contact law with a tangential spring per pair, at most 16 touching partners per cell) and
+//! contacts with up to two fixed plane walls. Walls of revolution and moving walls (the
+//! crusher's) are not on the device yet: such engines are refused with the reason.
 
 use super::bond_laws::law_id;
 use super::context::{f32_bytes, f32_values, Gpu};
@@ -25,12 +25,13 @@ const SHADER: &str = concat!(
     include_str!("shaders/step.wgsl")
 );
 const WORKGROUP: u32 = 64;
-const BODY_BYTES: usize = 192;
+const BODY_BYTES: usize = 224;
 const FACE_BYTES: usize = 96;
 const FACE_DYN_BYTES: usize = 96;
 const NODE_BYTES: usize = 32;
 const STATE_BYTES: usize = 28;
-const PARAMS_BYTES: usize = 144;
+const PARAMS_BYTES: usize = 160;
+const MAX_PAIRS: usize = 16;
 const MAX_WALLS: usize = 2;
 
 /// Bodies as read back from the device (f32 widened to f64).
@@ -53,7 +54,8 @@ pub struct DeviceBodies {
 /// An engine's bodies and bonds on the device.
 pub struct DeviceEngine {
     gpu: Gpu,
-    pipelines: [wgpu::ComputePipeline; 3],
+    pipelines: [wgpu::ComputePipeline; 8],
+    buckets: u32,
     group: wgpu::BindGroup,
     bodies: wgpu::Buffer,
     dyn_faces: wgpu::Buffer,
@@ -121,15 +123,6 @@ impl DeviceEngine {
         }
         if engine.bodies.motion.contains(&Motion::Kinematic) {
             return Err("the device step has no kinematic bodies yet".into());
-        }
-        let mut rocks: Vec<u32> = engine.bodies.rock.clone();
-        rocks.sort_unstable();
-        rocks.dedup();
-        if rocks.len() > 1 {
-            return Err(format!(
-                "{} rocks would collide, and the device step has no cell–cell contacts yet",
-                rocks.len()
-            ));
         }
         law_id(&engine.config.law).map(|_| ())
     }
@@ -205,7 +198,31 @@ impl DeviceEngine {
             push4(&mut params, v4(&p, 0.0));
             push4(&mut params, v4(&n, 0.0));
         }
-        push_u32(&mut params, &[geom_index, geom_incidence, 0, 0]);
+        let rmax = (0..n_bodies)
+            .map(|i| shapes[b.shape[i] as usize].radius * b.scale[i])
+            .fold(0.0, f64::max);
+        let buckets = (2 * n_bodies).next_power_of_two().max(1024);
+        push_u32(
+            &mut params,
+            &[
+                geom_index,
+                geom_incidence,
+                (buckets - 1) as u32,
+                (verts.len() / 16) as u32,
+            ],
+        );
+        params.extend_from_slice(&f32_bytes(&[
+            (2.0 * rmax).max(1e-6) as f32,
+            (m.contact_stiffness_scale * k_n) as f32,
+            m.poisson_ratio as f32,
+            0.0,
+        ]));
+        // The cell face planes follow the vertices, in the faces' order.
+        for sh in shapes {
+            for f in &sh.poly.faces {
+                push4(&mut verts, v4(&f.normal, f.offset));
+            }
+        }
 
         let mut bb = Vec::with_capacity(BODY_BYTES * n_bodies);
         for i in 0..n_bodies {
@@ -221,24 +238,21 @@ impl DeviceEngine {
             push4(&mut bb, v4(&b.force[i], 0.0));
             push4(&mut bb, v4(&b.torque[i], 0.0));
             push4(&mut bb, [0.0; 4]);
-            // Contact constants against a wall, as the CPU's contact_params(i, None).
+            // What the contact constants need (as the CPU's contact_params).
             let sh = &shapes[b.shape[i] as usize];
             let lever = LEVER_RATIO * sh.r_eq * b.scale[i];
-            let k_v = m.contact_stiffness_scale * k_n / lever;
-            let r_ref = sh.r_eq * b.scale[i];
-            let nu = m.poisson_ratio;
-            let k_t = 2.0 * (1.0 - nu) / (2.0 - nu) * k_v * std::f64::consts::PI * r_ref * r_ref;
             push4(
                 &mut bb,
                 [
-                    k_v as f32,
-                    k_t as f32,
+                    lever as f32,
+                    (sh.r_eq * b.scale[i]) as f32,
                     (sh.radius * b.scale[i]) as f32,
                     b.shape[i] as f32,
                 ],
             );
-            push4(&mut bb, [0.0; 4]);
-            push4(&mut bb, [0.0; 4]);
+            for _ in 0..4 {
+                push4(&mut bb, [0.0; 4]);
+            }
         }
 
         let zeta = m.bond_damping_ratio;
@@ -342,6 +356,16 @@ impl DeviceEngine {
         let incidence = gpu.upload("geometry integers", &ib, U::STORAGE);
         let guard = gpu.upload("guard", &[0u8; 16], U::STORAGE | U::COPY_SRC);
         let geom_verts = gpu.upload("cell vertices", &verts, U::STORAGE);
+        let grid = gpu.upload(
+            "grid",
+            &vec![0u8; 4 * (3 * buckets + 1 + 2 * n_bodies)],
+            U::STORAGE,
+        );
+        let hist = gpu.upload(
+            "contact springs",
+            &vec![0u8; 16 * MAX_PAIRS * n_bodies.max(1)],
+            U::STORAGE,
+        );
 
         let (pipelines, group) = gpu.run("compiling the step shader", |g| {
             let module = g.device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -365,6 +389,8 @@ impl DeviceEngine {
                         layout_entry(6, ro),
                         layout_entry(7, rw),
                         layout_entry(8, ro),
+                        layout_entry(9, rw),
+                        layout_entry(10, rw),
                     ],
                 });
             let pl = g
@@ -395,6 +421,8 @@ impl DeviceEngine {
                 &incidence,
                 &guard,
                 &geom_verts,
+                &grid,
+                &hist,
             ];
             let entries: Vec<wgpu::BindGroupEntry> = bufs
                 .iter()
@@ -410,7 +438,16 @@ impl DeviceEngine {
                 entries: &entries,
             });
             (
-                [pipe("kick_drift"), pipe("faces_stage"), pipe("gather")],
+                [
+                    pipe("kick_drift"),
+                    pipe("grid_clear"),
+                    pipe("grid_count"),
+                    pipe("grid_scan"),
+                    pipe("grid_scatter"),
+                    pipe("faces_stage"),
+                    pipe("contacts_stage"),
+                    pipe("gather"),
+                ],
                 group,
             )
         })?;
@@ -422,7 +459,8 @@ impl DeviceEngine {
             dyn_faces,
             states,
             guard,
-            _buffers: vec![p_buf, faces, nodes, incidence, geom_verts],
+            _buffers: vec![p_buf, faces, nodes, incidence, geom_verts, grid, hist],
+            buckets: buckets as u32,
             n_bodies,
             n_faces,
             n_nodes,
@@ -451,13 +489,14 @@ impl DeviceEngine {
                     pass.set_bind_group(0, &self.group, &[]);
                     let wb = (self.n_bodies as u32).div_ceil(WORKGROUP);
                     let wf = (self.n_faces as u32).div_ceil(WORKGROUP).max(1);
+                    let wm = self.buckets.div_ceil(WORKGROUP);
+                    // kick_drift, grid (clear, count, scan, scatter), faces, contacts, gather.
+                    let sizes = [wb, wm, wb, 1, wb, wf, wb, wb];
                     for _ in 0..k {
-                        pass.set_pipeline(&self.pipelines[0]);
-                        pass.dispatch_workgroups(wb, 1, 1);
-                        pass.set_pipeline(&self.pipelines[1]);
-                        pass.dispatch_workgroups(wf, 1, 1);
-                        pass.set_pipeline(&self.pipelines[2]);
-                        pass.dispatch_workgroups(wb, 1, 1);
+                        for (p, &n) in self.pipelines.iter().zip(&sizes) {
+                            pass.set_pipeline(p);
+                            pass.dispatch_workgroups(n, 1, 1);
+                        }
                     }
                 }
                 g.queue.submit([enc.finish()]);
@@ -465,8 +504,16 @@ impl DeviceEngine {
             left -= k;
             self.steps += k;
         }
-        let flag = self.gpu.download(&self.guard, 4)?;
+        let flag = self.gpu.download(&self.guard, 8)?;
         let first = u32::from_le_bytes([flag[0], flag[1], flag[2], flag[3]]);
+        let overflow = u32::from_le_bytes([flag[4], flag[5], flag[6], flag[7]]);
+        if overflow != 0 {
+            return Err(format!(
+                "a cell had more contact partners than the device keeps ({} candidates or \
+                 {MAX_PAIRS} contacts) by step {}",
+                48, self.steps
+            ));
+        }
         if first != 0 {
             return Err(format!(
                 "the device step went unstable: body {} is no longer finite after step {}",

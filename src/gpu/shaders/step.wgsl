@@ -48,8 +48,12 @@ struct Params {
     walls: array<Wall, 2>,
     geom_index: u32,      // offset of the face vertex indices in geom_u32
     geom_incidence: u32,  // offset of the incidence lists in geom_u32
+    grid_mask: u32,       // hash buckets − 1 (a power of two − 1)
+    geom_planes: u32,     // offset of the cell face planes in geom_verts
+    grid_cell: f32,       // grid spacing, m (twice the largest bounding radius)
+    contact_kn: f32,      // contact stiffness scale × k_n, Pa
+    poisson: f32,
     pad0: u32,
-    pad1: u32,
 }
 
 struct Body {
@@ -62,8 +66,10 @@ struct Body {
     force: vec4<f32>,
     torque: vec4<f32>,
     dq: vec4<f32>,       // xyz: vector part of this step's rotation increment (body frame)
-    contact: vec4<f32>,  // k_v (Pa/m), k_t (N/m), bounding radius (m), shape index
+    contact: vec4<f32>,  // lever (m), volume-equivalent radius (m), bounding radius (m), shape
     ft: array<vec4<f32>, 2>, // tangential contact force held against each wall, N
+    cforce: vec4<f32>,   // force of this step's cell contacts, N (written by contacts_stage)
+    ctorque: vec4<f32>,  // their torque about the centroid, N·m
 }
 
 struct Face {
@@ -111,8 +117,19 @@ struct Node {
 @group(0) @binding(6) var<storage, read> geom_u32: array<u32>;
 // guard[0]: 1 + index of the first body found non-finite (0: all finite).
 @group(0) @binding(7) var<storage, read_write> guard: array<atomic<u32>>;
-// Cell vertices in their body frames at unit scale, xyz.
+// Cell vertices in their body frames at unit scale, xyz; from prm.geom_planes the cell faces'
+// planes (outward normal xyz, offset w at unit scale), in the faces' order.
 @group(0) @binding(8) var<storage, read> geom_verts: array<vec4<f32>>;
+// The broad phase's hashed grid, rebuilt every step: counts[M] | cursor[M] | starts[M + 1] |
+// bucket of each body [n] | bodies sorted by bucket [n].
+@group(0) @binding(9) var<storage, read_write> grid: array<atomic<u32>>;
+// Tangential contact springs per body and partner (MAX_PAIRS slots): xyz the force, w the
+// partner's index + 1 (as bits; 0 = free).
+@group(0) @binding(10) var<storage, read_write> hist: array<vec4<f32>>;
+
+const MAX_PAIRS: u32 = 16u;
+const MAX_CANDIDATES: u32 = 48u;
+const MAX_POLY: u32 = 40u;
 
 fn qrot(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
     let u = q.xyz;
@@ -476,8 +493,9 @@ fn wall_contact(b: ptr<function, Body>, w: u32, force: ptr<function, vec3<f32>>,
         return;
     }
     let dt = prm.gravity.w;
-    let k_v = (*b).contact.x;
-    let k_t = (*b).contact.y;
+    let k_v = prm.contact_kn / (*b).contact.x;
+    let r_ref = (*b).contact.y;
+    let k_t = tangential_stiffness(k_v, r_ref);
     let m_eff = (*b).inertia.w;
     let arm = g.centroid - center;
     let v_rel = (*b).vel.xyz + cross((*b).w.xyz, arm);
@@ -507,6 +525,418 @@ fn wall_contact(b: ptr<function, Body>, w: u32, force: ptr<function, vec3<f32>>,
     let f = n * f_n + total_t;
     *force += f;
     *torque += cross(arm, f);
+}
+
+fn tangential_stiffness(k_v: f32, r_ref: f32) -> f32 {
+    let nu = prm.poisson;
+    return 2.0 * (1.0 - nu) / (2.0 - nu) * k_v * 3.14159265 * r_ref * r_ref;
+}
+
+// ---- broad phase: hashed grid by counting sort -------------------------------------------
+
+fn bucket_of(x: vec3<f32>) -> u32 {
+    let c = vec3<i32>(floor(x / prm.grid_cell));
+    let h = (u32(c.x) * 73856093u) ^ (u32(c.y) * 19349663u) ^ (u32(c.z) * 83492791u);
+    return h & prm.grid_mask;
+}
+
+fn m_buckets() -> u32 {
+    return prm.grid_mask + 1u;
+}
+
+// Position for the grid: the reference plus the change (f32 is ample for binning).
+fn grid_pos(b: Body) -> vec3<f32> {
+    return b.pos.xyz + b.dpos.xyz;
+}
+
+@compute @workgroup_size(64)
+fn grid_clear(@builtin(global_invocation_id) id: vec3<u32>) {
+    let m = m_buckets();
+    if (id.x < m) {
+        atomicStore(&grid[id.x], 0u);
+        atomicStore(&grid[m + id.x], 0u);
+    }
+}
+
+@compute @workgroup_size(64)
+fn grid_count(@builtin(global_invocation_id) id: vec3<u32>) {
+    let k = id.x;
+    if (k >= prm.n_bodies) {
+        return;
+    }
+    let m = m_buckets();
+    let c = bucket_of(grid_pos(bodies[k]));
+    atomicStore(&grid[3u * m + 1u + k], c);
+    atomicAdd(&grid[c], 1u);
+}
+
+var<workgroup> partial: array<u32, 256>;
+
+// Exclusive scan of the counts into starts (one workgroup: chunks, then the partial sums).
+@compute @workgroup_size(256)
+fn grid_scan(@builtin(local_invocation_id) lid: vec3<u32>) {
+    let m = m_buckets();
+    let chunk = (m + 255u) / 256u;
+    let lo = lid.x * chunk;
+    let hi = min(lo + chunk, m);
+    var sum = 0u;
+    for (var c = lo; c < hi; c++) {
+        sum += atomicLoad(&grid[c]);
+    }
+    partial[lid.x] = sum;
+    workgroupBarrier();
+    if (lid.x == 0u) {
+        var run = 0u;
+        for (var t = 0u; t < 256u; t++) {
+            let v = partial[t];
+            partial[t] = run;
+            run += v;
+        }
+        atomicStore(&grid[2u * m + m], run);
+    }
+    workgroupBarrier();
+    var run = partial[lid.x];
+    for (var c = lo; c < hi; c++) {
+        atomicStore(&grid[2u * m + c], run);
+        atomicStore(&grid[m + c], run);
+        run += atomicLoad(&grid[c]);
+    }
+}
+
+@compute @workgroup_size(64)
+fn grid_scatter(@builtin(global_invocation_id) id: vec3<u32>) {
+    let k = id.x;
+    if (k >= prm.n_bodies) {
+        return;
+    }
+    let m = m_buckets();
+    let c = atomicLoad(&grid[3u * m + 1u + k]);
+    let slot = atomicAdd(&grid[m + c], 1u);
+    atomicStore(&grid[3u * m + 1u + prm.n_bodies + slot], k);
+}
+
+// ---- narrow phase: overlap of two convex cells --------------------------------------------
+
+struct PairOverlap {
+    volume: f32,
+    centroid: vec3<f32>,
+    s_a: vec3<f32>,       // area vector of the overlap's faces on a's boundary (a → b)
+}
+
+struct Cell {
+    center: vec3<f32>,    // relative to the pair's origin
+    q: vec4<f32>,
+    scale: f32,
+    shape: u32,
+}
+
+fn cell_vertex(c: Cell, v: u32) -> vec3<f32> {
+    return c.center + qrot(c.q, geom_verts[v].xyz * c.scale);
+}
+
+// Clip every face of `a` by every face plane of `b`, adding the tetrahedra (apex `apex`) of
+// what is left to `acc`, and the area vectors to s_a when `is_a`.
+fn clip_faces(a: Cell, b: Cell, apex: vec3<f32>, is_a: bool, acc: ptr<function, PairOverlap>) {
+    let va = geom_u32[4u * a.shape];
+    let fa = geom_u32[4u * a.shape + 2u];
+    let nfa = geom_u32[4u * a.shape + 3u];
+    let fb = geom_u32[4u * b.shape + 2u];
+    let nfb = geom_u32[4u * b.shape + 3u];
+    var poly: array<vec3<f32>, 40>;
+    var next: array<vec3<f32>, 40>;
+    for (var f = 0u; f < nfa; f++) {
+        let fi = prm.geom_faces + 2u * (fa + f);
+        let istart = prm.geom_index + geom_u32[fi];
+        var n = min(geom_u32[fi + 1u], MAX_POLY);
+        for (var k = 0u; k < n; k++) {
+            poly[k] = cell_vertex(a, va + geom_u32[istart + k]);
+        }
+        for (var p = 0u; p < nfb && n > 0u; p++) {
+            let pl = geom_verts[prm.geom_planes + fb + p];
+            let normal = qrot(b.q, pl.xyz);
+            let offset = dot(normal, b.center) + pl.w * b.scale;
+            var m = 0u;
+            for (var k = 0u; k < n; k++) {
+                let x = poly[k];
+                let y = poly[(k + 1u) % n];
+                let sx = dot(normal, x) - offset;
+                let sy = dot(normal, y) - offset;
+                if (sx <= 0.0 && m < MAX_POLY) {
+                    next[m] = x;
+                    m++;
+                }
+                if ((sx <= 0.0) != (sy <= 0.0) && m < MAX_POLY) {
+                    next[m] = x + (y - x) * (sx / (sx - sy));
+                    m++;
+                }
+            }
+            for (var k = 0u; k < m; k++) {
+                poly[k] = next[k];
+            }
+            n = m;
+        }
+        if (n < 3u) {
+            continue;
+        }
+        var area = vec3<f32>(0.0);
+        for (var k = 1u; k + 1u < n; k++) {
+            let t = dot(poly[0] - apex, cross(poly[k] - apex, poly[k + 1u] - apex)) / 6.0;
+            (*acc).volume += t;
+            (*acc).centroid += t * (apex + poly[0] + poly[k] + poly[k + 1u]) * 0.25;
+            area += 0.5 * cross(poly[k] - poly[0], poly[k + 1u] - poly[0]);
+        }
+        if (is_a) {
+            (*acc).s_a += area;
+        }
+    }
+}
+
+// Is there a face plane of `a` with every vertex of `b` on its outer side (within `tol`, so
+// that cells that only touch, as Voronoi neighbours along an edge do, count as apart)?
+fn separated_by_faces_of(a: Cell, b: Cell, tol: f32) -> bool {
+    let fa = geom_u32[4u * a.shape + 2u];
+    let nfa = geom_u32[4u * a.shape + 3u];
+    let vb = geom_u32[4u * b.shape];
+    let nvb = geom_u32[4u * b.shape + 1u];
+    for (var p = 0u; p < nfa; p++) {
+        let pl = geom_verts[prm.geom_planes + fa + p];
+        let normal = qrot(a.q, pl.xyz);
+        let offset = dot(normal, a.center) + pl.w * a.scale;
+        var lowest = 1e30;
+        for (var k = 0u; k < nvb; k++) {
+            lowest = min(lowest, dot(normal, cell_vertex(b, vb + k)) - offset);
+        }
+        if (lowest >= -tol) {
+            return true;
+        }
+    }
+    return false;
+}
+
+// Contact of body `a` (the smaller index) with body `bb`, in coordinates relative to a's
+// centroid; both bodies of a pair run this same computation, so the two forces are exact
+// opposites. Returns the force on b and the contact point (relative to a), or zero.
+struct PairForce {
+    force: vec3<f32>,
+    point: vec3<f32>,
+    hit: bool,
+    ft: vec3<f32>,
+}
+
+fn body_center_rel(a: Body, b: Body) -> vec3<f32> {
+    // Reference positions are subtracted first (exact for nearby cells in f32), then the
+    // changes since upload.
+    return (b.pos.xyz - a.pos.xyz) + (b.dpos.xyz - a.dpos.xyz);
+}
+
+fn pair_force(ia: u32, ib: u32, ft_old: vec3<f32>) -> PairForce {
+    var r: PairForce;
+    r.force = vec3<f32>(0.0);
+    r.point = vec3<f32>(0.0);
+    r.hit = false;
+    r.ft = vec3<f32>(0.0);
+    let a = bodies[ia];
+    let b = bodies[ib];
+    let cb = body_center_rel(a, b);
+    if (length(cb) > a.contact.z + b.contact.z) {
+        return r;
+    }
+    let ca = Cell(vec3<f32>(0.0), a.q, a.pos.w, u32(a.contact.w));
+    let cbc = Cell(cb, b.q, b.pos.w, u32(b.contact.w));
+    // Cheap proofs of separation before clipping: a face plane of either cell with the other
+    // wholly outside. A touching pair (gap within 1e-6 of the cells' size) has no overlap to
+    // speak of: the CPU's clip gives it a volume at rounding level too.
+    let tol = 1e-6 * (a.contact.z + b.contact.z);
+    if (separated_by_faces_of(ca, cbc, tol) || separated_by_faces_of(cbc, ca, tol)) {
+        return r;
+    }
+    var o: PairOverlap;
+    o.volume = 0.0;
+    o.centroid = vec3<f32>(0.0);
+    o.s_a = vec3<f32>(0.0);
+    let apex = 0.5 * cb;
+    clip_faces(ca, cbc, apex, true, &o);
+    clip_faces(cbc, ca, apex, false, &o);
+    let area = length(o.s_a);
+    if (o.volume <= 0.0 || area <= 0.0) {
+        return r;
+    }
+    let p = o.centroid / o.volume;
+    let n = o.s_a / area;
+    // The CPU's contact_params(a, Some(b)).
+    let k_v = prm.contact_kn / (a.contact.x + b.contact.x);
+    let ra = a.contact.y;
+    let rb = b.contact.y;
+    let k_t = tangential_stiffness(k_v, 2.0 * ra * rb / (ra + rb));
+    let ma = a.inertia.w;
+    let mb = b.inertia.w;
+    var m_eff = ma * mb / (ma + mb);
+    if (a.vel.w == 0.0) {
+        m_eff = mb;
+    }
+    if (b.vel.w == 0.0) {
+        m_eff = ma;
+    }
+    let v_rel = (b.vel.xyz + cross(b.w.xyz, p - cb)) - (a.vel.xyz + cross(a.w.xyz, p));
+    let dt = prm.gravity.w;
+    let k_n = k_v * area;
+    let f_el = k_v * o.volume;
+    let c_n = 2.0 * prm.zeta * sqrt(m_eff * k_n);
+    let vn = dot(v_rel, n);
+    let f_n = max(f_el - c_n * vn, 0.0);
+    let vt = v_rel - n * vn;
+    var fs = ft_old - n * dot(ft_old, n);
+    let fsn = length(fs);
+    if (fsn > 0.0) {
+        fs *= length(ft_old) / fsn;
+    }
+    fs -= vt * (k_t * dt);
+    let c_t = 2.0 * prm.zeta * sqrt(m_eff * k_t);
+    let trial = fs - vt * c_t;
+    let limit = prm.friction * f_n;
+    var total_t = trial;
+    let tn = length(trial);
+    if (tn > limit) {
+        fs = select(vec3<f32>(0.0), trial * (limit / tn), tn > 0.0);
+        total_t = fs;
+    }
+    r.force = n * f_n + total_t;
+    r.point = p;
+    r.hit = true;
+    r.ft = fs;
+    return r;
+}
+
+// Is (k, j) a bonded pair whose face still carries the bond (so no contact between them)?
+fn bonded_intact(k: u32, j: u32) -> bool {
+    let inc = prm.geom_incidence;
+    let base = inc + prm.n_bodies + 1u;
+    for (var e = geom_u32[inc + k]; e < geom_u32[inc + k + 1u]; e++) {
+        let entry = geom_u32[base + e];
+        let face = faces[entry >> 1u];
+        let other = select(face.i, face.j, (entry & 1u) == 0u);
+        if (other == j) {
+            return dyn[entry >> 1u].contact == 0u;
+        }
+    }
+    return false;
+}
+
+// Body k's contacts with other cells: candidates from the 27 buckets around it, taken in
+// ascending index (so the force sum has a fixed order), each with its tangential spring.
+fn cell_contacts(k: u32, force: ptr<function, vec3<f32>>, torque: ptr<function, vec3<f32>>) {
+    let me = bodies[k];
+    let m = m_buckets();
+    var cand: array<u32, 48>;
+    var nc = 0u;
+    let x = grid_pos(me);
+    let c0 = vec3<i32>(floor(x / prm.grid_cell));
+    var seen: array<u32, 27>;
+    var ns = 0u;
+    for (var dz = -1; dz <= 1; dz++) {
+        for (var dy = -1; dy <= 1; dy++) {
+            for (var dx = -1; dx <= 1; dx++) {
+                let c = c0 + vec3<i32>(dx, dy, dz);
+                let h = ((u32(c.x) * 73856093u) ^ (u32(c.y) * 19349663u) ^ (u32(c.z) * 83492791u)) & prm.grid_mask;
+                // Hash collisions can map two neighbour cells to one bucket: visit it once.
+                var dup = false;
+                for (var t = 0u; t < ns; t++) {
+                    if (seen[t] == h) {
+                        dup = true;
+                    }
+                }
+                if (dup) {
+                    continue;
+                }
+                seen[ns] = h;
+                ns++;
+                let s0 = atomicLoad(&grid[2u * m + h]);
+                let s1 = atomicLoad(&grid[2u * m + h + 1u]);
+                for (var s = s0; s < s1; s++) {
+                    let j = atomicLoad(&grid[3u * m + 1u + prm.n_bodies + s]);
+                    if (j == k) {
+                        continue;
+                    }
+                    let other = bodies[j];
+                    if (me.vel.w == 0.0 && other.vel.w == 0.0) {
+                        continue;
+                    }
+                    let rr = me.contact.z + other.contact.z;
+                    let d = body_center_rel(me, other);
+                    if (dot(d, d) > rr * rr || bonded_intact(k, j)) {
+                        continue;
+                    }
+                    if (nc < MAX_CANDIDATES) {
+                        // Insert in ascending order.
+                        var at = nc;
+                        while (at > 0u && cand[at - 1u] > j) {
+                            cand[at] = cand[at - 1u];
+                            at--;
+                        }
+                        cand[at] = j;
+                        nc++;
+                    } else {
+                        atomicMax(&guard[1], 1u);
+                    }
+                }
+            }
+        }
+    }
+    // Old springs, then the touching partners into the slots.
+    var old_ft: array<vec4<f32>, 16>;
+    for (var t = 0u; t < MAX_PAIRS; t++) {
+        old_ft[t] = hist[k * MAX_PAIRS + t];
+    }
+    var used = 0u;
+    for (var t = 0u; t < nc; t++) {
+        let j = cand[t];
+        var ft = vec3<f32>(0.0);
+        for (var u = 0u; u < MAX_PAIRS; u++) {
+            if (bitcast<u32>(old_ft[u].w) == j + 1u) {
+                ft = old_ft[u].xyz;
+            }
+        }
+        let lo = min(k, j);
+        let hi = max(k, j);
+        let pf = pair_force(lo, hi, ft);
+        if (!pf.hit) {
+            continue;
+        }
+        if (used < MAX_PAIRS) {
+            hist[k * MAX_PAIRS + used] = vec4<f32>(pf.ft, bitcast<f32>(j + 1u));
+            used++;
+        } else {
+            atomicMax(&guard[1], 2u);
+        }
+        if (k == lo) {
+            // Force on a (= k) is −F; the point is relative to a's centroid.
+            *force -= pf.force;
+            *torque -= cross(pf.point, pf.force);
+        } else {
+            let arm = pf.point - body_center_rel(bodies[lo], me);
+            *force += pf.force;
+            *torque += cross(arm, pf.force);
+        }
+    }
+    for (var t = used; t < MAX_PAIRS; t++) {
+        hist[k * MAX_PAIRS + t] = vec4<f32>(0.0);
+    }
+}
+
+@compute @workgroup_size(64)
+fn contacts_stage(@builtin(global_invocation_id) id: vec3<u32>) {
+    let k = id.x;
+    if (k >= prm.n_bodies) {
+        return;
+    }
+    var force = vec3<f32>(0.0);
+    var torque = vec3<f32>(0.0);
+    if (bodies[k].vel.w != 0.0) {
+        cell_contacts(k, &force, &torque);
+    }
+    // Only these two fields of body k are written here; other invocations read the others.
+    bodies[k].cforce = vec4<f32>(force, 0.0);
+    bodies[k].ctorque = vec4<f32>(torque, 0.0);
 }
 
 fn finite3(v: vec3<f32>) -> bool {
@@ -542,6 +972,8 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
         for (var w = 0u; w < min(prm.n_walls, MAX_WALLS); w++) {
             wall_contact(&b, w, &force, &torque);
         }
+        force += b.cforce.xyz;
+        torque += b.ctorque.xyz;
     }
     b.force = vec4<f32>(force, 0.0);
     b.torque = vec4<f32>(torque, 0.0);
