@@ -1,7 +1,7 @@
 //! Bench of the engine step on both backends: one bonded granite rock of `cells` cells,
-//! spinning in free space (no contacts, no walls: what the device step covers so far), stepped
-//! `steps` times by the CPU engine (f64, all threads; it also runs its broad phase) and by the
-//! device (f32), as cell-steps per second, with the device memory per cell.
+//! spinning in free space, stepped `steps` times by the CPU engine (f64, all threads) and by
+//! the device (f32), both with their broad and narrow phases running, as cell-steps per
+//! second, with the device memory per cell.
 
 use crate::bench::specimen;
 use crate::dem::Material;
@@ -89,12 +89,13 @@ pub fn run_gpu_step(o: &GpuStepOptions) -> Result<GpuStepReport, String> {
     let t = Instant::now();
     dev.step(o.steps)?;
     let gpu_rate = (n as u64 * o.steps) as f64 / t.elapsed().as_secs_f64();
-    let (body, face, node) = dev.bytes();
+    let (body, face, node, grid) = dev.bytes();
     let bonds = &cpu.bonds;
     let bytes = body * n
         + face * bonds.face_count()
         + node * bonds.len()
-        + 4 * (n + 1 + 2 * bonds.face_count());
+        + 4 * (n + 1 + 2 * bonds.face_count())
+        + grid;
     Ok(GpuStepReport {
         adapter: dev.adapter(),
         law: o.law.clone(),

@@ -588,12 +588,14 @@ impl DeviceEngine {
             .count())
     }
 
-    /// Device bytes per body, face and node of this step's arrays.
-    pub fn bytes(&self) -> (usize, usize, usize) {
+    /// Device bytes per body (with its contact springs and grid entries), face and node of
+    /// this step's arrays, and the grid's fixed part.
+    pub fn bytes(&self) -> (usize, usize, usize, usize) {
         (
-            BODY_BYTES,
+            BODY_BYTES + 16 * MAX_PAIRS + 8,
             FACE_BYTES + FACE_DYN_BYTES,
             NODE_BYTES + STATE_BYTES,
+            4 * (3 * self.buckets as usize + 1),
         )
     }
 }
