@@ -17,7 +17,7 @@ mod run_cmd;
 const USAGE: &str = "usage:
   conecrusher run [SCENE.json] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--snapshots S] [--backend cpu|gpu|auto] [--json]
   conecrusher pack [--lib target/release/libconecrusher.so] [--out fmu/ConeCrusher.fmu]
-  conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--json]
+  conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--backend cpu|gpu|auto] [--json]
   conecrusher bench gpu-step [--cells N] [--steps S] [--law L] [--seed N] [--json]
   conecrusher bench gpu-bonds [--nodes N] [--steps S] [--law L] [--json]
   conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
@@ -162,7 +162,7 @@ fn bench(args: &[String]) -> Result<(), String> {
     match kind.as_str() {
         "impact" => {
             f.check_known(&[
-                "cells", "speed", "size", "seed", "law", "material", "out", "safety",
+                "cells", "speed", "size", "seed", "law", "material", "out", "safety", "backend",
             ])?;
             let mut o = ImpactOptions {
                 material: material(&f)?,
@@ -179,6 +179,27 @@ fn bench(args: &[String]) -> Result<(), String> {
                 o.size = positive("size", v)? * 1e-3;
             }
             o.out = f.get::<String>("out")?.map(PathBuf::from);
+            if let Some(b) = f.get::<String>("backend")? {
+                let choice: conecrusher::gpu::select::BackendChoice = b.parse()?;
+                let v = conecrusher::bench::impact::run_impact_on(&o, choice)?;
+                if json {
+                    println!("{v}");
+                } else {
+                    println!(
+                        "impact on {} ({}): {} cells, {} steps in {:.2} s ({:.3e} cell-steps/s), {} broken nodes, {} fragments{}",
+                        v["backend"].as_str().unwrap_or("?"),
+                        v["adapter"].as_str().unwrap_or("no adapter"),
+                        v["cells"],
+                        v["steps"],
+                        v["wall_s"].as_f64().unwrap_or(0.0),
+                        v["cell_steps_per_s"].as_f64().unwrap_or(0.0),
+                        v["broken_nodes"],
+                        v["fragments"],
+                        v["backend_note"].as_str().map(|n| format!("\n{n}")).unwrap_or_default()
+                    );
+                }
+                return Ok(());
+            }
             let r = run_impact(&o)?;
             emit(json, &r, || {
                 println!(

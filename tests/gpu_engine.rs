@@ -318,3 +318,34 @@ fn device_and_cpu_agree_through_a_collision_of_two_rocks() -> Result<(), String>
     assert!(worst < 2e-3 * 2.0 * speed, "velocity difference {worst}");
     Ok(())
 }
+
+/// The impact bench at 20 m/s (a 60-cell rock shatters on the plate) on both backends: the
+/// broken-bond count and the fragments agree within a stated tolerance. After the first node
+/// fails, f32 against f64 is a chaotic divergence (which node goes first decides the next),
+/// so the counts can differ a little; measured on lavapipe: 1403 vs 1390 broken nodes (0.9%),
+/// 29 vs 28 fragments. Asserted: 5% and 3 fragments.
+#[test]
+fn device_and_cpu_break_the_same_bonds_in_a_shattering_impact() -> Result<(), String> {
+    use conecrusher::bench::impact::{run_impact_on, ImpactOptions};
+    use conecrusher::gpu::select::BackendChoice;
+    Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let o = ImpactOptions {
+        cells: 60,
+        speed: 20.0,
+        size: 0.05,
+        ..ImpactOptions::default()
+    };
+    let cpu = run_impact_on(&o, BackendChoice::Cpu)?;
+    let dev = run_impact_on(&o, BackendChoice::Gpu)?;
+    assert_eq!(cpu["backend"], "cpu");
+    assert_eq!(dev["backend"], "gpu", "{}", dev["backend_note"]);
+    assert!(dev["adapter"].is_string());
+    let count = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    let (bc, bd) = (count(&cpu, "broken_nodes"), count(&dev, "broken_nodes"));
+    let (fc, fd) = (count(&cpu, "fragments"), count(&dev, "fragments"));
+    eprintln!("broken nodes cpu {bc} gpu {bd}; fragments cpu {fc} gpu {fd}");
+    assert!(bc > 0.5 * count(&cpu, "bond_nodes"), "the rock shatters");
+    assert!((bd - bc).abs() <= 0.05 * bc, "broken nodes {bd} vs {bc}");
+    assert!((fd - fc).abs() <= 3.0, "fragments {fd} vs {fc}");
+    Ok(())
+}

@@ -119,15 +119,78 @@ pub struct StageSeconds {
 }
 
 /// Run the impact bench.
+/// The impact bench on the backend `choice` (the device where it can run it, see
+/// [`crate::gpu::select`]), as JSON: the CPU report, or the device's, which has no energy
+/// ledger (the device does not keep one yet).
+pub fn run_impact_on(
+    o: &ImpactOptions,
+    choice: crate::gpu::select::BackendChoice,
+) -> Result<serde_json::Value, String> {
+    use crate::gpu::context::Gpu;
+    use crate::gpu::engine::DeviceEngine;
+    use crate::gpu::select::select;
+    let (mut e, t_end, kinetic_in) = impact_scene(o)?;
+    let (sel, gpu) = select(choice, &e, e.bodies.len(), Gpu::open);
+    let Some(gpu) = gpu else {
+        let mut v = serde_json::to_value(run_impact(o)?).map_err(|x| x.to_string())?;
+        v["backend"] = "cpu".into();
+        v["adapter"] = serde_json::Value::Null;
+        v["backend_note"] = sel.note.into();
+        return Ok(v);
+    };
+    let start = Instant::now();
+    let mut dev = DeviceEngine::from_engine(&mut e, gpu)?;
+    let steps = ((t_end - e.time) / e.dt()).ceil().max(0.0) as u64;
+    dev.step(steps)?;
+    dev.write_back(&mut e)?;
+    let wall_s = start.elapsed().as_secs_f64();
+    let frags = fragments(&e.bodies, &e.bonds, &e.shapes);
+    let total_mass: f64 = e.bodies.mass.iter().sum();
+    let largest = frags.iter().map(|f| f.mass).fold(0.0, f64::max);
+    let b = &e.bodies;
+    let kinetic_out: f64 = (0..b.len())
+        .map(|i| {
+            let wb = b.quat[i].inverse_transform_vector(&b.angvel[i]);
+            0.5 * b.mass[i] * b.vel[i].norm_squared()
+                + 0.5 * wb.component_mul(&b.inertia[i]).dot(&wb)
+        })
+        .sum();
+    Ok(serde_json::json!({
+        "backend": "gpu",
+        "adapter": dev.adapter(),
+        "cells": e.bodies.len(),
+        "bonds": e.bonds.face_count(),
+        "bond_nodes": e.bonds.len(),
+        "law": e.law_name(),
+        "steps": steps,
+        "dt_s": e.dt(),
+        "wall_s": wall_s,
+        "cell_steps_per_s": (e.bodies.len() as u64 * steps) as f64 / wall_s.max(1e-9),
+        "kinetic_in_j": kinetic_in,
+        "kinetic_out_j": kinetic_out,
+        "fragments": frags.len(),
+        "largest_fragment_mass_fraction": largest / total_mass,
+        "broken_nodes": e.bonds.broken_nodes(),
+        "backend_note": "the device keeps no energy ledger yet: energies other than kinetic are not reported",
+    }))
+}
+
 pub fn run_impact(o: &ImpactOptions) -> Result<ImpactReport, String> {
     run_impact_with_fragments(o).map(|r| r.0)
 }
 
 /// Run the impact bench; also returns the fragments at the end and the rock's sieve size
 /// before impact (m).
-pub fn run_impact_with_fragments(
-    o: &ImpactOptions,
-) -> Result<(ImpactReport, Vec<Fragment>, f64), String> {
+/// The prepared impact engine (rock just above the plate), its end time (s) and the kinetic
+/// energy brought in (J).
+fn impact_scene(o: &ImpactOptions) -> Result<(Engine, f64, f64), String> {
+    let (e, _, t_end) = impact_engine(o)?;
+    let k = e.energy.kinetic;
+    Ok((e, t_end, k))
+}
+
+/// The prepared engine, its template and the end time.
+fn impact_engine(o: &ImpactOptions) -> Result<(Engine, crate::rock::RockTemplate, f64), String> {
     if !(o.speed.is_finite() && o.speed >= 0.0) {
         return Err(format!("impact speed must be ≥ 0 m/s, got {}", o.speed));
     }
@@ -166,14 +229,22 @@ pub fn run_impact_with_fragments(
     .map_err(dem_err)?;
     e.add_wall(Wall::plane("plate", V3::zeros(), V3::z()));
     e.prepare().map_err(dem_err)?;
+    let wave = o.size / (o.material.youngs_modulus / o.material.density).sqrt();
+    let approach = if o.speed > 0.0 { gap / o.speed } else { 0.0 };
+    let t_end = approach + o.duration.unwrap_or(40.0 * wave);
+    Ok((e, t, t_end))
+}
+
+/// The CPU run, with the fragments and the parent rock's sieve size (m).
+pub fn run_impact_with_fragments(
+    o: &ImpactOptions,
+) -> Result<(ImpactReport, Vec<Fragment>, f64), String> {
+    let (mut e, t, t_end) = impact_engine(o)?;
     let parent_sieve = describe(&e.bodies, &e.shapes, (0..e.bodies.len()).collect()).sieve_size;
     if let Some(dir) = &o.out {
         crate::io::vtk::write_vtu(&e, &dir.join("impact_0000.vtu"))?;
     }
     let kinetic_in = e.energy.kinetic;
-    let wave = o.size / (o.material.youngs_modulus / o.material.density).sqrt();
-    let approach = if o.speed > 0.0 { gap / o.speed } else { 0.0 };
-    let t_end = approach + o.duration.unwrap_or(40.0 * wave);
     let faces = e.bonds.face_count();
     let nodes = e.bonds.len();
     let start = Instant::now();

@@ -566,6 +566,45 @@ impl DeviceEngine {
         Ok(out)
     }
 
+    /// Copy the device's state back into `e` (the engine it was made from): bodies, node
+    /// histories, the faces' intact counts and contact flags, time and step count. The energy
+    /// ledger is not kept on the device and is left as it was.
+    pub fn write_back(&self, e: &mut Engine) -> Result<(), String> {
+        if e.bodies.len() != self.n_bodies || e.bonds.len() != self.n_nodes {
+            return Err("write_back needs the engine the device state was made from".into());
+        }
+        let d = self.read()?;
+        e.bodies.pos = d.pos;
+        e.bodies.vel = d.vel;
+        e.bodies.angvel = d.angvel;
+        e.bodies.quat = d.quat;
+        let raw = self
+            .gpu
+            .download(&self.states, (STATE_BYTES * self.n_nodes) as u64)?;
+        for (k, c) in raw.chunks_exact(STATE_BYTES).enumerate() {
+            let f = f32_values(&c[..24]);
+            let flags = u32::from_le_bytes([c[24], c[25], c[26], c[27]]);
+            let st = &mut e.bonds.state[k];
+            st.damage = f[0] as f64;
+            st.kappa = f[1] as f64;
+            st.aux = [f[2] as f64, f[3] as f64, f[4] as f64];
+            st.dissipated = f[5] as f64;
+            st.broken = flags & 1 != 0;
+            st.coarse = flags & 2 != 0;
+            e.bonds.virgin[k] = flags & 4 == 0;
+        }
+        let raw = self
+            .gpu
+            .download(&self.dyn_faces, (FACE_DYN_BYTES * self.n_faces) as u64)?;
+        for (f, c) in raw.chunks_exact(FACE_DYN_BYTES).enumerate() {
+            e.bonds.face_intact[f] = u32::from_le_bytes([c[80], c[81], c[82], c[83]]);
+            e.bonds.face_contact[f] = c[84] != 0;
+        }
+        e.time += self.steps as f64 * self.dt;
+        e.steps += self.steps;
+        Ok(())
+    }
+
     /// Bond nodes broken so far.
     pub fn broken_nodes(&self) -> Result<usize, String> {
         let raw = self
