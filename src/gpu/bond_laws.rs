@@ -5,7 +5,7 @@
 //! compare with the CPU laws); [`NodeBatch`] keeps many nodes on the device and updates them
 //! all once per [`NodeBatch::step`], the engine's bond-law stage.
 
-use super::context::{f32_bytes, f32_values, Gpu};
+use super::context::{buffer_entry, f32_bytes, f32_values, Gpu};
 use crate::dem::bondlaw::{BondInput, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -46,19 +46,6 @@ pub struct BondLawKernel {
     layout: wgpu::BindGroupLayout,
     nodes: wgpu::ComputePipeline,
     curves: wgpu::ComputePipeline,
-}
-
-fn entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty,
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
-    }
 }
 
 fn material_bytes(m: &BondMaterial, law: u32, n: u32, steps: u32) -> Vec<u8> {
@@ -156,11 +143,11 @@ impl BondLawKernel {
                 .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                     label: Some("bond laws"),
                     entries: &[
-                        entry(0, T::Uniform),
-                        entry(1, T::Storage { read_only: true }),
-                        entry(2, T::Storage { read_only: false }),
-                        entry(3, T::Storage { read_only: false }),
-                        entry(4, T::Storage { read_only: true }),
+                        buffer_entry(0, T::Uniform),
+                        buffer_entry(1, T::Storage { read_only: true }),
+                        buffer_entry(2, T::Storage { read_only: false }),
+                        buffer_entry(3, T::Storage { read_only: false }),
+                        buffer_entry(4, T::Storage { read_only: true }),
                     ],
                 });
             let pl = g

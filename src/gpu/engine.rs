@@ -11,7 +11,7 @@
 //! crusher's) are not on the device yet: such engines are refused with the reason.
 
 use super::bond_laws::law_id;
-use super::context::{f32_bytes, f32_values, Gpu};
+use super::context::{buffer_entry, f32_bytes, f32_values, Gpu};
 use crate::dem::contact::restitution::damping_ratio_for;
 use crate::dem::engine::LEVER_RATIO;
 use crate::dem::state::Motion;
@@ -84,19 +84,6 @@ fn push4(b: &mut Vec<u8>, v: [f32; 4]) {
 fn push_u32(b: &mut Vec<u8>, v: &[u32]) {
     for x in v {
         b.extend_from_slice(&x.to_le_bytes());
-    }
-}
-
-fn layout_entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer {
-            ty,
-            has_dynamic_offset: false,
-            min_binding_size: None,
-        },
-        count: None,
     }
 }
 
@@ -380,17 +367,17 @@ impl DeviceEngine {
                 .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                     label: Some("step"),
                     entries: &[
-                        layout_entry(0, T::Uniform),
-                        layout_entry(1, rw),
-                        layout_entry(2, ro),
-                        layout_entry(3, rw),
-                        layout_entry(4, ro),
-                        layout_entry(5, rw),
-                        layout_entry(6, ro),
-                        layout_entry(7, rw),
-                        layout_entry(8, ro),
-                        layout_entry(9, rw),
-                        layout_entry(10, rw),
+                        buffer_entry(0, T::Uniform),
+                        buffer_entry(1, rw),
+                        buffer_entry(2, ro),
+                        buffer_entry(3, rw),
+                        buffer_entry(4, ro),
+                        buffer_entry(5, rw),
+                        buffer_entry(6, ro),
+                        buffer_entry(7, rw),
+                        buffer_entry(8, ro),
+                        buffer_entry(9, rw),
+                        buffer_entry(10, rw),
                     ],
                 });
             let pl = g

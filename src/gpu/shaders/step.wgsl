@@ -476,6 +476,39 @@ fn clip_overlap(b: Body, center: vec3<f32>, n: vec3<f32>) -> Overlap {
     return o;
 }
 
+// The contact law of src/dem/contact/law.rs: a volumetric normal spring k_v V with a dashpot
+// (clamped at zero: no attraction) and Coulomb friction on a tangential spring `ft` carried
+// from the last step (turned into the present tangent plane). Returns the force on the
+// second partner (for a wall: on the body) and updates `ft`.
+fn contact_law(n: vec3<f32>, volume: f32, area: f32, v_rel: vec3<f32>, k_v: f32, k_t: f32,
+               m_eff: f32, ft: ptr<function, vec3<f32>>) -> vec3<f32> {
+    let dt = prm.gravity.w;
+    let k_n = k_v * max(area, 1e-30);
+    let f_el = k_v * volume;
+    let c_n = 2.0 * prm.zeta * sqrt(m_eff * k_n);
+    let vn = dot(v_rel, n);
+    let f_n = max(f_el - c_n * vn, 0.0);
+    let vt = v_rel - n * vn;
+    let old = *ft;
+    var fs = old - n * dot(old, n);
+    let fsn = length(fs);
+    if (fsn > 0.0) {
+        fs *= length(old) / fsn;
+    }
+    fs -= vt * (k_t * dt);
+    let c_t = 2.0 * prm.zeta * sqrt(m_eff * k_t);
+    let trial = fs - vt * c_t;
+    let limit = prm.friction * f_n;
+    var total_t = trial;
+    let tn = length(trial);
+    if (tn > limit) {
+        fs = select(vec3<f32>(0.0), trial * (limit / tn), tn > 0.0);
+        total_t = fs;
+    }
+    *ft = fs;
+    return n * f_n + total_t;
+}
+
 fn wall_contact(b: ptr<function, Body>, w: u32, force: ptr<function, vec3<f32>>,
                 torque: ptr<function, vec3<f32>>) {
     let wall = prm.walls[w];
@@ -492,37 +525,15 @@ fn wall_contact(b: ptr<function, Body>, w: u32, force: ptr<function, vec3<f32>>,
         (*b).ft[w] = vec4<f32>(0.0);
         return;
     }
-    let dt = prm.gravity.w;
     let k_v = prm.contact_kn / (*b).contact.x;
     let r_ref = (*b).contact.y;
     let k_t = tangential_stiffness(k_v, r_ref);
     let m_eff = (*b).inertia.w;
     let arm = g.centroid - center;
     let v_rel = (*b).vel.xyz + cross((*b).w.xyz, arm);
-    let k_n = k_v * max(g.area, 1e-30);
-    let f_el = k_v * g.volume;
-    let c_n = 2.0 * prm.zeta * sqrt(m_eff * k_n);
-    let vn = dot(v_rel, n);
-    let f_n = max(f_el - c_n * vn, 0.0);
-    let vt = v_rel - n * vn;
-    let old = (*b).ft[w].xyz;
-    var fs = old - n * dot(old, n);
-    let fsn = length(fs);
-    if (fsn > 0.0) {
-        fs *= length(old) / fsn;
-    }
-    fs -= vt * (k_t * dt);
-    let c_t = 2.0 * prm.zeta * sqrt(m_eff * k_t);
-    let trial = fs - vt * c_t;
-    let limit = prm.friction * f_n;
-    var total_t = trial;
-    let tn = length(trial);
-    if (tn > limit) {
-        fs = select(vec3<f32>(0.0), trial * (limit / tn), tn > 0.0);
-        total_t = fs;
-    }
-    (*b).ft[w] = vec4<f32>(fs, 0.0);
-    let f = n * f_n + total_t;
+    var ft = (*b).ft[w].xyz;
+    let f = contact_law(n, g.volume, g.area, v_rel, k_v, k_t, m_eff, &ft);
+    (*b).ft[w] = vec4<f32>(ft, 0.0);
     *force += f;
     *torque += cross(arm, f);
 }
@@ -778,32 +789,11 @@ fn pair_force(ia: u32, ib: u32, ft_old: vec3<f32>) -> PairForce {
         m_eff = ma;
     }
     let v_rel = (b.vel.xyz + cross(b.w.xyz, p - cb)) - (a.vel.xyz + cross(a.w.xyz, p));
-    let dt = prm.gravity.w;
-    let k_n = k_v * area;
-    let f_el = k_v * o.volume;
-    let c_n = 2.0 * prm.zeta * sqrt(m_eff * k_n);
-    let vn = dot(v_rel, n);
-    let f_n = max(f_el - c_n * vn, 0.0);
-    let vt = v_rel - n * vn;
-    var fs = ft_old - n * dot(ft_old, n);
-    let fsn = length(fs);
-    if (fsn > 0.0) {
-        fs *= length(ft_old) / fsn;
-    }
-    fs -= vt * (k_t * dt);
-    let c_t = 2.0 * prm.zeta * sqrt(m_eff * k_t);
-    let trial = fs - vt * c_t;
-    let limit = prm.friction * f_n;
-    var total_t = trial;
-    let tn = length(trial);
-    if (tn > limit) {
-        fs = select(vec3<f32>(0.0), trial * (limit / tn), tn > 0.0);
-        total_t = fs;
-    }
-    r.force = n * f_n + total_t;
+    var ft = ft_old;
+    r.force = contact_law(n, o.volume, area, v_rel, k_v, k_t, m_eff, &ft);
     r.point = p;
     r.hit = true;
-    r.ft = fs;
+    r.ft = ft;
     return r;
 }
 
