@@ -72,26 +72,11 @@ impl BondStage {
         self.incidence_start.clear();
     }
 
-    /// Per body, its faces (face << 1 | side, side 1 = body j), in face order.
+    /// Per body, its faces (see [`Bonds::incidence`]).
     fn build_incidence(&mut self, n_bodies: usize, bonds: &Bonds) {
-        let mut count = vec![0u32; n_bodies + 1];
-        for &(i, j) in &bonds.face_bodies {
-            count[i as usize + 1] += 1;
-            count[j as usize + 1] += 1;
-        }
-        for b in 0..n_bodies {
-            count[b + 1] += count[b];
-        }
-        let mut fill = count.clone();
-        let mut inc = vec![0u32; count[n_bodies] as usize];
-        for (f, &(i, j)) in bonds.face_bodies.iter().enumerate() {
-            inc[fill[i as usize] as usize] = (f as u32) << 1;
-            fill[i as usize] += 1;
-            inc[fill[j as usize] as usize] = ((f as u32) << 1) | 1;
-            fill[j as usize] += 1;
-        }
-        self.incidence_start = count;
-        self.incidence = inc;
+        let (start, list) = bonds.incidence(n_bodies);
+        self.incidence_start = start;
+        self.incidence = list;
     }
 
     /// Evaluate every face, add the forces and torques to `bodies`, update the faces' failure

@@ -107,6 +107,29 @@ impl Bonds {
         self.face_bodies.len()
     }
 
+    /// Per body, its faces as CSR lists: `start[b]..start[b + 1]` index `list`, whose entries
+    /// are `face << 1 | side` (side 1: the body is the face's j), in face order. Both
+    /// backends gather the face forces through these lists, so no sum needs atomics.
+    pub fn incidence(&self, n_bodies: usize) -> (Vec<u32>, Vec<u32>) {
+        let mut start = vec![0u32; n_bodies + 1];
+        for &(i, j) in &self.face_bodies {
+            start[i as usize + 1] += 1;
+            start[j as usize + 1] += 1;
+        }
+        for b in 0..n_bodies {
+            start[b + 1] += start[b];
+        }
+        let mut fill = start.clone();
+        let mut list = vec![0u32; start[n_bodies] as usize];
+        for (f, &(i, j)) in self.face_bodies.iter().enumerate() {
+            list[fill[i as usize] as usize] = (f as u32) << 1;
+            fill[i as usize] += 1;
+            list[fill[j as usize] as usize] = ((f as u32) << 1) | 1;
+            fill[j as usize] += 1;
+        }
+        (start, list)
+    }
+
     /// The two bodies of node `k`.
     pub fn node_bodies(&self, k: usize) -> (usize, usize) {
         let (i, j) = self.face_bodies[self.face[k] as usize];

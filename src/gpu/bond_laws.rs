@@ -5,7 +5,7 @@
 //! compare with the CPU laws); [`NodeBatch`] keeps many nodes on the device and updates them
 //! all once per [`NodeBatch::step`], the engine's bond-law stage.
 
-use super::context::{buffer_entry, f32_bytes, f32_values, Gpu};
+use super::context::{f32_bytes, f32_values, Gpu};
 use crate::dem::bondlaw::{BondInput, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -132,47 +132,25 @@ struct Buffers {
 impl BondLawKernel {
     /// Compile the shader on `gpu`.
     pub fn new(gpu: &Gpu) -> Result<Self, String> {
-        gpu.run("compiling the bond-law shader", |g| {
-            let module = g.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("bond_laws.wgsl"),
-                source: wgpu::ShaderSource::Wgsl(SHADER.into()),
-            });
-            use wgpu::BufferBindingType as T;
-            let layout = g
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some("bond laws"),
-                    entries: &[
-                        buffer_entry(0, T::Uniform),
-                        buffer_entry(1, T::Storage { read_only: true }),
-                        buffer_entry(2, T::Storage { read_only: false }),
-                        buffer_entry(3, T::Storage { read_only: false }),
-                        buffer_entry(4, T::Storage { read_only: true }),
-                    ],
-                });
-            let pl = g
-                .device
-                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                    label: Some("bond laws"),
-                    bind_group_layouts: &[Some(&layout)],
-                    immediate_size: 0,
-                });
-            let pipeline = |entry: &str| {
-                g.device
-                    .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                        label: Some(entry),
-                        layout: Some(&pl),
-                        module: &module,
-                        entry_point: Some(entry),
-                        compilation_options: Default::default(),
-                        cache: None,
-                    })
-            };
-            BondLawKernel {
-                nodes: pipeline("respond_nodes"),
-                curves: pipeline("respond_curves"),
-                layout,
-            }
+        use wgpu::BufferBindingType as T;
+        let (ro, rw) = (
+            T::Storage { read_only: true },
+            T::Storage { read_only: false },
+        );
+        let (layout, mut p) = gpu.pipelines(
+            "bond_laws.wgsl",
+            SHADER,
+            &[T::Uniform, ro, rw, rw, ro],
+            &["respond_nodes", "respond_curves"],
+        )?;
+        let (curves, nodes) = match (p.pop(), p.pop()) {
+            (Some(c), Some(n)) => (c, n),
+            _ => return Err("the bond-law pipelines were not made".into()),
+        };
+        Ok(BondLawKernel {
+            nodes,
+            curves,
+            layout,
         })
     }
 
@@ -195,32 +173,11 @@ impl BondLawKernel {
             U::STORAGE | U::COPY_SRC,
         );
         let path = gpu.upload("path", path, U::STORAGE);
-        let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("bond laws"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: material.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: inputs.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: states.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: outs.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: path.as_entire_binding(),
-                },
-            ],
-        });
+        let group = gpu.bind_group(
+            "bond laws",
+            &self.layout,
+            &[&material, &inputs, &states, &outs, &path],
+        );
         Buffers {
             _material: material,
             inputs,

@@ -139,6 +139,78 @@ impl Gpu {
         Ok(out)
     }
 
+    /// Compile `source` (WGSL) and make one compute pipeline per entry point, all sharing
+    /// one bind group (group 0) of buffer bindings `kinds` (binding k has kind `kinds[k]`).
+    pub fn pipelines(
+        &self,
+        label: &str,
+        source: &str,
+        kinds: &[wgpu::BufferBindingType],
+        entry_points: &[&str],
+    ) -> Result<(wgpu::BindGroupLayout, Vec<wgpu::ComputePipeline>), String> {
+        self.run(&format!("compiling {label}"), |g| {
+            let module = g.device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            });
+            let entries: Vec<wgpu::BindGroupLayoutEntry> = kinds
+                .iter()
+                .enumerate()
+                .map(|(k, &ty)| buffer_entry(k as u32, ty))
+                .collect();
+            let layout = g
+                .device
+                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some(label),
+                    entries: &entries,
+                });
+            let pl = g
+                .device
+                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some(label),
+                    bind_group_layouts: &[Some(&layout)],
+                    immediate_size: 0,
+                });
+            let pipes = entry_points
+                .iter()
+                .map(|entry| {
+                    g.device
+                        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                            label: Some(entry),
+                            layout: Some(&pl),
+                            module: &module,
+                            entry_point: Some(entry),
+                            compilation_options: Default::default(),
+                            cache: None,
+                        })
+                })
+                .collect();
+            (layout, pipes)
+        })
+    }
+
+    /// A bind group of `buffers` (binding k is `buffers[k]`) for `layout`.
+    pub fn bind_group(
+        &self,
+        label: &str,
+        layout: &wgpu::BindGroupLayout,
+        buffers: &[&wgpu::Buffer],
+    ) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(k, b)| wgpu::BindGroupEntry {
+                binding: k as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(label),
+            layout,
+            entries: &entries,
+        })
+    }
+
     /// A storage buffer holding `data`.
     pub fn upload(&self, label: &str, data: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
         let size = (data.len() as u64).max(16).next_multiple_of(4);
@@ -190,7 +262,7 @@ impl Gpu {
 }
 
 /// A compute-stage buffer binding of a bind group layout.
-pub fn buffer_entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
+fn buffer_entry(binding: u32, ty: wgpu::BufferBindingType) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,

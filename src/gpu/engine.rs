@@ -11,7 +11,7 @@
 //! crusher's) are not on the device yet: such engines are refused with the reason.
 
 use super::bond_laws::law_id;
-use super::context::{buffer_entry, f32_bytes, f32_values, Gpu};
+use super::context::{f32_bytes, f32_values, Gpu};
 use crate::dem::contact::restitution::damping_ratio_for;
 use crate::dem::engine::LEVER_RATIO;
 use crate::dem::state::Motion;
@@ -25,6 +25,17 @@ const SHADER: &str = concat!(
     include_str!("shaders/step.wgsl")
 );
 const WORKGROUP: u32 = 64;
+/// The step's kernels, in the order they run.
+const STAGES: [&str; 8] = [
+    "kick_drift",
+    "grid_clear",
+    "grid_count",
+    "grid_scan",
+    "grid_scatter",
+    "faces_stage",
+    "contacts_stage",
+    "gather",
+];
 const BODY_BYTES: usize = 224;
 const FACE_BYTES: usize = 96;
 const FACE_DYN_BYTES: usize = 96;
@@ -311,23 +322,8 @@ impl DeviceEngine {
             push_u32(&mut sb, &[flags]);
         }
 
-        // CSR incidence: per body its faces (face << 1 | side), in face order, as the CPU.
-        let mut count = vec![0u32; n_bodies + 1];
-        for &(i, j) in &bonds.face_bodies {
-            count[i as usize + 1] += 1;
-            count[j as usize + 1] += 1;
-        }
-        for k in 0..n_bodies {
-            count[k + 1] += count[k];
-        }
-        let mut fill = count.clone();
-        let mut list = vec![0u32; count[n_bodies] as usize];
-        for (f, &(i, j)) in bonds.face_bodies.iter().enumerate() {
-            list[fill[i as usize] as usize] = (f as u32) << 1;
-            fill[i as usize] += 1;
-            list[fill[j as usize] as usize] = ((f as u32) << 1) | 1;
-            fill[j as usize] += 1;
-        }
+        // CSR incidence: per body its faces, in face order, as the CPU gathers them.
+        let (count, list) = bonds.incidence(n_bodies);
         geom.extend_from_slice(&count);
         geom.extend_from_slice(&list);
         let mut ib = Vec::new();
@@ -354,51 +350,24 @@ impl DeviceEngine {
             U::STORAGE,
         );
 
-        let (pipelines, group) = gpu.run("compiling the step shader", |g| {
-            let module = g.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("step.wgsl"),
-                source: wgpu::ShaderSource::Wgsl(SHADER.into()),
-            });
-            use wgpu::BufferBindingType as T;
-            let ro = T::Storage { read_only: true };
-            let rw = T::Storage { read_only: false };
-            let layout = g
-                .device
-                .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                    label: Some("step"),
-                    entries: &[
-                        buffer_entry(0, T::Uniform),
-                        buffer_entry(1, rw),
-                        buffer_entry(2, ro),
-                        buffer_entry(3, rw),
-                        buffer_entry(4, ro),
-                        buffer_entry(5, rw),
-                        buffer_entry(6, ro),
-                        buffer_entry(7, rw),
-                        buffer_entry(8, ro),
-                        buffer_entry(9, rw),
-                        buffer_entry(10, rw),
-                    ],
-                });
-            let pl = g
-                .device
-                .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                    label: Some("step"),
-                    bind_group_layouts: &[Some(&layout)],
-                    immediate_size: 0,
-                });
-            let pipe = |entry: &str| {
-                g.device
-                    .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                        label: Some(entry),
-                        layout: Some(&pl),
-                        module: &module,
-                        entry_point: Some(entry),
-                        compilation_options: Default::default(),
-                        cache: None,
-                    })
-            };
-            let bufs = [
+        use wgpu::BufferBindingType as T;
+        let (ro, rw) = (
+            T::Storage { read_only: true },
+            T::Storage { read_only: false },
+        );
+        let (layout, pipes) = gpu.pipelines(
+            "step.wgsl",
+            SHADER,
+            &[T::Uniform, rw, ro, rw, ro, rw, ro, rw, ro, rw, rw],
+            &STAGES,
+        )?;
+        let pipelines: [wgpu::ComputePipeline; 8] = pipes
+            .try_into()
+            .map_err(|_| "the step pipelines were not made".to_string())?;
+        let group = gpu.bind_group(
+            "step",
+            &layout,
+            &[
                 &p_buf,
                 &bodies,
                 &faces,
@@ -410,34 +379,8 @@ impl DeviceEngine {
                 &geom_verts,
                 &grid,
                 &hist,
-            ];
-            let entries: Vec<wgpu::BindGroupEntry> = bufs
-                .iter()
-                .enumerate()
-                .map(|(k, b)| wgpu::BindGroupEntry {
-                    binding: k as u32,
-                    resource: b.as_entire_binding(),
-                })
-                .collect();
-            let group = g.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("step"),
-                layout: &layout,
-                entries: &entries,
-            });
-            (
-                [
-                    pipe("kick_drift"),
-                    pipe("grid_clear"),
-                    pipe("grid_count"),
-                    pipe("grid_scan"),
-                    pipe("grid_scatter"),
-                    pipe("faces_stage"),
-                    pipe("contacts_stage"),
-                    pipe("gather"),
-                ],
-                group,
-            )
-        })?;
+            ],
+        );
         Ok(DeviceEngine {
             gpu,
             pipelines,
