@@ -128,7 +128,7 @@ fn a_scene_the_device_step_cannot_run_is_refused_with_the_reason() -> Result<(),
         .err()
         .unwrap_or_default();
     assert!(
-        err.contains("platen") && err.contains("fixed plane walls"),
+        err.contains("platen") && err.contains("fixed walls"),
         "{err}"
     );
     Ok(())
@@ -347,5 +347,89 @@ fn device_and_cpu_break_the_same_bonds_in_a_shattering_impact() -> Result<(), St
     assert!(bc > 0.5 * count(&cpu, "bond_nodes"), "the rock shatters");
     assert!((bd - bc).abs() <= 0.05 * bc, "broken nodes {bd} vs {bc}");
     assert!((fd - fc).abs() <= 3.0, "fragments {fd} vs {fc}");
+    Ok(())
+}
+
+/// A 40-cell rock dropped at 0.5 m/s into a fixed funnel (a wall of revolution: a cone
+/// narrowing downwards, solid outside it) lands on the sloping wall and bounces: the device's
+/// tangent-plane contact with the profile against the CPU's, through the landing (elastic).
+#[test]
+fn device_and_cpu_agree_for_a_rock_landing_in_a_funnel() -> Result<(), String> {
+    use conecrusher::geom::profile::{Profile, Solid};
+    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let size = 0.03;
+    let t = conecrusher::bench::template(&HullSpec::irregular(size), 40, 12)?;
+    let cfg = conecrusher::dem::EngineConfig {
+        law: "linear-softening".into(),
+        ..conecrusher::dem::EngineConfig::default()
+    };
+    let mut cpu =
+        conecrusher::dem::Engine::new(Material::granite(), cfg).map_err(|e| e.to_string())?;
+    let first = cpu.register_template(&t);
+    // Cone r = 0.005 + 0.5 z (45° wall at 26.6° from the vertical), the rock off the axis.
+    let funnel = Profile::new(vec![[0.105, 0.2], [0.005, 0.0]], Solid::Outside)?;
+    cpu.add_wall(conecrusher::dem::walls::Wall::revolution(
+        "funnel",
+        funnel,
+        V3::zeros(),
+    ));
+    let speed = 0.5;
+    cpu.spawn_rock(
+        &t,
+        first,
+        V3::new(0.004, 0.0, 0.06),
+        UnitQuaternion::identity(),
+        1.0,
+        V3::new(0.0, 0.0, -speed),
+        V3::zeros(),
+        &mut Rng::new(3),
+    )
+    .map_err(|e| e.to_string())?;
+    // Lower the rock until its nearest cell vertex is 0.05 mm from the wall.
+    let clearance =
+        |e: &conecrusher::dem::Engine, dz: f64| {
+            (0..e.bodies.len())
+                .flat_map(|i| {
+                    let b = &e.bodies;
+                    let shape = &e.shapes.shapes[b.shape[i] as usize];
+                    shape.poly.vertices.iter().map(move |v| {
+                        b.pos[i] + b.quat[i] * (v * b.scale[i]) - V3::new(0.0, 0.0, dz)
+                    })
+                })
+                .map(|x| e.walls[0].distance(&x))
+                .fold(f64::INFINITY, f64::min)
+        };
+    let (mut lo, mut hi) = (0.0, 0.06);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if clearance(&cpu, mid) > 5e-5 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    for p in cpu.bodies.pos.iter_mut() {
+        p.z -= lo;
+    }
+    cpu.prepare().map_err(|e| e.to_string())?;
+    let mut dev = DeviceEngine::from_engine(&mut cpu.clone(), gpu)?;
+    let steps = (2.0e-3 / cpu.dt()).ceil() as u64;
+    let chunk = steps / 6;
+    let mut worst: f64 = 0.0;
+    for _ in 0..6 {
+        cpu.run_steps(chunk).map_err(|e| e.to_string())?;
+        dev.step(chunk)?;
+        let d = dev.read()?;
+        for i in 0..cpu.bodies.len() {
+            worst = worst.max((d.vel[i] - cpu.bodies.vel[i]).norm());
+        }
+    }
+    let n = cpu.bodies.len() as f64;
+    let vz: f64 = cpu.bodies.vel.iter().map(|v| v.z).sum::<f64>() / n;
+    eprintln!("funnel: {steps} steps, mean v_z after {vz:.3} m/s, max |Δv| {worst:.3e} m/s");
+    // Free fall would end at −0.52 m/s; the sloping wall takes part of it (the rock slides).
+    assert!(vz > -0.45, "the wall slowed the fall: mean v_z {vz}");
+    assert_eq!(cpu.bonds.state.iter().filter(|s| s.broken).count(), 0);
+    assert!(worst < 2e-3 * speed, "velocity difference {worst}");
     Ok(())
 }

@@ -7,8 +7,9 @@
 //! between cells (a hashed grid rebuilt each step by counting sort, separating-plane tests,
 //! the overlap of two cells by clipping each one's faces against the other's planes, the
 //! contact law with a tangential spring per pair, at most 16 touching partners per cell) and
-//! contacts with up to two fixed plane walls. Walls of revolution and moving walls (the
-//! crusher's) are not on the device yet: such engines are refused with the reason.
+//! contacts with up to two fixed walls, planes or surfaces of revolution (the tangent plane at
+//! the profile's point nearest each cell, as the CPU). Moving and gyrating walls (the
+//! crusher's mantle) are not on the device yet: such engines are refused with the reason.
 
 use super::bond_laws::law_id;
 use super::context::{f32_bytes, f32_values, Gpu};
@@ -41,7 +42,7 @@ const FACE_BYTES: usize = 96;
 const FACE_DYN_BYTES: usize = 96;
 const NODE_BYTES: usize = 32;
 const STATE_BYTES: usize = 28;
-const PARAMS_BYTES: usize = 160;
+const PARAMS_BYTES: usize = 192;
 const MAX_PAIRS: usize = 16;
 const MAX_WALLS: usize = 2;
 
@@ -108,13 +109,10 @@ impl DeviceEngine {
             ));
         }
         for w in &engine.walls {
-            let fixed_plane = matches!(w.shape, WallShape::HalfSpace { .. })
-                && w.gyration.is_none()
-                && w.velocity == V3::zeros();
-            if !fixed_plane {
+            if w.gyration.is_some() || w.velocity != V3::zeros() {
                 return Err(format!(
-                    "wall '{}': the device step has only fixed plane walls yet (walls of \
-                     revolution and moving walls run on the CPU)",
+                    "wall '{}': the device step has only fixed walls yet (moving and \
+                     gyrating walls, like the crusher's mantle, run on the CPU)",
                     w.name
                 ));
             }
@@ -128,10 +126,26 @@ impl DeviceEngine {
     /// Mirror `engine` (prepared, so that its time step and first forces exist) on `gpu`.
     pub fn from_engine(engine: &mut Engine, gpu: Gpu) -> Result<Self, String> {
         Self::supports(engine)?;
-        let mut planes = Vec::new();
+        // Walls as the shader's (point, normal, rotation) rows; profiles go after the cell
+        // face planes in the vertex buffer.
+        let mut wall_rows: Vec<[[f32; 4]; 3]> = Vec::new();
+        let mut profiles: Vec<crate::geom::profile::Profile> = Vec::new();
         for w in &engine.walls {
-            if let WallShape::HalfSpace { point, normal } = &w.shape {
-                planes.push((w.origin + w.rotation * point, w.rotation * normal));
+            match &w.shape {
+                WallShape::HalfSpace { point, normal } => wall_rows.push([
+                    v4(&(w.origin + w.rotation * point), 0.0),
+                    v4(&(w.rotation * normal), 0.0),
+                    [0.0, 0.0, 0.0, 1.0],
+                ]),
+                WallShape::Revolution(p) => {
+                    let q = UnitQuaternion::from_matrix(&w.rotation).coords;
+                    wall_rows.push([
+                        v4(&w.origin, 1.0),
+                        [0.0, 0.0, 0.0, 0.0], // start and count: filled below
+                        [q.x as f32, q.y as f32, q.z as f32, q.w as f32],
+                    ]);
+                    profiles.push(p.clone());
+                }
             }
         }
         engine.prepare().map_err(|e| e.to_string())?;
@@ -187,14 +201,40 @@ impl DeviceEngine {
         let geom_incidence = geom.len() as u32;
         push_u32(
             &mut params,
-            &[law, n_bodies as u32, n_faces as u32, planes.len() as u32],
+            &[law, n_bodies as u32, n_faces as u32, wall_rows.len() as u32],
         );
         params.extend_from_slice(&f32_bytes(&[damping_ratio_for(m.restitution) as f32]));
         push_u32(&mut params, &[geom_faces]);
+        // Profiles after the vertices and the face planes (whose count is known).
+        let n_planes: usize = shapes.iter().map(|sh| sh.poly.faces.len()).sum();
+        let mut profile_start = verts.len() / 16 + n_planes;
+        let mut profile_rows: Vec<u8> = Vec::new();
+        let mut next_profile = profiles.iter();
+        for row in wall_rows.iter_mut() {
+            if row[0][3] > 0.5 {
+                if let Some(p) = next_profile.next() {
+                    let pts = &p.points;
+                    let sign = match p.solid {
+                        crate::geom::profile::Solid::Outside => 1.0,
+                        crate::geom::profile::Solid::Inside => -1.0,
+                    };
+                    row[1] = [profile_start as f32, pts.len() as f32, sign, 0.0];
+                    for q in pts {
+                        push4(&mut profile_rows, [q[0] as f32, q[1] as f32, 0.0, 0.0]);
+                    }
+                    profile_start += pts.len();
+                }
+            }
+        }
         for w in 0..MAX_WALLS {
-            let (p, n) = planes.get(w).copied().unwrap_or((V3::zeros(), V3::z()));
-            push4(&mut params, v4(&p, 0.0));
-            push4(&mut params, v4(&n, 0.0));
+            let row = wall_rows.get(w).copied().unwrap_or([
+                [0.0; 4],
+                [0.0, 0.0, 1.0, 0.0],
+                [0.0, 0.0, 0.0, 1.0],
+            ]);
+            for r in row {
+                push4(&mut params, r);
+            }
         }
         let rmax = (0..n_bodies)
             .map(|i| shapes[b.shape[i] as usize].radius * b.scale[i])
@@ -215,12 +255,13 @@ impl DeviceEngine {
             m.poisson_ratio as f32,
             0.0,
         ]));
-        // The cell face planes follow the vertices, in the faces' order.
+        // The cell face planes follow the vertices, in the faces' order, then the profiles.
         for sh in shapes {
             for f in &sh.poly.faces {
                 push4(&mut verts, v4(&f.normal, f.offset));
             }
         }
+        verts.extend_from_slice(&profile_rows);
 
         let mut bb = Vec::with_capacity(BODY_BYTES * n_bodies);
         for i in 0..n_bodies {

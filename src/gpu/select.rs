@@ -154,17 +154,16 @@ mod tests {
         let (s, _) = select(BackendChoice::Auto, &e, 20, no_adapter);
         assert!(s.note.unwrap_or_default().contains("small scene"));
         let mut walled = rock()?;
-        walled.add_wall(crate::dem::walls::Wall::revolution(
-            "concave",
-            crate::geom::profile::Profile::new(
-                vec![[0.1, 0.0], [0.1, 0.2]],
-                crate::geom::profile::Solid::Outside,
-            )?,
+        let mut platen = crate::dem::walls::Wall::plane(
+            "platen",
             crate::geom::V3::zeros(),
-        ));
+            crate::geom::V3::z(),
+        );
+        platen.velocity = crate::geom::V3::new(0.0, 0.0, 0.1);
+        walled.add_wall(platen);
         let (s, _) = select(BackendChoice::Gpu, &walled, 1_000_000, no_adapter);
         assert_eq!(s.backend, "cpu");
-        assert!(s.note.unwrap_or_default().contains("concave"));
+        assert!(s.note.unwrap_or_default().contains("platen"));
         Ok(())
     }
 

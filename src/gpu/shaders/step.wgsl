@@ -26,9 +26,13 @@
 const LOADED: u32 = 4u;
 const MAX_WALLS: u32 = 2u;
 
+// A fixed wall: a plane (kind 0) or a surface of revolution about the wall frame's z axis
+// (kind 1), whose profile r(z) is the polyline of `count` points from `start` in
+// geom_verts (r, z), solid outside it (sign +1) or inside (−1).
 struct Wall {
-    point: vec4<f32>,     // a point of the plane, xyz
-    normal: vec4<f32>,    // unit normal into the domain, xyz
+    point: vec4<f32>,     // plane: a point; revolution: the frame's origin. w = kind
+    normal: vec4<f32>,    // plane: unit normal into the domain; revolution: start, count, sign
+    q: vec4<f32>,         // revolution: the frame's rotation (wall → world)
 }
 
 struct Params {
@@ -509,12 +513,78 @@ fn contact_law(n: vec3<f32>, volume: f32, area: f32, v_rel: vec3<f32>, k_v: f32,
     return n * f_n + total_t;
 }
 
+// The profile's nearest point to (r, z) and its normal into the domain, as
+// src/geom/profile.rs: rounded ends, open past them, mean normals at interior vertices.
+struct Near {
+    point: vec2<f32>,
+    normal: vec2<f32>,
+}
+
+fn seg_normal(start: u32, k: u32, sign: f32) -> vec2<f32> {
+    let a = geom_verts[start + k].xy;
+    let b = geom_verts[start + k + 1u].xy;
+    let t = normalize(b - a);
+    return sign * vec2<f32>(t.y, -t.x);
+}
+
+fn profile_nearest(start: u32, count: u32, sign: f32, x: vec2<f32>) -> Near {
+    let n = count - 1u;
+    var best = 1e30;
+    var bk = 0u;
+    var bt = 0.0;
+    var bc = vec2<f32>(0.0);
+    for (var k = 0u; k < n; k++) {
+        let a = geom_verts[start + k].xy;
+        let b = geom_verts[start + k + 1u].xy;
+        let tv = b - a;
+        let t = clamp(dot(x - a, tv) / dot(tv, tv), 0.0, 1.0);
+        let c = a + t * tv;
+        let d2 = dot(x - c, x - c);
+        if (d2 < best) {
+            best = d2;
+            bk = k;
+            bt = t;
+            bc = c;
+        }
+    }
+    let seg = seg_normal(start, bk, sign);
+    var sn = seg;
+    if (bt == 0.0 && bk > 0u) {
+        sn = normalize(seg + seg_normal(start, bk - 1u, sign));
+    } else if (bt == 1.0 && bk + 1u < n) {
+        sn = normalize(seg + seg_normal(start, bk + 1u, sign));
+    }
+    let q = x - bc;
+    let d = sqrt(best);
+    let past_end = (bk == 0u && bt == 0.0) || (bk + 1u == n && bt == 1.0);
+    let inside = dot(q, sn) < 0.0 && !past_end;
+    var normal = seg;
+    if (d > 1e-7 * (1.0 + abs(bc.x) + abs(bc.y))) {
+        normal = select(1.0, -1.0, inside) * q / d;
+    }
+    return Near(bc, normal);
+}
+
 fn wall_contact(b: ptr<function, Body>, w: u32, force: ptr<function, vec3<f32>>,
                 torque: ptr<function, vec3<f32>>) {
     let wall = prm.walls[w];
-    let n = wall.normal.xyz;
-    // The centroid relative to the wall point, from the reference and the change (small).
-    let center = ((*b).pos.xyz - wall.point.xyz) + (*b).dpos.xyz;
+    var n = wall.normal.xyz;
+    // The centroid relative to the wall's point (for a wall of revolution, the tangent plane
+    // at the profile's point nearest the centroid), from the reference and the change.
+    var center = ((*b).pos.xyz - wall.point.xyz) + (*b).dpos.xyz;
+    if (wall.point.w > 0.5) {
+        let local = qinv_rot(wall.q, center);
+        let r = length(local.xy);
+        var e_r = vec3<f32>(1.0, 0.0, 0.0);
+        if (r > 0.0) {
+            e_r = vec3<f32>(local.x / r, local.y / r, 0.0);
+        }
+        let near = profile_nearest(u32(wall.normal.x), u32(wall.normal.y), wall.normal.z,
+                                   vec2<f32>(r, local.z));
+        let p = qrot(wall.q, e_r * near.point.x + vec3<f32>(0.0, 0.0, near.point.y));
+        n = qrot(wall.q, e_r * near.normal.x + vec3<f32>(0.0, 0.0, near.normal.y));
+        center = center - p;
+    }
     let radius = (*b).contact.z;
     if (dot(n, center) > radius) {
         (*b).ft[w] = vec4<f32>(0.0);
