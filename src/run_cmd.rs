@@ -66,8 +66,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .parse()?;
     let start = Instant::now();
     let mut c = Crusher::new(scene)?;
-    // The crusher's walls of revolution are not on the device yet, so this says CPU (with
-    // the reason) for any choice but an explicit cpu.
+    // The crusher's gyrating mantle is not on the device yet, so this says CPU (with the
+    // reason) for any choice but an explicit cpu.
     let (selection, _) = select(choice, &c.engine, c.engine.bodies.len(), Gpu::open);
     if let (BackendChoice::Gpu, Some(note)) = (choice, &selection.note) {
         eprintln!("backend: {note}");

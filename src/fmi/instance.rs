@@ -341,8 +341,8 @@ impl Instance {
             .backend
             .parse()
             .map_err(|e: String| Failure::error(format!("backend: {e}")))?;
-        // The crusher's walls of revolution are not on the device yet: the selection says
-        // CPU, and why, for gpu and auto alike.
+        // The crusher's gyrating mantle is not on the device yet: the selection says CPU, and
+        // why, for gpu and auto alike.
         let (selection, _) = select(choice, &sim.engine, sim.engine.bodies.len(), Gpu::open);
         self.core.outputs = fmu_outputs(&sim);
         self.core.sim = Some(sim);

@@ -251,8 +251,8 @@ def test_scene_parameter_errors_name_the_reason(md, unzipped, vr, tmp_path):
 
 
 def test_backend_gpu_falls_back_to_the_cpu_with_a_logged_reason(md, unzipped, vr):
-    """The crusher's walls of revolution are not on the device yet: asking for the GPU runs the
-    CPU engine, and the FMU logs why (a warning, not an error)."""
+    """The crusher's gyrating mantle is not on the device yet: asking for the GPU runs the CPU
+    engine, and the FMU logs why (a warning, not an error)."""
     log = Log()
     s = make(md, unzipped, log=log)
     s.setDebugLogging(True, ["logStatusWarning"])
@@ -260,7 +260,7 @@ def test_backend_gpu_falls_back_to_the_cpu_with_a_logged_reason(md, unzipped, vr
     s.enterInitializationMode(startTime=0.0)
     s.exitInitializationMode()
     warnings = [m for st, _, m in log.messages if st == 1]
-    assert any("walls of revolution" in m and "CPU" in m for m in warnings), log.text()
+    assert any("mantle" in m and "CPU" in m for m in warnings), log.text()
     s.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.02)
     assert s.getString([vr["backend"]]) == ["gpu"]
     s.terminate()
