@@ -75,7 +75,11 @@ fn input_f32s(i: &BondInput) -> [f32; INPUT_F32S] {
     ]
 }
 
-fn state_bytes(s: &NodeState) -> Vec<u8> {
+/// Flag of a node loaded past onset at least once (the CPU's `virgin == false`).
+const LOADED: u32 = 4;
+
+/// The device's 28 bytes of a node state (`loaded`: the node is no longer virgin).
+pub(crate) fn state_bytes(s: &NodeState, loaded: bool) -> Vec<u8> {
     let mut b = f32_bytes(&[
         s.damage as f32,
         s.kappa as f32,
@@ -84,25 +88,31 @@ fn state_bytes(s: &NodeState) -> Vec<u8> {
         s.aux[2] as f32,
         s.dissipated as f32,
     ]);
-    let flags = u32::from(s.broken) | (u32::from(s.coarse) << 1);
+    let flags = u32::from(s.broken) | (u32::from(s.coarse) << 1) | if loaded { LOADED } else { 0 };
     b.extend_from_slice(&flags.to_le_bytes());
     b
 }
 
+/// A node state from the device's bytes, and whether it was loaded past onset.
+pub(crate) fn state_from(c: &[u8]) -> (NodeState, bool) {
+    let f = f32_values(&c[..24]);
+    let flags = u32::from_le_bytes([c[24], c[25], c[26], c[27]]);
+    (
+        NodeState {
+            damage: f[0] as f64,
+            kappa: f[1] as f64,
+            aux: [f[2] as f64, f[3] as f64, f[4] as f64],
+            dissipated: f[5] as f64,
+            broken: flags & 1 != 0,
+            coarse: flags & 2 != 0,
+        },
+        flags & LOADED != 0,
+    )
+}
+
 fn states_from(b: &[u8]) -> Vec<NodeState> {
     b.chunks_exact(4 * STATE_WORDS)
-        .map(|c| {
-            let f = f32_values(&c[..24]);
-            let flags = u32::from_le_bytes([c[24], c[25], c[26], c[27]]);
-            NodeState {
-                damage: f[0] as f64,
-                kappa: f[1] as f64,
-                aux: [f[2] as f64, f[3] as f64, f[4] as f64],
-                dissipated: f[5] as f64,
-                broken: flags & 1 != 0,
-                coarse: flags & 2 != 0,
-            }
-        })
+        .map(|c| state_from(c).0)
         .collect()
 }
 
@@ -229,7 +239,7 @@ impl BondLawKernel {
         let n = inputs.len();
         let ib: Vec<f32> = inputs.iter().flat_map(input_f32s).collect();
         let sb: Vec<u8> = (0..n)
-            .flat_map(|_| state_bytes(&NodeState::default()))
+            .flat_map(|_| state_bytes(&NodeState::default(), false))
             .collect();
         let pb: Vec<f32> = paths
             .iter()
@@ -278,7 +288,7 @@ impl<'k> NodeBatch<'k> {
         }
         let n = inputs.len();
         let ib: Vec<f32> = inputs.iter().flat_map(input_f32s).collect();
-        let sb: Vec<u8> = states.iter().flat_map(state_bytes).collect();
+        let sb: Vec<u8> = states.iter().flat_map(|s| state_bytes(s, false)).collect();
         let buffers = kernel.buffers(
             gpu,
             &material_bytes(m, id, n as u32, 1),

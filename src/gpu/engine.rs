@@ -11,7 +11,7 @@
 //! the profile's point nearest each cell, as the CPU). Moving and gyrating walls (the
 //! crusher's mantle) are not on the device yet: such engines are refused with the reason.
 
-use super::bond_laws::law_id;
+use super::bond_laws::{law_id, state_bytes, state_from};
 use super::context::{f32_bytes, f32_values, Gpu};
 use crate::dem::contact::restitution::damping_ratio_for;
 use crate::dem::engine::LEVER_RATIO;
@@ -348,19 +348,7 @@ impl DeviceEngine {
                 - b.quat[i] * bonds.anchor_i[k];
             push4(&mut nb, v4(&bonds.anchor_i[k], 0.0));
             push4(&mut nb, v4(&b.quat[i].inverse_transform_vector(&d0), 0.0));
-            let s = &bonds.state[k];
-            sb.extend_from_slice(&f32_bytes(&[
-                s.damage as f32,
-                s.kappa as f32,
-                s.aux[0] as f32,
-                s.aux[1] as f32,
-                s.aux[2] as f32,
-                s.dissipated as f32,
-            ]));
-            let flags = u32::from(s.broken)
-                | (u32::from(s.coarse) << 1)
-                | (u32::from(!bonds.virgin[k]) << 2);
-            push_u32(&mut sb, &[flags]);
+            sb.extend_from_slice(&state_bytes(&bonds.state[k], !bonds.virgin[k]));
         }
 
         // CSR incidence: per body its faces, in face order, as the CPU gathers them.
@@ -553,16 +541,9 @@ impl DeviceEngine {
             .gpu
             .download(&self.states, (STATE_BYTES * self.n_nodes) as u64)?;
         for (k, c) in raw.chunks_exact(STATE_BYTES).enumerate() {
-            let f = f32_values(&c[..24]);
-            let flags = u32::from_le_bytes([c[24], c[25], c[26], c[27]]);
-            let st = &mut e.bonds.state[k];
-            st.damage = f[0] as f64;
-            st.kappa = f[1] as f64;
-            st.aux = [f[2] as f64, f[3] as f64, f[4] as f64];
-            st.dissipated = f[5] as f64;
-            st.broken = flags & 1 != 0;
-            st.coarse = flags & 2 != 0;
-            e.bonds.virgin[k] = flags & 4 == 0;
+            let (st, loaded) = state_from(c);
+            e.bonds.state[k] = st;
+            e.bonds.virgin[k] = !loaded;
         }
         let raw = self
             .gpu
