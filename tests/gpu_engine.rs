@@ -89,6 +89,23 @@ fn device_and_cpu_trajectories_agree_over_the_elastic_phase() -> Result<(), Stri
     Ok(())
 }
 
+/// An empty granite engine (linear softening) with gravity `g` and `t` registered; returns
+/// the engine and the template's first shape.
+fn granite_engine(
+    t: &conecrusher::rock::RockTemplate,
+    g: V3,
+) -> Result<(conecrusher::dem::Engine, u32), String> {
+    let cfg = conecrusher::dem::EngineConfig {
+        law: "linear-softening".into(),
+        gravity: g,
+        ..conecrusher::dem::EngineConfig::default()
+    };
+    let mut e =
+        conecrusher::dem::Engine::new(Material::granite(), cfg).map_err(|x| x.to_string())?;
+    let first = e.register_template(t);
+    Ok((e, first))
+}
+
 fn small_rock() -> Result<conecrusher::dem::Engine, String> {
     let (mut e, _) = specimen(
         &HullSpec::irregular(0.05),
@@ -144,13 +161,7 @@ fn device_and_cpu_agree_through_an_elastic_impact_on_a_plate() -> Result<(), Str
     let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
     let size = 0.05;
     let t = conecrusher::bench::template(&HullSpec::irregular(size), 60, 5)?;
-    let cfg = conecrusher::dem::EngineConfig {
-        law: "linear-softening".into(),
-        ..conecrusher::dem::EngineConfig::default()
-    };
-    let mut cpu =
-        conecrusher::dem::Engine::new(Material::granite(), cfg).map_err(|e| e.to_string())?;
-    let first = cpu.register_template(&t);
+    let (mut cpu, first) = granite_engine(&t, V3::new(0.0, 0.0, -9.81))?;
     let low = t
         .hull
         .vertices
@@ -215,14 +226,7 @@ fn device_and_cpu_agree_through_a_collision_of_two_rocks() -> Result<(), String>
     let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
     let size = 0.04;
     let t = conecrusher::bench::template(&HullSpec::irregular(size), 30, 9)?;
-    let cfg = conecrusher::dem::EngineConfig {
-        law: "linear-softening".into(),
-        gravity: V3::zeros(),
-        ..conecrusher::dem::EngineConfig::default()
-    };
-    let mut cpu =
-        conecrusher::dem::Engine::new(Material::granite(), cfg).map_err(|e| e.to_string())?;
-    let first = cpu.register_template(&t);
+    let (mut cpu, first) = granite_engine(&t, V3::zeros())?;
     let max_x = t
         .hull
         .vertices
@@ -359,13 +363,7 @@ fn device_and_cpu_agree_for_a_rock_landing_in_a_funnel() -> Result<(), String> {
     let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
     let size = 0.03;
     let t = conecrusher::bench::template(&HullSpec::irregular(size), 40, 12)?;
-    let cfg = conecrusher::dem::EngineConfig {
-        law: "linear-softening".into(),
-        ..conecrusher::dem::EngineConfig::default()
-    };
-    let mut cpu =
-        conecrusher::dem::Engine::new(Material::granite(), cfg).map_err(|e| e.to_string())?;
-    let first = cpu.register_template(&t);
+    let (mut cpu, first) = granite_engine(&t, V3::new(0.0, 0.0, -9.81))?;
     // Cone r = 0.005 + 0.5 z (45° wall at 26.6° from the vertical), the rock off the axis.
     let funnel = Profile::new(vec![[0.105, 0.2], [0.005, 0.0]], Solid::Outside)?;
     cpu.add_wall(conecrusher::dem::walls::Wall::revolution(
