@@ -3,7 +3,8 @@
 use crate::{emit, positive, Flags};
 use conecrusher::crusher::{Crusher, Scene};
 use conecrusher::gpu::context::Gpu;
-use conecrusher::gpu::select::{select, BackendChoice};
+use conecrusher::gpu::engine::DeviceEngine;
+use conecrusher::gpu::select::{select, BackendChoice, Selection};
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -66,9 +67,20 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .parse()?;
     let start = Instant::now();
     let mut c = Crusher::new(scene)?;
-    // The crusher's gyrating mantle is not on the device yet, so this says CPU (with the
-    // reason) for any choice but an explicit cpu.
-    let (selection, _) = select(choice, &c.engine, c.engine.bodies.len(), Gpu::open);
+    let (mut selection, gpu) = select(choice, &c.engine, c.engine.bodies.len(), Gpu::open);
+    let mut device = match gpu.map(DeviceEngine::new).transpose() {
+        Ok(d) => d,
+        Err(e) => {
+            selection = Selection {
+                backend: "cpu",
+                adapter: None,
+                note: Some(format!(
+                    "the device step does not compile: {e}; running on the CPU"
+                )),
+            };
+            None
+        }
+    };
     if let (BackendChoice::Gpu, Some(note)) = (choice, &selection.note) {
         eprintln!("backend: {note}");
     }
@@ -86,7 +98,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
             next_snap += snap;
         }
         let t = (c.time() + slice).min(time);
-        c.advance_to(t, 0, &mut |_| {})?;
+        match device.as_mut() {
+            Some(dev) => c.advance_on_device(t, dev)?,
+            None => c.advance_to(t, 0, &mut |_| {})?,
+        }
         progress.show(&c);
     }
     progress.finish();

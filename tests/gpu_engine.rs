@@ -17,6 +17,9 @@ use conecrusher::rng::Rng;
 use conecrusher::rock::HullSpec;
 use nalgebra::UnitQuaternion;
 
+mod common;
+use common::{granite_engine, lower_to_clearance, Clearance};
+
 #[test]
 fn device_and_cpu_trajectories_agree_over_the_elastic_phase() -> Result<(), String> {
     let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
@@ -89,23 +92,6 @@ fn device_and_cpu_trajectories_agree_over_the_elastic_phase() -> Result<(), Stri
     Ok(())
 }
 
-/// An empty granite engine (linear softening) with gravity `g` and `t` registered; returns
-/// the engine and the template's first shape.
-fn granite_engine(
-    t: &conecrusher::rock::RockTemplate,
-    g: V3,
-) -> Result<(conecrusher::dem::Engine, u32), String> {
-    let cfg = conecrusher::dem::EngineConfig {
-        law: "linear-softening".into(),
-        gravity: g,
-        ..conecrusher::dem::EngineConfig::default()
-    };
-    let mut e =
-        conecrusher::dem::Engine::new(Material::granite(), cfg).map_err(|x| x.to_string())?;
-    let first = e.register_template(t);
-    Ok((e, first))
-}
-
 fn small_rock() -> Result<conecrusher::dem::Engine, String> {
     let (mut e, _) = specimen(
         &HullSpec::irregular(0.05),
@@ -138,14 +124,21 @@ fn a_non_finite_body_on_the_device_is_reported_by_index() -> Result<(), String> 
 fn a_scene_the_device_step_cannot_run_is_refused_with_the_reason() -> Result<(), String> {
     let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
     let mut e = small_rock()?;
-    let mut moving = conecrusher::dem::walls::Wall::plane("platen", V3::zeros(), V3::z());
-    moving.velocity = V3::new(0.0, 0.0, 0.1);
-    e.add_wall(moving);
+    let tilted = conecrusher::dem::walls::Wall::plane("platen", V3::zeros(), V3::z()).gyrating(
+        conecrusher::dem::walls::Gyration {
+            nutation: 0.01,
+            phase: 0.0,
+            eccentric_speed: 10.0,
+            spin: 0.0,
+            spin_speed: 0.0,
+        },
+    );
+    e.add_wall(tilted);
     let err = DeviceEngine::from_engine(&mut e, gpu)
         .err()
         .unwrap_or_default();
     assert!(
-        err.contains("platen") && err.contains("fixed walls"),
+        err.contains("platen") && err.contains("gyrates only walls of revolution"),
         "{err}"
     );
     Ok(())
@@ -384,31 +377,7 @@ fn device_and_cpu_agree_for_a_rock_landing_in_a_funnel() -> Result<(), String> {
     )
     .map_err(|e| e.to_string())?;
     // Lower the rock until its nearest cell vertex is 0.05 mm from the wall.
-    let clearance =
-        |e: &conecrusher::dem::Engine, dz: f64| {
-            (0..e.bodies.len())
-                .flat_map(|i| {
-                    let b = &e.bodies;
-                    let shape = &e.shapes.shapes[b.shape[i] as usize];
-                    shape.poly.vertices.iter().map(move |v| {
-                        b.pos[i] + b.quat[i] * (v * b.scale[i]) - V3::new(0.0, 0.0, dz)
-                    })
-                })
-                .map(|x| e.walls[0].distance(&x))
-                .fold(f64::INFINITY, f64::min)
-        };
-    let (mut lo, mut hi) = (0.0, 0.06);
-    for _ in 0..40 {
-        let mid = 0.5 * (lo + hi);
-        if clearance(&cpu, mid) > 5e-5 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    for p in cpu.bodies.pos.iter_mut() {
-        p.z -= lo;
-    }
+    lower_to_clearance(&mut cpu, 0, 5e-5, 0.06, Clearance::Surface);
     cpu.prepare().map_err(|e| e.to_string())?;
     let mut dev = DeviceEngine::from_engine(&mut cpu.clone(), gpu)?;
     let steps = (2.0e-3 / cpu.dt()).ceil() as u64;

@@ -6,6 +6,7 @@ pub mod chart;
 pub mod discharge;
 pub mod feed;
 pub mod machine;
+pub mod on_device;
 pub mod psd;
 pub mod report;
 pub mod scene;

@@ -70,15 +70,15 @@ pub struct Crusher {
     pub cell_steps: f64,
     /// Times the hydraulics went into relief.
     pub relief_events: usize,
-    relieving: bool,
-    bounds: Bounds,
-    mantle: usize,
-    concave: usize,
-    h_target: f64,
-    css_target: f64,
-    speed: f64,
-    spin_speed: f64,
-    next_discharge: f64,
+    pub(super) relieving: bool,
+    pub(super) bounds: Bounds,
+    pub(super) mantle: usize,
+    pub(super) concave: usize,
+    pub(super) h_target: f64,
+    pub(super) css_target: f64,
+    pub(super) speed: f64,
+    pub(super) spin_speed: f64,
+    pub(super) next_discharge: f64,
 }
 
 impl Crusher {
@@ -272,6 +272,29 @@ impl Crusher {
             .map_err(|e| format!("at t = {:.6} s: {e}", self.engine.time))?;
         self.cell_steps += self.engine.bodies.len() as f64;
         self.update_free_spin(dt);
+        self.feed_and_discharge(dt)?;
+        let t = self.engine.time;
+        let w = &self.engine.walls[self.mantle];
+        let g = self.engine.config.gravity.norm();
+        let pressure = self.machine.pressure(w.force.z, g);
+        let power = w.power;
+        let phase = w.gyration.map_or(0.0, |g| g.phase);
+        self.sensors.sample(dt, power, pressure);
+        let (engine, feeder, machine, mantle) =
+            (&self.engine, &self.feeder, &self.machine, self.mantle);
+        self.sensors.maybe_close(phase, || WindowEnd {
+            t,
+            holdup_kg: holdup(&engine.bodies),
+            cells: engine.bodies.len(),
+            choked: feeder.choked,
+            css_m: machine.css(engine.walls[mantle].origin.z - machine.pivot_z),
+        });
+        Ok(())
+    }
+
+    /// After `dt` seconds of steps: feed what is owed for them, and discharge when a pass is
+    /// due.
+    pub(super) fn feed_and_discharge(&mut self, dt: f64) -> Result<(), String> {
         let t = self.engine.time;
         let (concave, mantle) = (self.concave, self.mantle);
         self.feeder
@@ -292,21 +315,6 @@ impl Crusher {
             self.discharge_now();
         }
         self.cells_max = self.cells_max.max(self.engine.bodies.len());
-        let w = &self.engine.walls[self.mantle];
-        let g = self.engine.config.gravity.norm();
-        let pressure = self.machine.pressure(w.force.z, g);
-        let power = w.power;
-        let phase = w.gyration.map_or(0.0, |g| g.phase);
-        self.sensors.sample(dt, power, pressure);
-        let (engine, feeder, machine, mantle) =
-            (&self.engine, &self.feeder, &self.machine, self.mantle);
-        self.sensors.maybe_close(phase, || WindowEnd {
-            t,
-            holdup_kg: holdup(&engine.bodies),
-            cells: engine.bodies.len(),
-            choked: feeder.choked,
-            css_m: machine.css(engine.walls[mantle].origin.z - machine.pivot_z),
-        });
         Ok(())
     }
 
@@ -415,7 +423,7 @@ impl Crusher {
 }
 
 /// Mass of the dynamic bodies, kg.
-fn holdup(b: &crate::dem::state::Bodies) -> f64 {
+pub(super) fn holdup(b: &crate::dem::state::Bodies) -> f64 {
     (0..b.len())
         .filter(|&i| b.motion[i] == Motion::Dynamic)
         .map(|i| b.mass[i])

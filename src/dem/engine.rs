@@ -88,12 +88,33 @@ enum Partner {
     Wall(usize),
 }
 
-/// Key of a body–body contact (i < j) or of a wall contact (top bit set).
-fn pair_key(i: u32, j: u32) -> u64 {
+/// Key of a body–body contact (i < j) in the contact history.
+pub fn pair_key(i: u32, j: u32) -> u64 {
     ((i as u64) << 32) | j as u64
 }
-fn wall_key(w: usize, i: u32) -> u64 {
+/// Key of body i's contact with wall w in the contact history (top bit set).
+pub fn wall_key(w: usize, i: u32) -> u64 {
     (1u64 << 63) | ((w as u64) << 32) | i as u64
+}
+
+/// Who a contact-history key joins.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ContactKey {
+    /// Bodies i < j.
+    Pair(u32, u32),
+    /// Wall w and body i.
+    Wall(usize, u32),
+}
+
+impl ContactKey {
+    /// Decode a key of [`pair_key`] or [`wall_key`].
+    pub fn of(key: u64) -> Self {
+        if key >> 63 == 1 {
+            ContactKey::Wall(((key >> 32) & 0x7fff_ffff) as usize, key as u32)
+        } else {
+            ContactKey::Pair((key >> 32) as u32, key as u32)
+        }
+    }
 }
 
 /// The DEM engine. It serializes completely but for the bond law, which keeps no state of its
@@ -453,13 +474,15 @@ impl Engine {
             })
             .collect();
         let remap = |key: u64| -> Option<u64> {
-            if key >> 63 == 1 {
-                let w = (key >> 32) & 0x7fff_ffff;
-                let i = map[(key & 0xffff_ffff) as usize];
-                (i != u32::MAX).then(|| wall_key(w as usize, i))
-            } else {
-                let (i, j) = (map[(key >> 32) as usize], map[(key & 0xffff_ffff) as usize]);
-                (i != u32::MAX && j != u32::MAX).then(|| pair_key(i, j))
+            match ContactKey::of(key) {
+                ContactKey::Wall(w, i) => {
+                    let i = map[i as usize];
+                    (i != u32::MAX).then(|| wall_key(w, i))
+                }
+                ContactKey::Pair(i, j) => {
+                    let (i, j) = (map[i as usize], map[j as usize]);
+                    (i != u32::MAX && j != u32::MAX).then(|| pair_key(i, j))
+                }
             }
         };
         self.contacts = self
@@ -478,6 +501,30 @@ impl Engine {
         self.pair_list.invalidate();
         self.bond_stage.invalidate();
         map
+    }
+
+    /// Whether the time step is fixed and the first forces evaluated ([`Engine::prepare`]).
+    pub fn is_ready(&self) -> bool {
+        self.ready
+    }
+
+    /// The tangential contact springs carried to the next step: (key of [`pair_key`] or
+    /// [`wall_key`], spring force on the second partner (on the body for a wall), N), sorted.
+    pub fn contact_history(&self) -> &[(u64, V3)] {
+        &self.contacts
+    }
+
+    /// Take contact history and overlaps from another stepper (the device): `contacts` as
+    /// [`Engine::contact_history`] gives them, `overlap` one volume per body (m³). Cached
+    /// separations and pair lists are dropped, the bond stage's caches refreshed.
+    pub fn adopt_contacts(&mut self, mut contacts: Vec<(u64, V3)>, overlap: Vec<f64>) {
+        contacts.sort_by_key(|c| c.0);
+        self.contacts = contacts;
+        self.overlap = overlap;
+        self.separations.clear();
+        self.settle.clear();
+        self.pair_list.invalidate();
+        self.bond_stage.invalidate();
     }
 
     /// Add a face bond between two bodies.

@@ -8,6 +8,7 @@ use crate::crusher::scene::Scene;
 use crate::crusher::sim::{Crusher, Outputs};
 use crate::dem::bondlaw::law_maker;
 use crate::gpu::context::Gpu;
+use crate::gpu::engine::DeviceEngine;
 use crate::gpu::select::{select, BackendChoice};
 use std::path::{Path, PathBuf};
 
@@ -152,6 +153,10 @@ pub struct Instance {
     pub resources: PathBuf,
     /// The state.
     pub core: Core,
+    /// The device stepping the crusher when the backend selection chose it (its compiled
+    /// pipelines; the state itself lives in `core` between batches, so saved states need no
+    /// device copy).
+    pub device: Option<DeviceEngine>,
 }
 
 fn resolve(resources: &Path, scene: &str) -> PathBuf {
@@ -264,6 +269,7 @@ impl Instance {
             name: name.to_string(),
             resources: resources.to_path_buf(),
             core,
+            device: None,
         })
     }
 
@@ -341,9 +347,18 @@ impl Instance {
             .backend
             .parse()
             .map_err(|e: String| Failure::error(format!("backend: {e}")))?;
-        // The crusher's gyrating mantle is not on the device yet: the selection says CPU, and
-        // why, for gpu and auto alike.
-        let (selection, _) = select(choice, &sim.engine, sim.engine.bodies.len(), Gpu::open);
+        let (mut selection, gpu) = select(choice, &sim.engine, sim.engine.bodies.len(), Gpu::open);
+        self.device = None;
+        if let Some(gpu) = gpu {
+            match DeviceEngine::new(gpu) {
+                Ok(d) => self.device = Some(d),
+                Err(e) => {
+                    selection.note = Some(format!(
+                        "the device step does not compile: {e}; running on the CPU"
+                    ));
+                }
+            }
+        }
         self.core.outputs = fmu_outputs(&sim);
         self.core.sim = Some(sim);
         self.core.broken = None;
@@ -385,7 +400,11 @@ impl Instance {
             None => return Err(Failure::error("no simulation: exit initialization first")),
         };
         let was_choked = sim.choked();
-        if let Err(e) = sim.advance_to(target, 0, &mut |_| {}) {
+        let stepped = match self.device.as_mut() {
+            Some(dev) => sim.advance_on_device(target, dev),
+            None => sim.advance_to(target, 0, &mut |_| {}),
+        };
+        if let Err(e) = stepped {
             self.core.broken = Some(e.clone());
             return Err(Failure::error(format!("step to {} s failed: {e}", t + h)));
         }
@@ -438,6 +457,7 @@ impl Instance {
             severity: Severity::Fatal,
             message: format!("reset: {e}"),
         })?;
+        self.device = None;
         Ok(())
     }
 

@@ -7,16 +7,22 @@
 //! between cells (a hashed grid rebuilt each step by counting sort, separating-plane tests,
 //! the overlap of two cells by clipping each one's faces against the other's planes, the
 //! contact law with a tangential spring per pair, at most 16 touching partners per cell) and
-//! contacts with up to two fixed walls, planes or surfaces of revolution (the tangent plane at
-//! the profile's point nearest each cell, as the CPU). Moving and gyrating walls (the
-//! crusher's mantle) are not on the device yet: such engines are refused with the reason.
+//! contacts with up to two walls, planes or surfaces of revolution (the tangent plane at the
+//! profile's point nearest each cell, as the CPU), fixed, translating or gyrating like the
+//! crusher's mantle, with their force, torque and power summed on the device, and the
+//! hydraulics that carry one of them ([`super::walls`]).
+//!
+//! Bodies come and go (feed, discharge) between batches of steps: [`DeviceEngine::write_back`]
+//! hands the state to the CPU engine, and [`DeviceEngine::reload`] puts the changed engine
+//! back on the device with the compiled pipelines kept. The contact springs travel both ways,
+//! so friction carries across the hand-over.
 
 use super::bond_laws::{law_id, state_bytes, state_from};
 use super::context::{f32_bytes, f32_values, Gpu};
+use super::walls::{self, Hydraulics, MachineState, MAX_WALLS};
 use crate::dem::contact::restitution::damping_ratio_for;
-use crate::dem::engine::LEVER_RATIO;
+use crate::dem::engine::{pair_key, wall_key, ContactKey, LEVER_RATIO};
 use crate::dem::state::Motion;
-use crate::dem::walls::WallShape;
 use crate::dem::Engine;
 use crate::geom::V3;
 use nalgebra::{Quaternion, UnitQuaternion};
@@ -27,7 +33,8 @@ const SHADER: &str = concat!(
 );
 const WORKGROUP: u32 = 64;
 /// The step's kernels, in the order they run.
-const STAGES: [&str; 8] = [
+const STAGES: [&str; 10] = [
+    "walls_stage",
     "kick_drift",
     "grid_clear",
     "grid_count",
@@ -36,15 +43,15 @@ const STAGES: [&str; 8] = [
     "faces_stage",
     "contacts_stage",
     "gather",
+    "walls_sum",
 ];
-const BODY_BYTES: usize = 224;
+const BODY_BYTES: usize = 288;
 const FACE_BYTES: usize = 96;
 const FACE_DYN_BYTES: usize = 96;
 const NODE_BYTES: usize = 32;
 const STATE_BYTES: usize = 28;
-const PARAMS_BYTES: usize = 192;
+const PARAMS_BYTES: usize = 96;
 const MAX_PAIRS: usize = 16;
-const MAX_WALLS: usize = 2;
 
 /// Bodies as read back from the device (f32 widened to f64).
 #[derive(Clone, Debug, Default)]
@@ -61,28 +68,41 @@ pub struct DeviceBodies {
     pub force: Vec<V3>,
     /// Torques of the last step, N·m.
     pub torque: Vec<V3>,
+    /// Overlap volume of each body's contacts at the last evaluation, m³.
+    pub overlap: Vec<f64>,
 }
 
 /// An engine's bodies and bonds on the device.
 pub struct DeviceEngine {
     gpu: Gpu,
-    pipelines: [wgpu::ComputePipeline; 8],
+    layout: wgpu::BindGroupLayout,
+    pipelines: [wgpu::ComputePipeline; 10],
+    loaded: Option<Loaded>,
+    /// Steps taken on the device since the last upload.
+    pub steps: u64,
+    /// Time step, s.
+    pub dt: f64,
+}
+
+/// The buffers of one upload.
+struct Loaded {
     buckets: u32,
     group: wgpu::BindGroup,
     bodies: wgpu::Buffer,
     dyn_faces: wgpu::Buffer,
     states: wgpu::Buffer,
     guard: wgpu::Buffer,
+    hist: wgpu::Buffer,
+    machine: wgpu::Buffer,
     _buffers: Vec<wgpu::Buffer>,
     n_bodies: usize,
     n_faces: usize,
     n_nodes: usize,
+    n_walls: usize,
+    /// The wall the hydraulics carry under free spin (its spin speed comes from the records).
+    free_spin_wall: Option<usize>,
     /// Positions at upload (f64); the device adds its accumulated change.
     pos0: Vec<V3>,
-    /// Steps taken on the device.
-    pub steps: u64,
-    /// Time step, s.
-    pub dt: f64,
 }
 
 fn v4(v: &V3, w: f64) -> [f32; 4] {
@@ -99,6 +119,309 @@ fn push_u32(b: &mut Vec<u8>, v: &[u32]) {
     }
 }
 
+/// Upload `engine` (prepared first if it is not) into fresh buffers bound for `layout`.
+fn load(
+    gpu: &Gpu,
+    layout: &wgpu::BindGroupLayout,
+    engine: &mut Engine,
+    hyd: Option<&Hydraulics>,
+) -> Result<Loaded, String> {
+    if engine.bodies.is_empty() {
+        return Err("the device step needs at least one body".into());
+    }
+    if !engine.is_ready() {
+        engine.prepare().map_err(|e| e.to_string())?;
+    }
+    let b = &engine.bodies;
+    let law = law_id(&engine.config.law)?;
+    let m = &engine.material;
+    let (k_n, k_t) = m.bond_stiffness();
+    let dt = engine.dt();
+    let g = engine.config.gravity;
+    let n_bodies = b.len();
+    let bonds = &engine.bonds;
+    let n_faces = bonds.face_count();
+    let n_nodes = bonds.len();
+
+    let mut params = Vec::with_capacity(PARAMS_BYTES);
+    push4(&mut params, v4(&g, dt));
+    params.extend_from_slice(&f32_bytes(&[
+        k_n as f32,
+        k_t as f32,
+        m.fracture_energy_i as f32,
+        m.g_ii() as f32,
+        m.viscosity as f32,
+        m.friction as f32,
+    ]));
+    let shapes = &engine.shapes.shapes;
+    // Geometry as integers: shape table, face table, face vertex indices, incidence.
+    let mut geom = Vec::new();
+    let mut verts: Vec<u8> = Vec::new();
+    let (mut nv, mut nf) = (0u32, 0u32);
+    for sh in shapes {
+        geom.extend_from_slice(&[
+            nv,
+            sh.poly.vertices.len() as u32,
+            nf,
+            sh.poly.faces.len() as u32,
+        ]);
+        nv += sh.poly.vertices.len() as u32;
+        nf += sh.poly.faces.len() as u32;
+        for v in &sh.poly.vertices {
+            push4(&mut verts, v4(v, 0.0));
+        }
+    }
+    let geom_faces = geom.len() as u32;
+    let mut idx = Vec::new();
+    for sh in shapes {
+        for f in &sh.poly.faces {
+            geom.extend_from_slice(&[idx.len() as u32, f.verts.len() as u32]);
+            idx.extend(f.verts.iter().map(|&v| v as u32));
+        }
+    }
+    let geom_index = geom.len() as u32;
+    geom.extend_from_slice(&idx);
+    let geom_incidence = geom.len() as u32;
+    push_u32(
+        &mut params,
+        &[
+            law,
+            n_bodies as u32,
+            n_faces as u32,
+            engine.walls.len() as u32,
+        ],
+    );
+    params.extend_from_slice(&f32_bytes(&[damping_ratio_for(m.restitution) as f32]));
+    push_u32(&mut params, &[geom_faces]);
+    // Profiles after the vertices and the face planes (whose count is known).
+    let n_planes: usize = shapes.iter().map(|sh| sh.poly.faces.len()).sum();
+    let (machine_bytes, profile_rows) =
+        walls::pack(&engine.walls, hyd, verts.len() / 16 + n_planes)?;
+    let rmax = (0..n_bodies)
+        .map(|i| shapes[b.shape[i] as usize].radius * b.scale[i])
+        .fold(0.0, f64::max);
+    let buckets = (2 * n_bodies).next_power_of_two().max(1024);
+    push_u32(
+        &mut params,
+        &[
+            geom_index,
+            geom_incidence,
+            (buckets - 1) as u32,
+            (verts.len() / 16) as u32,
+        ],
+    );
+    params.extend_from_slice(&f32_bytes(&[
+        (2.0 * rmax).max(1e-6) as f32,
+        (m.contact_stiffness_scale * k_n) as f32,
+        m.poisson_ratio as f32,
+        0.0,
+    ]));
+    // The cell face planes follow the vertices, in the faces' order, then the profiles.
+    for sh in shapes {
+        for f in &sh.poly.faces {
+            push4(&mut verts, v4(&f.normal, f.offset));
+        }
+    }
+    for r in profile_rows {
+        push4(&mut verts, r);
+    }
+
+    let history: std::collections::HashMap<u64, V3> =
+        engine.contact_history().iter().copied().collect();
+    let mut bb = Vec::with_capacity(BODY_BYTES * n_bodies);
+    for i in 0..n_bodies {
+        let dynamic = b.motion[i] == Motion::Dynamic;
+        let inv_m = if dynamic { 1.0 / b.mass[i] } else { 0.0 };
+        let q = b.quat[i].coords;
+        push4(&mut bb, v4(&b.pos[i], b.scale[i]));
+        push4(&mut bb, [0.0; 4]);
+        push4(&mut bb, v4(&b.vel[i], inv_m));
+        push4(&mut bb, v4(&b.angvel[i], 0.0));
+        push4(&mut bb, [q.x as f32, q.y as f32, q.z as f32, q.w as f32]);
+        push4(&mut bb, v4(&b.inertia[i], b.mass[i]));
+        push4(&mut bb, v4(&b.force[i], 0.0));
+        push4(&mut bb, v4(&b.torque[i], 0.0));
+        push4(&mut bb, [0.0; 4]);
+        // What the contact constants need (as the CPU's contact_params).
+        let sh = &shapes[b.shape[i] as usize];
+        let lever = LEVER_RATIO * sh.r_eq * b.scale[i];
+        push4(
+            &mut bb,
+            [
+                lever as f32,
+                (sh.r_eq * b.scale[i]) as f32,
+                (sh.radius * b.scale[i]) as f32,
+                b.shape[i] as f32,
+            ],
+        );
+        // The springs held against the walls, then cell-contact and wall scratch.
+        for w in 0..2 {
+            let ft = history
+                .get(&wall_key(w, i as u32))
+                .copied()
+                .unwrap_or_default();
+            push4(&mut bb, v4(&ft, 0.0));
+        }
+        for _ in 0..6 {
+            push4(&mut bb, [0.0; 4]);
+        }
+    }
+
+    let zeta = m.bond_damping_ratio;
+    let mut fb = Vec::with_capacity(FACE_BYTES * n_faces);
+    let mut db = Vec::with_capacity(FACE_DYN_BYTES * n_faces);
+    for f in 0..n_faces {
+        let (i, j) = bonds.face_bodies[f];
+        let (start, count) = bonds.face_nodes[f];
+        push_u32(&mut fb, &[i, j, start, count]);
+        push4(&mut fb, v4(&bonds.face_normal_i[f], bonds.face_length[f]));
+        push4(
+            &mut fb,
+            v4(&bonds.face_normal_j[f], bonds.face_node_area[f]),
+        );
+        let k_node = k_n * bonds.face_node_area[f] / bonds.face_length[f];
+        let m_eff = b.effective_mass(i as usize, j as usize);
+        let damping = if zeta > 0.0 && m_eff.is_finite() {
+            2.0 * zeta * (m_eff * k_node).sqrt()
+        } else {
+            0.0
+        };
+        fb.extend_from_slice(&f32_bytes(&[
+            bonds.face_strength_n[f] as f32,
+            bonds.face_strength_t[f] as f32,
+            (0.25 * bonds.face_area[f].sqrt()) as f32,
+            damping as f32,
+        ]));
+        let (qi, qj) = (b.quat[i as usize], b.quat[j as usize]);
+        let qref = (qi.inverse() * qj).coords;
+        push4(
+            &mut fb,
+            [qref.x as f32, qref.y as f32, qref.z as f32, qref.w as f32],
+        );
+        let dx = b.pos[j as usize] - b.pos[i as usize];
+        push4(&mut fb, v4(&qi.inverse_transform_vector(&dx), 0.0));
+        push4(&mut db, [0.0; 4]);
+        push4(&mut db, [0.0; 4]);
+        for _ in 0..3 {
+            push4(&mut db, [0.0; 4]);
+        }
+        push_u32(
+            &mut db,
+            &[bonds.face_intact[f], u32::from(bonds.face_contact[f]), 0, 0],
+        );
+    }
+
+    let mut nb = Vec::with_capacity(NODE_BYTES * n_nodes);
+    let mut sb = Vec::with_capacity(STATE_BYTES * n_nodes);
+    for k in 0..n_nodes {
+        // The node's opening now, in f64, written in i's frame (small: it is what f32
+        // must not compute from the O(1) quantities it comes from).
+        let (i, j) = bonds.node_bodies(k);
+        let d0 =
+            (b.pos[j] - b.pos[i]) + b.quat[j] * bonds.anchor_j[k] - b.quat[i] * bonds.anchor_i[k];
+        push4(&mut nb, v4(&bonds.anchor_i[k], 0.0));
+        push4(&mut nb, v4(&b.quat[i].inverse_transform_vector(&d0), 0.0));
+        sb.extend_from_slice(&state_bytes(&bonds.state[k], !bonds.virgin[k]));
+    }
+
+    // CSR incidence: per body its faces, in face order, as the CPU gathers them.
+    let (count, list) = bonds.incidence(n_bodies);
+    geom.extend_from_slice(&count);
+    geom.extend_from_slice(&list);
+    let mut ib = Vec::new();
+    push_u32(&mut ib, &geom);
+
+    use wgpu::BufferUsages as U;
+    let p_buf = gpu.upload("params", &params, U::UNIFORM);
+    let bodies = gpu.upload("bodies", &bb, U::STORAGE | U::COPY_SRC);
+    // A scene without bonds still binds one (unused) element of each bond array.
+    for (b, size) in [
+        (&mut fb, FACE_BYTES),
+        (&mut db, FACE_DYN_BYTES),
+        (&mut nb, NODE_BYTES),
+        (&mut sb, STATE_BYTES),
+    ] {
+        if b.len() < size {
+            b.resize(size, 0);
+        }
+    }
+    let faces = gpu.upload("faces", &fb, U::STORAGE);
+    let dyn_faces = gpu.upload("face state", &db, U::STORAGE | U::COPY_SRC);
+    let nodes = gpu.upload("nodes", &nb, U::STORAGE);
+    let states = gpu.upload("node states", &sb, U::STORAGE | U::COPY_SRC);
+    let incidence = gpu.upload("geometry integers", &ib, U::STORAGE);
+    let guard = gpu.upload("guard", &[0u8; 16], U::STORAGE | U::COPY_SRC);
+    let geom_verts = gpu.upload("cell vertices", &verts, U::STORAGE);
+    let grid = gpu.upload(
+        "grid",
+        &vec![0u8; 4 * (3 * buckets + 1 + 2 * n_bodies)],
+        U::STORAGE,
+    );
+    let hist = gpu.upload(
+        "contact springs",
+        &pair_springs(engine.contact_history(), n_bodies),
+        U::STORAGE | U::COPY_SRC,
+    );
+    let machine = gpu.upload("machine", &machine_bytes, U::STORAGE | U::COPY_SRC);
+
+    let group = gpu.bind_group(
+        "step",
+        layout,
+        &[
+            &p_buf,
+            &bodies,
+            &faces,
+            &dyn_faces,
+            &nodes,
+            &states,
+            &incidence,
+            &guard,
+            &geom_verts,
+            &grid,
+            &hist,
+            &machine,
+        ],
+    );
+    let free_spin_wall = hyd.filter(|h| h.free_spin.is_some()).map(|h| h.wall);
+    Ok(Loaded {
+        group,
+        bodies,
+        dyn_faces,
+        states,
+        guard,
+        hist,
+        machine,
+        _buffers: vec![p_buf, faces, nodes, incidence, geom_verts, grid],
+        buckets: buckets as u32,
+        n_bodies,
+        n_faces,
+        n_nodes,
+        n_walls: engine.walls.len(),
+        free_spin_wall,
+        pos0: engine.bodies.pos.clone(),
+    })
+}
+
+/// The cell-contact springs of `history` in the device's slots: per body MAX_PAIRS of
+/// (spring xyz, partner + 1 as bits), both bodies of a pair holding the pair's spring.
+fn pair_springs(history: &[(u64, V3)], n_bodies: usize) -> Vec<u8> {
+    let mut slots = vec![[0f32; 4]; MAX_PAIRS * n_bodies.max(1)];
+    let mut used = vec![0usize; n_bodies];
+    for &(key, ft) in history {
+        if let ContactKey::Pair(i, j) = ContactKey::of(key) {
+            for (me, other) in [(i as usize, j), (j as usize, i)] {
+                if me < n_bodies && used[me] < MAX_PAIRS {
+                    let partner = f32::from_bits(other + 1);
+                    slots[me * MAX_PAIRS + used[me]] =
+                        [ft.x as f32, ft.y as f32, ft.z as f32, partner];
+                    used[me] += 1;
+                }
+            }
+        }
+    }
+    slots.iter().flat_map(|s| f32_bytes(s)).collect()
+}
+
 impl DeviceEngine {
     /// Whether the device step covers everything `engine` needs; the error says what not.
     pub fn supports(engine: &Engine) -> Result<(), String> {
@@ -109,13 +432,7 @@ impl DeviceEngine {
             ));
         }
         for w in &engine.walls {
-            if w.gyration.is_some() || w.velocity != V3::zeros() {
-                return Err(format!(
-                    "wall '{}': the device step has only fixed walls yet (moving and \
-                     gyrating walls, like the crusher's mantle, run on the CPU)",
-                    w.name
-                ));
-            }
+            walls::supported(w)?;
         }
         if engine.bodies.motion.contains(&Motion::Kinematic) {
             return Err("the device step has no kinematic bodies yet".into());
@@ -123,262 +440,8 @@ impl DeviceEngine {
         law_id(&engine.config.law).map(|_| ())
     }
 
-    /// Mirror `engine` (prepared, so that its time step and first forces exist) on `gpu`.
-    pub fn from_engine(engine: &mut Engine, gpu: Gpu) -> Result<Self, String> {
-        Self::supports(engine)?;
-        // Walls as the shader's (point, normal, rotation) rows; profiles go after the cell
-        // face planes in the vertex buffer.
-        let mut wall_rows: Vec<[[f32; 4]; 3]> = Vec::new();
-        let mut profiles: Vec<crate::geom::profile::Profile> = Vec::new();
-        for w in &engine.walls {
-            match &w.shape {
-                WallShape::HalfSpace { point, normal } => wall_rows.push([
-                    v4(&(w.origin + w.rotation * point), 0.0),
-                    v4(&(w.rotation * normal), 0.0),
-                    [0.0, 0.0, 0.0, 1.0],
-                ]),
-                WallShape::Revolution(p) => {
-                    let q = UnitQuaternion::from_matrix(&w.rotation).coords;
-                    wall_rows.push([
-                        v4(&w.origin, 1.0),
-                        [0.0, 0.0, 0.0, 0.0], // start and count: filled below
-                        [q.x as f32, q.y as f32, q.z as f32, q.w as f32],
-                    ]);
-                    profiles.push(p.clone());
-                }
-            }
-        }
-        engine.prepare().map_err(|e| e.to_string())?;
-        let b = &engine.bodies;
-        let law = law_id(&engine.config.law)?;
-        let m = &engine.material;
-        let (k_n, k_t) = m.bond_stiffness();
-        let dt = engine.dt();
-        let g = engine.config.gravity;
-        let n_bodies = b.len();
-        let bonds = &engine.bonds;
-        let n_faces = bonds.face_count();
-        let n_nodes = bonds.len();
-
-        let mut params = Vec::with_capacity(PARAMS_BYTES);
-        push4(&mut params, v4(&g, dt));
-        params.extend_from_slice(&f32_bytes(&[
-            k_n as f32,
-            k_t as f32,
-            m.fracture_energy_i as f32,
-            m.g_ii() as f32,
-            m.viscosity as f32,
-            m.friction as f32,
-        ]));
-        let shapes = &engine.shapes.shapes;
-        // Geometry as integers: shape table, face table, face vertex indices, incidence.
-        let mut geom = Vec::new();
-        let mut verts: Vec<u8> = Vec::new();
-        let (mut nv, mut nf) = (0u32, 0u32);
-        for sh in shapes {
-            geom.extend_from_slice(&[
-                nv,
-                sh.poly.vertices.len() as u32,
-                nf,
-                sh.poly.faces.len() as u32,
-            ]);
-            nv += sh.poly.vertices.len() as u32;
-            nf += sh.poly.faces.len() as u32;
-            for v in &sh.poly.vertices {
-                push4(&mut verts, v4(v, 0.0));
-            }
-        }
-        let geom_faces = geom.len() as u32;
-        let mut idx = Vec::new();
-        for sh in shapes {
-            for f in &sh.poly.faces {
-                geom.extend_from_slice(&[idx.len() as u32, f.verts.len() as u32]);
-                idx.extend(f.verts.iter().map(|&v| v as u32));
-            }
-        }
-        let geom_index = geom.len() as u32;
-        geom.extend_from_slice(&idx);
-        let geom_incidence = geom.len() as u32;
-        push_u32(
-            &mut params,
-            &[law, n_bodies as u32, n_faces as u32, wall_rows.len() as u32],
-        );
-        params.extend_from_slice(&f32_bytes(&[damping_ratio_for(m.restitution) as f32]));
-        push_u32(&mut params, &[geom_faces]);
-        // Profiles after the vertices and the face planes (whose count is known).
-        let n_planes: usize = shapes.iter().map(|sh| sh.poly.faces.len()).sum();
-        let mut profile_start = verts.len() / 16 + n_planes;
-        let mut profile_rows: Vec<u8> = Vec::new();
-        let mut next_profile = profiles.iter();
-        for row in wall_rows.iter_mut() {
-            if row[0][3] > 0.5 {
-                if let Some(p) = next_profile.next() {
-                    let pts = &p.points;
-                    let sign = match p.solid {
-                        crate::geom::profile::Solid::Outside => 1.0,
-                        crate::geom::profile::Solid::Inside => -1.0,
-                    };
-                    row[1] = [profile_start as f32, pts.len() as f32, sign, 0.0];
-                    for q in pts {
-                        push4(&mut profile_rows, [q[0] as f32, q[1] as f32, 0.0, 0.0]);
-                    }
-                    profile_start += pts.len();
-                }
-            }
-        }
-        for w in 0..MAX_WALLS {
-            let row = wall_rows.get(w).copied().unwrap_or([
-                [0.0; 4],
-                [0.0, 0.0, 1.0, 0.0],
-                [0.0, 0.0, 0.0, 1.0],
-            ]);
-            for r in row {
-                push4(&mut params, r);
-            }
-        }
-        let rmax = (0..n_bodies)
-            .map(|i| shapes[b.shape[i] as usize].radius * b.scale[i])
-            .fold(0.0, f64::max);
-        let buckets = (2 * n_bodies).next_power_of_two().max(1024);
-        push_u32(
-            &mut params,
-            &[
-                geom_index,
-                geom_incidence,
-                (buckets - 1) as u32,
-                (verts.len() / 16) as u32,
-            ],
-        );
-        params.extend_from_slice(&f32_bytes(&[
-            (2.0 * rmax).max(1e-6) as f32,
-            (m.contact_stiffness_scale * k_n) as f32,
-            m.poisson_ratio as f32,
-            0.0,
-        ]));
-        // The cell face planes follow the vertices, in the faces' order, then the profiles.
-        for sh in shapes {
-            for f in &sh.poly.faces {
-                push4(&mut verts, v4(&f.normal, f.offset));
-            }
-        }
-        verts.extend_from_slice(&profile_rows);
-
-        let mut bb = Vec::with_capacity(BODY_BYTES * n_bodies);
-        for i in 0..n_bodies {
-            let dynamic = b.motion[i] == Motion::Dynamic;
-            let inv_m = if dynamic { 1.0 / b.mass[i] } else { 0.0 };
-            let q = b.quat[i].coords;
-            push4(&mut bb, v4(&b.pos[i], b.scale[i]));
-            push4(&mut bb, [0.0; 4]);
-            push4(&mut bb, v4(&b.vel[i], inv_m));
-            push4(&mut bb, v4(&b.angvel[i], 0.0));
-            push4(&mut bb, [q.x as f32, q.y as f32, q.z as f32, q.w as f32]);
-            push4(&mut bb, v4(&b.inertia[i], b.mass[i]));
-            push4(&mut bb, v4(&b.force[i], 0.0));
-            push4(&mut bb, v4(&b.torque[i], 0.0));
-            push4(&mut bb, [0.0; 4]);
-            // What the contact constants need (as the CPU's contact_params).
-            let sh = &shapes[b.shape[i] as usize];
-            let lever = LEVER_RATIO * sh.r_eq * b.scale[i];
-            push4(
-                &mut bb,
-                [
-                    lever as f32,
-                    (sh.r_eq * b.scale[i]) as f32,
-                    (sh.radius * b.scale[i]) as f32,
-                    b.shape[i] as f32,
-                ],
-            );
-            for _ in 0..4 {
-                push4(&mut bb, [0.0; 4]);
-            }
-        }
-
-        let zeta = m.bond_damping_ratio;
-        let mut fb = Vec::with_capacity(FACE_BYTES * n_faces);
-        let mut db = Vec::with_capacity(FACE_DYN_BYTES * n_faces);
-        for f in 0..n_faces {
-            let (i, j) = bonds.face_bodies[f];
-            let (start, count) = bonds.face_nodes[f];
-            push_u32(&mut fb, &[i, j, start, count]);
-            push4(&mut fb, v4(&bonds.face_normal_i[f], bonds.face_length[f]));
-            push4(
-                &mut fb,
-                v4(&bonds.face_normal_j[f], bonds.face_node_area[f]),
-            );
-            let k_node = k_n * bonds.face_node_area[f] / bonds.face_length[f];
-            let m_eff = b.effective_mass(i as usize, j as usize);
-            let damping = if zeta > 0.0 && m_eff.is_finite() {
-                2.0 * zeta * (m_eff * k_node).sqrt()
-            } else {
-                0.0
-            };
-            fb.extend_from_slice(&f32_bytes(&[
-                bonds.face_strength_n[f] as f32,
-                bonds.face_strength_t[f] as f32,
-                (0.25 * bonds.face_area[f].sqrt()) as f32,
-                damping as f32,
-            ]));
-            let (qi, qj) = (b.quat[i as usize], b.quat[j as usize]);
-            let qref = (qi.inverse() * qj).coords;
-            push4(
-                &mut fb,
-                [qref.x as f32, qref.y as f32, qref.z as f32, qref.w as f32],
-            );
-            let dx = b.pos[j as usize] - b.pos[i as usize];
-            push4(&mut fb, v4(&qi.inverse_transform_vector(&dx), 0.0));
-            push4(&mut db, [0.0; 4]);
-            push4(&mut db, [0.0; 4]);
-            for _ in 0..3 {
-                push4(&mut db, [0.0; 4]);
-            }
-            push_u32(
-                &mut db,
-                &[bonds.face_intact[f], u32::from(bonds.face_contact[f]), 0, 0],
-            );
-        }
-
-        let mut nb = Vec::with_capacity(NODE_BYTES * n_nodes);
-        let mut sb = Vec::with_capacity(STATE_BYTES * n_nodes);
-        for k in 0..n_nodes {
-            // The node's opening now, in f64, written in i's frame (small: it is what f32
-            // must not compute from the O(1) quantities it comes from).
-            let (i, j) = bonds.node_bodies(k);
-            let d0 = (b.pos[j] - b.pos[i]) + b.quat[j] * bonds.anchor_j[k]
-                - b.quat[i] * bonds.anchor_i[k];
-            push4(&mut nb, v4(&bonds.anchor_i[k], 0.0));
-            push4(&mut nb, v4(&b.quat[i].inverse_transform_vector(&d0), 0.0));
-            sb.extend_from_slice(&state_bytes(&bonds.state[k], !bonds.virgin[k]));
-        }
-
-        // CSR incidence: per body its faces, in face order, as the CPU gathers them.
-        let (count, list) = bonds.incidence(n_bodies);
-        geom.extend_from_slice(&count);
-        geom.extend_from_slice(&list);
-        let mut ib = Vec::new();
-        push_u32(&mut ib, &geom);
-
-        use wgpu::BufferUsages as U;
-        let p_buf = gpu.upload("params", &params, U::UNIFORM);
-        let bodies = gpu.upload("bodies", &bb, U::STORAGE | U::COPY_SRC);
-        let faces = gpu.upload("faces", &fb, U::STORAGE);
-        let dyn_faces = gpu.upload("face state", &db, U::STORAGE | U::COPY_SRC);
-        let nodes = gpu.upload("nodes", &nb, U::STORAGE);
-        let states = gpu.upload("node states", &sb, U::STORAGE | U::COPY_SRC);
-        let incidence = gpu.upload("geometry integers", &ib, U::STORAGE);
-        let guard = gpu.upload("guard", &[0u8; 16], U::STORAGE | U::COPY_SRC);
-        let geom_verts = gpu.upload("cell vertices", &verts, U::STORAGE);
-        let grid = gpu.upload(
-            "grid",
-            &vec![0u8; 4 * (3 * buckets + 1 + 2 * n_bodies)],
-            U::STORAGE,
-        );
-        let hist = gpu.upload(
-            "contact springs",
-            &vec![0u8; 16 * MAX_PAIRS * n_bodies.max(1)],
-            U::STORAGE,
-        );
-
+    /// Compile the step on `gpu`; nothing is on the device until [`DeviceEngine::reload`].
+    pub fn new(gpu: Gpu) -> Result<Self, String> {
         use wgpu::BufferBindingType as T;
         let (ro, rw) = (
             T::Storage { read_only: true },
@@ -387,46 +450,46 @@ impl DeviceEngine {
         let (layout, pipes) = gpu.pipelines(
             "step.wgsl",
             SHADER,
-            &[T::Uniform, rw, ro, rw, ro, rw, ro, rw, ro, rw, rw],
+            &[T::Uniform, rw, ro, rw, ro, rw, ro, rw, ro, rw, rw, rw],
             &STAGES,
         )?;
-        let pipelines: [wgpu::ComputePipeline; 8] = pipes
+        let pipelines: [wgpu::ComputePipeline; 10] = pipes
             .try_into()
             .map_err(|_| "the step pipelines were not made".to_string())?;
-        let group = gpu.bind_group(
-            "step",
-            &layout,
-            &[
-                &p_buf,
-                &bodies,
-                &faces,
-                &dyn_faces,
-                &nodes,
-                &states,
-                &incidence,
-                &guard,
-                &geom_verts,
-                &grid,
-                &hist,
-            ],
-        );
         Ok(DeviceEngine {
             gpu,
+            layout,
             pipelines,
-            group,
-            bodies,
-            dyn_faces,
-            states,
-            guard,
-            _buffers: vec![p_buf, faces, nodes, incidence, geom_verts, grid, hist],
-            buckets: buckets as u32,
-            n_bodies,
-            n_faces,
-            n_nodes,
-            pos0: engine.bodies.pos.clone(),
+            loaded: None,
             steps: 0,
-            dt,
+            dt: 0.0,
         })
+    }
+
+    /// Compile the step on `gpu` and mirror `engine` there (prepared first if it is not, so
+    /// that its time step and first forces exist).
+    pub fn from_engine(engine: &mut Engine, gpu: Gpu) -> Result<Self, String> {
+        Self::supports(engine)?;
+        let mut d = Self::new(gpu)?;
+        d.reload(engine, None)?;
+        Ok(d)
+    }
+
+    /// Put `engine` (changed since, by feed or discharge) on the device again, with the
+    /// compiled pipelines kept; `hyd`: the hydraulics that carry a wall, if any.
+    pub fn reload(&mut self, engine: &mut Engine, hyd: Option<&Hydraulics>) -> Result<(), String> {
+        Self::supports(engine)?;
+        self.loaded = None;
+        self.loaded = Some(load(&self.gpu, &self.layout, engine, hyd)?);
+        self.dt = engine.dt();
+        self.steps = 0;
+        Ok(())
+    }
+
+    fn l(&self) -> Result<&Loaded, String> {
+        self.loaded
+            .as_ref()
+            .ok_or_else(|| "nothing is loaded on the device".to_string())
     }
 
     /// The adapter the engine runs on.
@@ -438,19 +501,22 @@ impl DeviceEngine {
     /// the guard: a non-finite body is an error naming it.
     pub fn step(&mut self, n: u64) -> Result<(), String> {
         const BATCH: u64 = 256;
+        let l = self.l()?;
         let mut left = n;
+        let mut taken = 0;
         while left > 0 {
             let k = left.min(BATCH);
             self.gpu.run("stepping on the device", |g| {
                 let mut enc = g.device.create_command_encoder(&Default::default());
                 {
                     let mut pass = enc.begin_compute_pass(&Default::default());
-                    pass.set_bind_group(0, &self.group, &[]);
-                    let wb = (self.n_bodies as u32).div_ceil(WORKGROUP);
-                    let wf = (self.n_faces as u32).div_ceil(WORKGROUP).max(1);
-                    let wm = self.buckets.div_ceil(WORKGROUP);
-                    // kick_drift, grid (clear, count, scan, scatter), faces, contacts, gather.
-                    let sizes = [wb, wm, wb, 1, wb, wf, wb, wb];
+                    pass.set_bind_group(0, &l.group, &[]);
+                    let wb = (l.n_bodies as u32).div_ceil(WORKGROUP);
+                    let wf = (l.n_faces as u32).div_ceil(WORKGROUP).max(1);
+                    let wm = l.buckets.div_ceil(WORKGROUP);
+                    // walls, kick_drift, grid (clear, count, scan, scatter), faces, contacts,
+                    // gather, wall sums.
+                    let sizes = [1, wb, wm, wb, 1, wb, wf, wb, wb, 1];
                     for _ in 0..k {
                         for (p, &n) in self.pipelines.iter().zip(&sizes) {
                             pass.set_pipeline(p);
@@ -461,9 +527,10 @@ impl DeviceEngine {
                 g.queue.submit([enc.finish()]);
             })?;
             left -= k;
-            self.steps += k;
+            taken += k;
         }
-        let flag = self.gpu.download(&self.guard, 8)?;
+        let flag = self.gpu.download(&l.guard, 8)?;
+        self.steps += taken;
         let first = u32::from_le_bytes([flag[0], flag[1], flag[2], flag[3]]);
         let overflow = u32::from_le_bytes([flag[4], flag[5], flag[6], flag[7]]);
         if overflow != 0 {
@@ -485,31 +552,33 @@ impl DeviceEngine {
 
     /// Set the velocity of `body` (m/s) on the device, keeping its mass.
     pub fn set_velocity(&self, body: usize, v: V3) -> Result<(), String> {
-        if body >= self.n_bodies {
-            return Err(format!("no body {body} (the engine has {})", self.n_bodies));
+        let l = self.l()?;
+        if body >= l.n_bodies {
+            return Err(format!("no body {body} (the engine has {})", l.n_bodies));
         }
         let raw = self
             .gpu
-            .download(&self.bodies, (BODY_BYTES * self.n_bodies) as u64)?;
+            .download(&l.bodies, (BODY_BYTES * l.n_bodies) as u64)?;
         let at = BODY_BYTES * body + 32;
         let inv_m = f32::from_le_bytes([raw[at + 12], raw[at + 13], raw[at + 14], raw[at + 15]]);
         let bytes = f32_bytes(&[v.x as f32, v.y as f32, v.z as f32, inv_m]);
-        self.gpu.queue.write_buffer(&self.bodies, at as u64, &bytes);
+        self.gpu.queue.write_buffer(&l.bodies, at as u64, &bytes);
         Ok(())
     }
 
     /// Read the bodies back.
     pub fn read(&self) -> Result<DeviceBodies, String> {
+        let l = self.l()?;
         let raw = f32_values(
             &self
                 .gpu
-                .download(&self.bodies, (BODY_BYTES * self.n_bodies) as u64)?,
+                .download(&l.bodies, (BODY_BYTES * l.n_bodies) as u64)?,
         );
         let mut out = DeviceBodies::default();
         for (k, b) in raw.chunks_exact(BODY_BYTES / 4).enumerate() {
             let v = |o: usize| V3::new(b[o] as f64, b[o + 1] as f64, b[o + 2] as f64);
             // The f64 position at upload plus the device's accumulated change.
-            out.pos.push(self.pos0[k] + v(4));
+            out.pos.push(l.pos0[k] + v(4));
             out.vel.push(v(8));
             out.angvel.push(v(12));
             out.quat
@@ -521,15 +590,26 @@ impl DeviceEngine {
                 )));
             out.force.push(v(24));
             out.torque.push(v(28));
+            out.overlap.push(b[27] as f64);
         }
         Ok(out)
     }
 
-    /// Copy the device's state back into `e` (the engine it was made from): bodies, node
-    /// histories, the faces' intact counts and contact flags, time and step count. The energy
-    /// ledger is not kept on the device and is left as it was.
-    pub fn write_back(&self, e: &mut Engine) -> Result<(), String> {
-        if e.bodies.len() != self.n_bodies || e.bonds.len() != self.n_nodes {
+    /// The walls, hydraulics and per-step records since the last upload.
+    pub fn machine(&self) -> Result<MachineState, String> {
+        let l = self.l()?;
+        let len = walls::HEADER_BYTES + 32 * (self.steps as usize).min(walls::RECORD_STEPS);
+        walls::unpack(&self.gpu.download(&l.machine, len as u64)?, l.n_walls)
+    }
+
+    /// Copy the device's state back into `e` (the engine it was last loaded from): bodies
+    /// with their forces, node histories, the faces' intact counts and contact flags, the
+    /// contact springs and overlaps, the walls' poses and sensors, time and step count. The
+    /// energy ledger is not kept on the device and is left as it was. Returns the machine's
+    /// state with the per-step records.
+    pub fn write_back(&self, e: &mut Engine) -> Result<MachineState, String> {
+        let l = self.l()?;
+        if e.bodies.len() != l.n_bodies || e.bonds.len() != l.n_nodes {
             return Err("write_back needs the engine the device state was made from".into());
         }
         let d = self.read()?;
@@ -537,9 +617,11 @@ impl DeviceEngine {
         e.bodies.vel = d.vel;
         e.bodies.angvel = d.angvel;
         e.bodies.quat = d.quat;
+        e.bodies.force = d.force;
+        e.bodies.torque = d.torque;
         let raw = self
             .gpu
-            .download(&self.states, (STATE_BYTES * self.n_nodes) as u64)?;
+            .download(&l.states, (STATE_BYTES * l.n_nodes) as u64)?;
         for (k, c) in raw.chunks_exact(STATE_BYTES).enumerate() {
             let (st, loaded) = state_from(c);
             e.bonds.state[k] = st;
@@ -547,21 +629,64 @@ impl DeviceEngine {
         }
         let raw = self
             .gpu
-            .download(&self.dyn_faces, (FACE_DYN_BYTES * self.n_faces) as u64)?;
+            .download(&l.dyn_faces, (FACE_DYN_BYTES * l.n_faces) as u64)?;
         for (f, c) in raw.chunks_exact(FACE_DYN_BYTES).enumerate() {
             e.bonds.face_intact[f] = u32::from_le_bytes([c[80], c[81], c[82], c[83]]);
             e.bonds.face_contact[f] = c[84] != 0;
         }
-        e.time += self.steps as f64 * self.dt;
+        let contacts = self.springs()?;
+        e.adopt_contacts(contacts, d.overlap);
+        let m = self.machine()?;
+        walls::advance_host(&mut e.walls, &m, self.steps, self.dt, l.free_spin_wall);
+        // Time as the CPU counts it, one step at a time.
+        for _ in 0..self.steps {
+            e.time += self.dt;
+        }
         e.steps += self.steps;
-        Ok(())
+        Ok(m)
+    }
+
+    /// The tangential springs on the device as the CPU engine's contact history.
+    fn springs(&self) -> Result<Vec<(u64, V3)>, String> {
+        let l = self.l()?;
+        let mut out = Vec::new();
+        let hist = f32_values(
+            &self
+                .gpu
+                .download(&l.hist, (16 * MAX_PAIRS * l.n_bodies) as u64)?,
+        );
+        for (k, s) in hist.chunks_exact(4).enumerate() {
+            let (body, partner) = ((k / MAX_PAIRS) as u32, s[3].to_bits());
+            // Each pair is held by both bodies; take it once, from the smaller index.
+            if partner != 0 && body < partner - 1 {
+                let ft = V3::new(s[0] as f64, s[1] as f64, s[2] as f64);
+                out.push((pair_key(body, partner - 1), ft));
+            }
+        }
+        let bodies = f32_values(
+            &self
+                .gpu
+                .download(&l.bodies, (BODY_BYTES * l.n_bodies) as u64)?,
+        );
+        for (k, b) in bodies.chunks_exact(BODY_BYTES / 4).enumerate() {
+            for w in 0..l.n_walls {
+                let o = 40 + 4 * w;
+                // Touching (overlap in wt[w].w) keeps the spring, zero or not, as the CPU.
+                if b[64 + 4 * w + 3] > 0.0 {
+                    let ft = V3::new(b[o] as f64, b[o + 1] as f64, b[o + 2] as f64);
+                    out.push((wall_key(w, k as u32), ft));
+                }
+            }
+        }
+        Ok(out)
     }
 
     /// Bond nodes broken so far.
     pub fn broken_nodes(&self) -> Result<usize, String> {
+        let l = self.l()?;
         let raw = self
             .gpu
-            .download(&self.states, (STATE_BYTES * self.n_nodes) as u64)?;
+            .download(&l.states, (STATE_BYTES * l.n_nodes) as u64)?;
         Ok(raw
             .chunks_exact(STATE_BYTES)
             .filter(|c| c[24] & 1 != 0)
@@ -570,9 +695,10 @@ impl DeviceEngine {
 
     /// Faces whose nodes have all failed and opened (where contact would act).
     pub fn faces_in_contact(&self) -> Result<usize, String> {
+        let l = self.l()?;
         let raw = self
             .gpu
-            .download(&self.dyn_faces, (FACE_DYN_BYTES * self.n_faces) as u64)?;
+            .download(&l.dyn_faces, (FACE_DYN_BYTES * l.n_faces) as u64)?;
         Ok(raw
             .chunks_exact(FACE_DYN_BYTES)
             .filter(|c| c[84] != 0)
@@ -586,7 +712,7 @@ impl DeviceEngine {
             BODY_BYTES + 16 * MAX_PAIRS + 8,
             FACE_BYTES + FACE_DYN_BYTES,
             NODE_BYTES + STATE_BYTES,
-            4 * (3 * self.buckets as usize + 1),
+            4 * (3 * self.loaded.as_ref().map_or(0, |l| l.buckets) as usize + 1),
         )
     }
 }

@@ -6,3 +6,4 @@ pub mod bond_laws;
 pub mod context;
 pub mod engine;
 pub mod select;
+pub mod walls;

@@ -1,13 +1,20 @@
 // The engine step on the device for bonded rocks (compiled after laws.wgsl), in f32:
+//   walls_stage (one)      the hydraulics set the carried wall's velocity from the last
+//                          force; every wall moves over the step (shift, gyration angle);
 //   kick_drift (per body)  first half kick with last step's forces, then the drift
 //                          (positions; the symmetric 1-2-3-2-1 free-rotation splitting);
+//   grid_* (broad phase)   a hashed grid by counting sort;
 //   faces      (per face)  the face's separation, every node's law or crack closure and
 //                          dashpot, summed into one force and two torques per face;
+//   contacts   (per body)  cell–cell contacts with a tangential spring per partner;
 //   gather     (per body)  gravity, the body's faces through its CSR incidence list (no
-//                          atomics, the sum order fixed) and its contacts with the plane
-//                          walls (overlap of the clipped cell, volumetric spring, dashpot,
-//                          Coulomb friction with a tangential spring per body and wall), then
-//                          the second half kick and the finiteness guard.
+//                          atomics, the sum order fixed) and its contacts with the walls
+//                          (overlap of the clipped cell, volumetric spring, dashpot,
+//                          Coulomb friction with a tangential spring per body and wall, the
+//                          wall's velocity at the contact), then the second half kick and the
+//                          finiteness guard;
+//   walls_sum  (one group) each wall's force, torque and power summed in a fixed order; free
+//                          spin; the step's record of the carried wall.
 // Same equations, in the same order, as src/dem/{integrate,bond_stage,closure}.rs.
 //
 // Precision: no bond opening is formed from absolute positions, nor from the difference of
@@ -26,13 +33,52 @@
 const LOADED: u32 = 4u;
 const MAX_WALLS: u32 = 2u;
 
-// A fixed wall: a plane (kind 0) or a surface of revolution about the wall frame's z axis
-// (kind 1), whose profile r(z) is the polyline of `count` points from `start` in
-// geom_verts (r, z), solid outside it (sign +1) or inside (−1).
+// A wall: a plane (kind 0) or a surface of revolution about the wall frame's z axis (kind 1),
+// whose profile r(z) is the polyline of `count` points from `start` in geom_verts (r, z),
+// solid outside it (sign +1) or inside (−1). A wall translates (its origin moves by `shift`
+// since upload) and a wall of revolution may gyrate: its rotation is R_z(φ) R_y(θ). (The full
+// gyration is R_z(φ) R_y(θ) R_z(ψ − φ), but the last factor turns a surface of revolution
+// into itself: it changes the wall's velocity, which uses ψ̇, never its geometry.)
 struct Wall {
-    point: vec4<f32>,     // plane: a point; revolution: the frame's origin. w = kind
+    point: vec4<f32>,     // plane: a point; revolution: the frame's origin (at upload). w = kind
     normal: vec4<f32>,    // plane: unit normal into the domain; revolution: start, count, sign
-    q: vec4<f32>,         // revolution: the frame's rotation (wall → world)
+    q: vec4<f32>,         // the frame's rotation now (wall → world)
+    shift: vec4<f32>,     // xyz: the origin's displacement since upload, m; w: φ − φ₀, rad
+    vel: vec4<f32>,       // xyz: the origin's velocity, m/s; w: 1 when the wall gyrates
+    gyr: vec4<f32>,       // φ₀ (rad, in [−π, π)), nutation θ (rad), φ̇ and ψ̇ (rad/s)
+    force: vec4<f32>,     // force of the bodies on the wall at the last evaluation, N; w: power the wall put in, W
+    torque: vec4<f32>,    // their torque about the origin (a plane's: its point), N·m
+}
+
+// The hydraulics that carry one wall (the mantle), as src/crusher/sim.rs: above the relief
+// pressure it gives way down to the end of its travel, otherwise it returns to its setting at
+// the setting rate; with free spin, its spin follows the rocks' torque against Coulomb
+// bearing friction.
+struct Hydraulics {
+    wall: u32,            // the wall carried (≥ n_walls: none)
+    relieving: u32,       // 1 while in relief
+    steps: u32,           // steps recorded since upload
+    free_spin: u32,       // 1: free spin
+    h0: f32,              // the wall's offset above mid travel at upload, m
+    h_target: f32,        // offset of the CSS setpoint, m
+    setting_rate: f32,    // m/s
+    relief_rate: f32,     // m/s
+    relief_pressure: f32, // Pa
+    travel: f32,          // half travel, m
+    weight: f32,          // the shaft's weight, N
+    piston_area: f32,     // m²
+    spin_inertia: f32,    // kg·m²
+    spin_friction: f32,   // bearing friction torque, N·m
+    pad0: f32,
+    pad1: f32,
+}
+
+// Walls, hydraulics and, per step since upload, a record of the carried wall: (power W, force
+// z N, φ − φ₀ rad, offset m) and (relieving, ψ̇ rad/s, 0, 0).
+struct Machine {
+    walls: array<Wall, 2>,
+    hyd: Hydraulics,
+    record: array<vec4<f32>>,
 }
 
 struct Params {
@@ -49,7 +95,6 @@ struct Params {
     n_walls: u32,
     zeta: f32,            // contact dashpot ratio (from the restitution)
     geom_faces: u32,      // offset of the cell faces' (start, count) pairs in geom_u32
-    walls: array<Wall, 2>,
     geom_index: u32,      // offset of the face vertex indices in geom_u32
     geom_incidence: u32,  // offset of the incidence lists in geom_u32
     grid_mask: u32,       // hash buckets − 1 (a power of two − 1)
@@ -72,8 +117,10 @@ struct Body {
     dq: vec4<f32>,       // xyz: vector part of this step's rotation increment (body frame)
     contact: vec4<f32>,  // lever (m), volume-equivalent radius (m), bounding radius (m), shape
     ft: array<vec4<f32>, 2>, // tangential contact force held against each wall, N
-    cforce: vec4<f32>,   // force of this step's cell contacts, N (written by contacts_stage)
+    cforce: vec4<f32>,   // force of this step's cell contacts, N; w: their overlap volume, m³
     ctorque: vec4<f32>,  // their torque about the centroid, N·m
+    wf: array<vec4<f32>, 2>, // per wall: force of this body on it, N; w: power put in, W
+    wt: array<vec4<f32>, 2>, // per wall: torque on it about its origin, N·m; w: overlap, m³
 }
 
 struct Face {
@@ -130,6 +177,7 @@ struct Node {
 // Tangential contact springs per body and partner (MAX_PAIRS slots): xyz the force, w the
 // partner's index + 1 (as bits; 0 = free).
 @group(0) @binding(10) var<storage, read_write> hist: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read_write> machine: Machine;
 
 const MAX_PAIRS: u32 = 16u;
 const MAX_CANDIDATES: u32 = 48u;
@@ -565,13 +613,30 @@ fn profile_nearest(start: u32, count: u32, sign: f32, x: vec2<f32>) -> Near {
     return Near(bc, normal);
 }
 
+// Angular velocity of a wall (world), rad/s: φ̇ e_z + (ψ̇ − φ̇) a for a gyrating one, with a
+// its axis; zero otherwise.
+fn wall_omega(wall: Wall) -> vec3<f32> {
+    if (wall.vel.w < 0.5) {
+        return vec3<f32>(0.0);
+    }
+    let a = qrot(wall.q, vec3<f32>(0.0, 0.0, 1.0));
+    return vec3<f32>(0.0, 0.0, wall.gyr.z) + a * (wall.gyr.w - wall.gyr.z);
+}
+
+// Body b against wall w: the force and torque on the body are added, and what the body does
+// to the wall (force, torque about its origin, power, overlap) goes to b.wf[w] and b.wt[w]
+// for walls_sum.
 fn wall_contact(b: ptr<function, Body>, w: u32, force: ptr<function, vec3<f32>>,
                 torque: ptr<function, vec3<f32>>) {
-    let wall = prm.walls[w];
+    let wall = machine.walls[w];
+    (*b).wf[w] = vec4<f32>(0.0);
+    (*b).wt[w] = vec4<f32>(0.0);
     var n = wall.normal.xyz;
-    // The centroid relative to the wall's point (for a wall of revolution, the tangent plane
-    // at the profile's point nearest the centroid), from the reference and the change.
-    var center = ((*b).pos.xyz - wall.point.xyz) + (*b).dpos.xyz;
+    // The centroid relative to the wall's origin (a plane's: its point), from the references
+    // and the changes; for a wall of revolution, then relative to the tangent plane at the
+    // profile's point nearest the centroid.
+    let rel_o = (((*b).pos.xyz - wall.point.xyz) + (*b).dpos.xyz) - wall.shift.xyz;
+    var center = rel_o;
     if (wall.point.w > 0.5) {
         let local = qinv_rot(wall.q, center);
         let r = length(local.xy);
@@ -600,12 +665,115 @@ fn wall_contact(b: ptr<function, Body>, w: u32, force: ptr<function, vec3<f32>>,
     let k_t = tangential_stiffness(k_v, r_ref);
     let m_eff = (*b).inertia.w;
     let arm = g.centroid - center;
-    let v_rel = (*b).vel.xyz + cross((*b).w.xyz, arm);
+    // The contact point relative to the wall's origin, and the wall's material velocity there.
+    let at = rel_o + arm;
+    let v_wall = wall.vel.xyz + cross(wall_omega(wall), at);
+    let v_rel = (*b).vel.xyz + cross((*b).w.xyz, arm) - v_wall;
     var ft = (*b).ft[w].xyz;
     let f = contact_law(n, g.volume, g.area, v_rel, k_v, k_t, m_eff, &ft);
     (*b).ft[w] = vec4<f32>(ft, 0.0);
+    (*b).wf[w] = vec4<f32>(-f, dot(f, v_wall));
+    (*b).wt[w] = vec4<f32>(-cross(at, f), g.volume);
     *force += f;
     *torque += cross(arm, f);
+}
+
+// First of each step (one invocation): the hydraulics set the carried wall's velocity from the
+// last evaluation's force, then every wall moves over the step (the CPU's Crusher::step, then
+// Wall::advance).
+@compute @workgroup_size(1)
+fn walls_stage() {
+    let dt = prm.gravity.w;
+    let hw = machine.hyd.wall;
+    if (hw < min(prm.n_walls, MAX_WALLS)) {
+        let hy = machine.hyd;
+        let pressure = (hy.weight - machine.walls[hw].force.z) / hy.piston_area;
+        let h = hy.h0 + machine.walls[hw].shift.z;
+        let relieving = pressure > hy.relief_pressure && h > -hy.travel;
+        var v = clamp((hy.h_target - h) / dt, -hy.setting_rate, hy.setting_rate);
+        if (relieving) {
+            v = -hy.relief_rate;
+        }
+        machine.walls[hw].vel = vec4<f32>(0.0, 0.0, v, machine.walls[hw].vel.w);
+        machine.hyd.relieving = select(0u, 1u, relieving);
+    }
+    for (var w = 0u; w < min(prm.n_walls, MAX_WALLS); w++) {
+        var wall = machine.walls[w];
+        wall.shift = vec4<f32>(wall.shift.xyz + wall.vel.xyz * dt, wall.shift.w + wall.gyr.z * dt);
+        if (wall.vel.w > 0.5) {
+            let phi = wall.gyr.x + wall.shift.w;
+            let theta = wall.gyr.y;
+            wall.q = qmul(vec4<f32>(0.0, 0.0, sin(0.5 * phi), cos(0.5 * phi)),
+                          vec4<f32>(0.0, sin(0.5 * theta), 0.0, cos(0.5 * theta)));
+        }
+        machine.walls[w] = wall;
+    }
+}
+
+var<workgroup> sum_f: array<vec4<f32>, 256>;
+var<workgroup> sum_t: array<vec4<f32>, 256>;
+
+// Last of each step (one workgroup): each wall's force, torque and power summed over the
+// bodies in a fixed order (strided partial sums, then a tree), so a run repeats itself; then
+// free spin and the step's record.
+@compute @workgroup_size(256)
+fn walls_sum(@builtin(local_invocation_id) lid: vec3<u32>) {
+    let nw = min(prm.n_walls, MAX_WALLS);
+    for (var w = 0u; w < nw; w++) {
+        var f = vec4<f32>(0.0);
+        var t = vec4<f32>(0.0);
+        for (var k = lid.x; k < prm.n_bodies; k += 256u) {
+            f += bodies[k].wf[w];
+            t += bodies[k].wt[w];
+        }
+        sum_f[lid.x] = f;
+        sum_t[lid.x] = t;
+        workgroupBarrier();
+        for (var half = 128u; half > 0u; half >>= 1u) {
+            if (lid.x < half) {
+                sum_f[lid.x] += sum_f[lid.x + half];
+                sum_t[lid.x] += sum_t[lid.x + half];
+            }
+            workgroupBarrier();
+        }
+        if (lid.x == 0u) {
+            machine.walls[w].force = sum_f[0];
+            machine.walls[w].torque = vec4<f32>(sum_t[0].xyz, 0.0);
+        }
+        workgroupBarrier();
+    }
+    let hw = machine.hyd.wall;
+    if (lid.x != 0u || hw >= nw) {
+        return;
+    }
+    let dt = prm.gravity.w;
+    var wall = machine.walls[hw];
+    let hy = machine.hyd;
+    if (hy.free_spin == 1u) {
+        // The rocks' torque about the axis against bearing friction, which stops the spin but
+        // never reverses it (Crusher::update_free_spin).
+        let tau = dot(wall.torque.xyz, qrot(wall.q, vec3<f32>(0.0, 0.0, 1.0)));
+        let s = wall.gyr.w;
+        var next = 0.0;
+        if (!(s == 0.0 && abs(tau) <= hy.spin_friction)) {
+            var dir = sign(tau);
+            if (s != 0.0) {
+                dir = sign(s);
+            }
+            next = s + dt * (tau - hy.spin_friction * dir) / hy.spin_inertia;
+            if (s != 0.0 && sign(next) != sign(s)) {
+                next = 0.0;
+            }
+        }
+        machine.walls[hw].gyr.w = next;
+    }
+    let k = hy.steps;
+    if (2u * k + 1u < arrayLength(&machine.record)) {
+        machine.record[2u * k] = vec4<f32>(wall.force.w, wall.force.z, wall.shift.w,
+                                           hy.h0 + wall.shift.z);
+        machine.record[2u * k + 1u] = vec4<f32>(f32(hy.relieving), machine.walls[hw].gyr.w, 0.0, 0.0);
+    }
+    machine.hyd.steps = k + 1u;
 }
 
 fn tangential_stiffness(k_v: f32, r_ref: f32) -> f32 {
@@ -802,6 +970,7 @@ struct PairForce {
     point: vec3<f32>,
     hit: bool,
     ft: vec3<f32>,
+    volume: f32,
 }
 
 fn body_center_rel(a: Body, b: Body) -> vec3<f32> {
@@ -816,6 +985,7 @@ fn pair_force(ia: u32, ib: u32, ft_old: vec3<f32>) -> PairForce {
     r.point = vec3<f32>(0.0);
     r.hit = false;
     r.ft = vec3<f32>(0.0);
+    r.volume = 0.0;
     let a = bodies[ia];
     let b = bodies[ib];
     let cb = body_center_rel(a, b);
@@ -864,6 +1034,7 @@ fn pair_force(ia: u32, ib: u32, ft_old: vec3<f32>) -> PairForce {
     r.point = p;
     r.hit = true;
     r.ft = ft;
+    r.volume = o.volume;
     return r;
 }
 
@@ -884,7 +1055,8 @@ fn bonded_intact(k: u32, j: u32) -> bool {
 
 // Body k's contacts with other cells: candidates from the 27 buckets around it, taken in
 // ascending index (so the force sum has a fixed order), each with its tangential spring.
-fn cell_contacts(k: u32, force: ptr<function, vec3<f32>>, torque: ptr<function, vec3<f32>>) {
+fn cell_contacts(k: u32, force: ptr<function, vec3<f32>>, torque: ptr<function, vec3<f32>>,
+                 volume: ptr<function, f32>) {
     let me = bodies[k];
     let m = m_buckets();
     var cand: array<u32, 48>;
@@ -962,6 +1134,7 @@ fn cell_contacts(k: u32, force: ptr<function, vec3<f32>>, torque: ptr<function, 
         if (!pf.hit) {
             continue;
         }
+        *volume += pf.volume;
         if (used < MAX_PAIRS) {
             hist[k * MAX_PAIRS + used] = vec4<f32>(pf.ft, bitcast<f32>(j + 1u));
             used++;
@@ -991,11 +1164,12 @@ fn contacts_stage(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     var force = vec3<f32>(0.0);
     var torque = vec3<f32>(0.0);
+    var volume = 0.0;
     if (bodies[k].vel.w != 0.0) {
-        cell_contacts(k, &force, &torque);
+        cell_contacts(k, &force, &torque, &volume);
     }
     // Only these two fields of body k are written here; other invocations read the others.
-    bodies[k].cforce = vec4<f32>(force, 0.0);
+    bodies[k].cforce = vec4<f32>(force, volume);
     bodies[k].ctorque = vec4<f32>(torque, 0.0);
 }
 
@@ -1028,14 +1202,22 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
             torque += o.t_j.xyz;
         }
     }
+    // Overlap volume of the body's contacts (what the crusher's crumbling reads), m³.
+    var overlap = 0.0;
+    for (var w = 0u; w < MAX_WALLS; w++) {
+        b.wf[w] = vec4<f32>(0.0);
+        b.wt[w] = vec4<f32>(0.0);
+    }
     if (b.vel.w != 0.0) {
         for (var w = 0u; w < min(prm.n_walls, MAX_WALLS); w++) {
             wall_contact(&b, w, &force, &torque);
+            overlap += b.wt[w].w;
         }
         force += b.cforce.xyz;
         torque += b.ctorque.xyz;
+        overlap += b.cforce.w;
     }
-    b.force = vec4<f32>(force, 0.0);
+    b.force = vec4<f32>(force, overlap);
     b.torque = vec4<f32>(torque, 0.0);
     half_kick(&b, 0.5 * prm.gravity.w);
     let ok = finite3(b.pos.xyz) && finite3(b.vel.xyz) && finite3(b.w.xyz) && finite3(b.q.xyz)

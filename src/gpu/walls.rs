@@ -1,0 +1,304 @@
+//! The device's machine buffer (`Machine` in `shaders/step.wgsl`): the walls with their pose
+//! and motion, the hydraulics that carry one of them (the crusher's mantle), and a record per
+//! step of that wall's sensors. Packing on upload, unpacking on read-back.
+//!
+//! On the device a wall's pose is its pose at upload (f64 on the host, rounded once) plus
+//! what it has moved since, kept small: the origin's shift and the eccentric angle's change,
+//! so f32 resolves each step's motion (a mantle moves ~0.1 µm per step, below f32's
+//! resolution of an absolute position in a 0.5 m machine).
+
+use super::context::{f32_bytes, f32_values};
+use crate::dem::walls::{Wall, WallShape};
+use crate::geom::profile::{Profile, Solid};
+use crate::geom::V3;
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use std::f64::consts::PI;
+
+/// Walls the device step takes.
+pub const MAX_WALLS: usize = 2;
+const WALL_BYTES: usize = 128;
+const HYDRAULICS_BYTES: usize = 64;
+/// Bytes before the per-step records.
+pub const HEADER_BYTES: usize = MAX_WALLS * WALL_BYTES + HYDRAULICS_BYTES;
+/// Steps the record holds from one upload (more steps still run; their records are dropped
+/// and [`records`] says so).
+pub const RECORD_STEPS: usize = 4096;
+/// Bytes of the whole machine buffer.
+pub const MACHINE_BYTES: usize = HEADER_BYTES + RECORD_STEPS * 32;
+
+/// The hydraulics that carry a wall (the crusher's mantle): the same law as
+/// `Crusher::step`, run on the device every step from the last evaluation's force.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Hydraulics {
+    /// Index of the wall carried.
+    pub wall: usize,
+    /// Its offset above mid travel now, m.
+    pub offset: f64,
+    /// Offset of the setpoint, m.
+    pub target: f64,
+    /// Setting rate, m/s.
+    pub setting_rate: f64,
+    /// Relief rate, m/s.
+    pub relief_rate: f64,
+    /// Relief pressure, Pa.
+    pub relief_pressure: f64,
+    /// Half travel, m.
+    pub travel: f64,
+    /// Weight of the shaft on the piston, N.
+    pub weight: f64,
+    /// Piston area, m².
+    pub piston_area: f64,
+    /// In relief now.
+    pub relieving: bool,
+    /// Free spin: (inertia kg·m², bearing friction torque N·m); `None` for prescribed spin.
+    pub free_spin: Option<(f64, f64)>,
+}
+
+/// One step's record of the carried wall.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepRecord {
+    /// Power the wall put into the bodies, W.
+    pub power: f64,
+    /// z force of the bodies on the wall, N.
+    pub force_z: f64,
+    /// Offset above mid travel after the step, m.
+    pub offset: f64,
+    /// In relief during the step.
+    pub relieving: bool,
+    /// Spin speed after the step (relative to the ground), rad/s.
+    pub spin_speed: f64,
+}
+
+/// What the machine buffer holds after some steps.
+#[derive(Clone, Debug, Default)]
+pub struct MachineState {
+    /// Per wall: the origin's shift since upload, m.
+    pub shift: Vec<V3>,
+    /// Per wall: the origin's velocity now, m/s.
+    pub velocity: Vec<V3>,
+    /// Per wall: force of the bodies on it at the last evaluation, N.
+    pub force: Vec<V3>,
+    /// Per wall: their torque about its origin, N·m.
+    pub torque: Vec<V3>,
+    /// Per wall: the power it put in, W.
+    pub power: Vec<f64>,
+    /// Per wall: spin speed now, rad/s.
+    pub spin_speed: Vec<f64>,
+    /// Hydraulics in relief now.
+    pub relieving: bool,
+    /// Steps taken since upload (as the device counted them).
+    pub steps: u64,
+    /// The records of those steps (the first [`RECORD_STEPS`]).
+    pub records: Vec<StepRecord>,
+}
+
+fn v4(v: &V3, w: f64) -> [f32; 4] {
+    [v.x as f32, v.y as f32, v.z as f32, w as f32]
+}
+
+/// The angle `a` in [−π, π).
+fn wrapped(a: f64) -> f64 {
+    (a + PI).rem_euclid(2.0 * PI) - PI
+}
+
+/// Whether the device step can move `w`; the error says why not.
+pub fn supported(w: &Wall) -> Result<(), String> {
+    if w.gyration.is_some() && !matches!(w.shape, WallShape::Revolution(_)) {
+        return Err(format!(
+            "wall '{}': the device step gyrates only walls of revolution",
+            w.name
+        ));
+    }
+    Ok(())
+}
+
+/// The profile's sign as the shader takes it (+1: solid outside).
+fn solid_sign(p: &Profile) -> f64 {
+    match p.solid {
+        Solid::Outside => 1.0,
+        Solid::Inside => -1.0,
+    }
+}
+
+/// Pack the walls (with their profiles at `profile_rows`, vec4 index, in the vertex buffer;
+/// returned as rows to append there) and the hydraulics into the machine buffer's header.
+pub fn pack(
+    walls: &[Wall],
+    hyd: Option<&Hydraulics>,
+    first_profile_row: usize,
+) -> Result<(Vec<u8>, Vec<[f32; 4]>), String> {
+    if walls.len() > MAX_WALLS {
+        return Err(format!(
+            "the device step takes at most {MAX_WALLS} walls, this engine has {}",
+            walls.len()
+        ));
+    }
+    let mut out = Vec::with_capacity(MACHINE_BYTES);
+    let mut rows = Vec::new();
+    for k in 0..MAX_WALLS {
+        let mut w4: [[f32; 4]; 8] = [[0.0; 4]; 8];
+        w4[1] = [0.0, 0.0, 1.0, 0.0];
+        w4[2] = [0.0, 0.0, 0.0, 1.0];
+        if let Some(w) = walls.get(k) {
+            supported(w)?;
+            match &w.shape {
+                WallShape::HalfSpace { point, normal } => {
+                    w4[0] = v4(&(w.origin + w.rotation * point), 0.0);
+                    w4[1] = v4(&(w.rotation * normal), 0.0);
+                }
+                WallShape::Revolution(p) => {
+                    let start = first_profile_row + rows.len();
+                    w4[0] = v4(&w.origin, 1.0);
+                    w4[1] = [
+                        start as f32,
+                        p.points.len() as f32,
+                        solid_sign(p) as f32,
+                        0.0,
+                    ];
+                    rows.extend(
+                        p.points
+                            .iter()
+                            .map(|q| [q[0] as f32, q[1] as f32, 0.0, 0.0]),
+                    );
+                    let rot = match &w.gyration {
+                        // The geometry's rotation R_z(φ) R_y(θ) (see the shader's Wall).
+                        Some(g) => {
+                            let rz = Rotation3::from_axis_angle(&Vector3::z_axis(), g.phase);
+                            let ry = Rotation3::from_axis_angle(&Vector3::y_axis(), g.nutation);
+                            (rz * ry).into_inner()
+                        }
+                        None => w.rotation,
+                    };
+                    let q = UnitQuaternion::from_matrix(&rot).coords;
+                    w4[2] = [q.x as f32, q.y as f32, q.z as f32, q.w as f32];
+                }
+            }
+            w4[4] = v4(&w.velocity, if w.gyration.is_some() { 1.0 } else { 0.0 });
+            if let Some(g) = &w.gyration {
+                w4[5] = [
+                    wrapped(g.phase) as f32,
+                    g.nutation as f32,
+                    g.eccentric_speed as f32,
+                    g.spin_speed as f32,
+                ];
+            }
+            w4[6] = v4(&w.force, w.power);
+            w4[7] = v4(&w.torque, 0.0);
+        }
+        for r in w4 {
+            out.extend_from_slice(&f32_bytes(&r));
+        }
+    }
+    let mut words = [0u32; 4];
+    let mut vals = [0f32; 12];
+    match hyd {
+        Some(h) => {
+            if h.wall >= walls.len() {
+                return Err(format!(
+                    "the hydraulics carry wall {}, which is not there",
+                    h.wall
+                ));
+            }
+            words = [
+                h.wall as u32,
+                u32::from(h.relieving),
+                0,
+                u32::from(h.free_spin.is_some()),
+            ];
+            let (inertia, friction) = h.free_spin.unwrap_or((1.0, 0.0));
+            vals = [
+                h.offset,
+                h.target,
+                h.setting_rate,
+                h.relief_rate,
+                h.relief_pressure,
+                h.travel,
+                h.weight,
+                h.piston_area,
+                inertia,
+                friction,
+                0.0,
+                0.0,
+            ]
+            .map(|x| x as f32);
+        }
+        None => words[0] = u32::MAX,
+    }
+    for x in words {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+    out.extend_from_slice(&f32_bytes(&vals));
+    out.resize(MACHINE_BYTES, 0);
+    Ok((out, rows))
+}
+
+/// Unpack the machine buffer of `n_walls` walls.
+pub fn unpack(raw: &[u8], n_walls: usize) -> Result<MachineState, String> {
+    if raw.len() < HEADER_BYTES {
+        return Err("the machine buffer came back short".into());
+    }
+    let f = f32_values(&raw[..MAX_WALLS * WALL_BYTES]);
+    let v = |o: usize| V3::new(f[o] as f64, f[o + 1] as f64, f[o + 2] as f64);
+    let mut s = MachineState::default();
+    for k in 0..n_walls.min(MAX_WALLS) {
+        let o = 32 * k;
+        s.shift.push(v(o + 12));
+        s.velocity.push(v(o + 16));
+        s.spin_speed.push(f[o + 23] as f64);
+        s.force.push(v(o + 24));
+        s.power.push(f[o + 27] as f64);
+        s.torque.push(v(o + 28));
+    }
+    let word = |o: usize| u32::from_le_bytes([raw[o], raw[o + 1], raw[o + 2], raw[o + 3]]);
+    let h = MAX_WALLS * WALL_BYTES;
+    s.relieving = word(h + 4) != 0;
+    s.steps = word(h + 8) as u64;
+    let kept = (s.steps as usize).min(RECORD_STEPS);
+    let rec = f32_values(&raw[HEADER_BYTES..(HEADER_BYTES + 32 * kept).min(raw.len())]);
+    for r in rec.chunks_exact(8) {
+        s.records.push(StepRecord {
+            power: r[0] as f64,
+            force_z: r[1] as f64,
+            offset: r[3] as f64,
+            relieving: r[4] != 0.0,
+            spin_speed: r[5] as f64,
+        });
+    }
+    Ok(s)
+}
+
+/// Move the host's walls by what the device did over `steps` steps of `dt` (the pose in f64,
+/// the eccentric angle and spin advanced step by step as `Wall::advance` does), and take the
+/// device's last forces. Under free spin, wall `free_spin_wall` takes each step's spin speed
+/// from the records.
+pub fn advance_host(
+    walls: &mut [Wall],
+    s: &MachineState,
+    steps: u64,
+    dt: f64,
+    free_spin_wall: Option<usize>,
+) {
+    for (k, w) in walls.iter_mut().enumerate().take(MAX_WALLS) {
+        w.origin += s.shift[k];
+        w.velocity = s.velocity[k];
+        w.force = s.force[k];
+        w.torque = s.torque[k];
+        w.power = s.power[k];
+        let free_spin = free_spin_wall == Some(k);
+        if let Some(g) = &mut w.gyration {
+            for n in 0..steps as usize {
+                g.phase += g.eccentric_speed * dt;
+                g.spin += g.spin_speed * dt;
+                if free_spin {
+                    if let Some(r) = s.records.get(n) {
+                        g.spin_speed = r.spin_speed;
+                    }
+                }
+            }
+            if free_spin {
+                g.spin_speed = s.spin_speed[k];
+            }
+            w.rotation = g.rotation();
+        }
+    }
+}

@@ -1,0 +1,73 @@
+//! Helpers shared by the integration tests.
+
+use conecrusher::dem::Material;
+use conecrusher::geom::V3;
+
+/// An empty granite engine (linear softening) with gravity `g` and `t` registered; returns
+/// the engine and the template's first shape.
+pub fn granite_engine(
+    t: &conecrusher::rock::RockTemplate,
+    g: V3,
+) -> Result<(conecrusher::dem::Engine, u32), String> {
+    let cfg = conecrusher::dem::EngineConfig {
+        law: "linear-softening".into(),
+        gravity: g,
+        ..conecrusher::dem::EngineConfig::default()
+    };
+    let mut e =
+        conecrusher::dem::Engine::new(Material::granite(), cfg).map_err(|x| x.to_string())?;
+    let first = e.register_template(t);
+    Ok((e, first))
+}
+
+/// How a clearance from a wall is measured.
+#[derive(Clone, Copy)]
+pub enum Clearance {
+    /// From the wall's surface.
+    Surface,
+    /// As the contact law measures it: from the tangent plane at the wall's point nearest the
+    /// cell's centroid (on a tightly curved wall, a big cell reaches that plane well before
+    /// the surface).
+    TangentPlane,
+}
+
+/// Lower every body of `e` together (by at most `reach`, m) until the nearest cell vertex is
+/// `gap` (m) from wall `wall`, measured as `how` says (bisection).
+pub fn lower_to_clearance(
+    e: &mut conecrusher::dem::Engine,
+    wall: usize,
+    gap: f64,
+    reach: f64,
+    how: Clearance,
+) {
+    let clearance = |e: &conecrusher::dem::Engine, dz: f64| {
+        let b = &e.bodies;
+        let w = &e.walls[wall];
+        let down = V3::new(0.0, 0.0, dz);
+        (0..b.len())
+            .flat_map(|i| {
+                let (p, n, _) = w.tangent_plane(&(b.pos[i] - down));
+                let shape = &e.shapes.shapes[b.shape[i] as usize];
+                shape.poly.vertices.iter().map(move |v| {
+                    let x = b.pos[i] + b.quat[i] * (v * b.scale[i]) - down;
+                    match how {
+                        Clearance::Surface => w.distance(&x),
+                        Clearance::TangentPlane => n.dot(&(x - p)),
+                    }
+                })
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (mut lo, mut hi) = (0.0, reach);
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if clearance(e, mid) > gap {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    for p in e.bodies.pos.iter_mut() {
+        p.z -= lo;
+    }
+}
