@@ -285,10 +285,13 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
 #[no_mangle]
 pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
     with(instance, "fmi3ExitInitializationMode", |h| {
-        h.inst.exit_initialization()?;
-        h.log
-            .event(&format!("{}: initialized, step mode", h.inst.name));
-        Ok(())
+        let done = h.inst.exit_initialization();
+        h.log.event(&format!(
+            "{}: initialized, step mode, backend {}",
+            h.inst.name,
+            h.inst.backend_in_use()
+        ));
+        done
     })
 }
 

@@ -372,6 +372,14 @@ impl Instance {
         }
     }
 
+    /// Which engine steps the crusher: "gpu on <adapter>" or "cpu".
+    pub fn backend_in_use(&self) -> String {
+        match &self.device {
+            Some(d) => format!("gpu on {}", d.adapter()),
+            None => "cpu".into(),
+        }
+    }
+
     /// fmi3DoStep from `t` by `h` (s): advances the crusher to the next communication point.
     /// Returns the time reached.
     pub fn do_step(&mut self, t: f64, h: f64) -> Outcome<f64> {

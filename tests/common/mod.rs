@@ -1,4 +1,6 @@
 //! Helpers shared by the integration tests.
+// Each test crate uses its own part of these helpers.
+#![allow(dead_code)]
 
 use conecrusher::dem::Material;
 use conecrusher::geom::V3;

@@ -250,19 +250,33 @@ def test_scene_parameter_errors_name_the_reason(md, unzipped, vr, tmp_path):
     s.freeInstance()
 
 
-def test_backend_gpu_falls_back_to_the_cpu_with_a_logged_reason(md, unzipped, vr):
-    """The crusher's gyrating mantle is not on the device yet: asking for the GPU runs the CPU
-    engine, and the FMU logs why (a warning, not an error)."""
+def test_backend_gpu_runs_the_crusher_on_the_device_and_says_so(md, unzipped, vr):
+    """Asking for the GPU puts the crusher's engine on the device (lavapipe here); the FMU
+    logs which backend runs, with the adapter, and the step works as on the CPU (an empty
+    machine at first, so this stays short; the device-vs-CPU physics is tested in Rust)."""
     log = Log()
     s = make(md, unzipped, log=log)
-    s.setDebugLogging(True, ["logStatusWarning"])
+    s.setDebugLogging(True, ["logEvents", "logStatusWarning"])
     s.setString([vr["backend"]], ["gpu"])
     s.enterInitializationMode(startTime=0.0)
     s.exitInitializationMode()
-    warnings = [m for st, _, m in log.messages if st == 1]
-    assert any("mantle" in m and "CPU" in m for m in warnings), log.text()
+    events = [m for st, _, m in log.messages if st == 0]
+    assert any("backend gpu on" in m for m in events), log.text()
     s.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.02)
     assert s.getString([vr["backend"]]) == ["gpu"]
+    s.terminate()
+    s.freeInstance()
+
+
+def test_backend_cpu_says_so(md, unzipped, vr):
+    log = Log()
+    s = make(md, unzipped, log=log)
+    s.setDebugLogging(True, ["logEvents"])
+    s.setString([vr["backend"]], ["cpu"])
+    s.enterInitializationMode(startTime=0.0)
+    s.exitInitializationMode()
+    events = [m for st, _, m in log.messages if st == 0]
+    assert any(m.endswith("backend cpu") for m in events), log.text()
     s.terminate()
     s.freeInstance()
 

@@ -1,0 +1,85 @@
+//! The lab crusher on both backends (lavapipe in CI). Both continue from one state of the CPU
+//! run at 0.5 s (the chamber filled, product leaving), for three revolutions at 600 rpm.
+//!
+//! What sets the tolerance: the device steps in f32, and the first crack or contact that opens
+//! a step apart sends the two runs' rock fragments on different paths (chaotic divergence;
+//! the CPU run started from a state moved by 1 nm, f32's rounding of a position here, differs
+//! from itself as much). The machine-level averages over three revolutions are then sums over
+//! a few dozen cells and a few product particles, so they agree only to what such a small
+//! sample allows: power and pressure within 30%, P80 within 25%, and the throughput within
+//! two of the largest product particles leaving in the window (a handful leave in it: one
+//! more or one fewer moves it by tens of per cent). The mass balance holds exactly on both.
+//! Measured (lavapipe, 2026-12-14): power −13%, pressure −4%, throughput +49% (one particle),
+//! P80 +9%; the CPU moved by 1 nm: power −12%, pressure −9%, the same product.
+
+use conecrusher::crusher::{Crusher, Outputs, Scene};
+use conecrusher::gpu::context::Gpu;
+use conecrusher::gpu::engine::DeviceEngine;
+
+fn show(label: &str, o: &Outputs) {
+    eprintln!(
+        "{label}: power {:.4e} kW, pressure {:.4e} MPa, throughput {:.4e} t/h, P80 {:.3} mm, \
+         hold-up {:.4e} kg",
+        o.power_kw, o.pressure_mpa, o.throughput_tph, o.p80_mm, o.holdup_kg
+    );
+}
+
+#[test]
+fn the_lab_crusher_averages_agree_on_cpu_and_device() -> Result<(), String> {
+    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let mut start = Crusher::new(Scene::lab())?;
+    start.advance_to(0.5, 0, &mut |_| {})?;
+    let end = 0.8;
+    let mut cpu = start.clone();
+    cpu.advance_to(end, 0, &mut |_| {})?;
+    let mut dev = DeviceEngine::new(gpu)?;
+    let mut on_device = start.clone();
+    on_device.advance_on_device(end, &mut dev)?;
+    // The CPU from a state moved by 1 nm: its own chaotic spread.
+    let mut nudged = start.clone();
+    if let Some(p) = nudged.engine.bodies.pos.first_mut() {
+        p.x += 1e-9;
+    }
+    nudged.advance_to(end, 0, &mut |_| {})?;
+    let (a, b, c) = (
+        cpu.outputs_over_last(3),
+        on_device.outputs_over_last(3),
+        nudged.outputs_over_last(3),
+    );
+    show("cpu", &a);
+    show("device", &b);
+    show("cpu, 1 nm moved", &c);
+    for (label, run) in [("cpu", &cpu), ("device", &on_device)] {
+        let err = run.mass_balance_error_kg();
+        eprintln!(
+            "{label}: {} revolutions, {} cells max, mass balance error {err:.1e} kg",
+            run.sensors.revolutions.len(),
+            run.cells_max
+        );
+        assert!(err.abs() < 1e-12, "{label} loses mass: {err}");
+    }
+    assert_eq!(
+        cpu.sensors.revolutions.len(),
+        on_device.sensors.revolutions.len()
+    );
+    let near = |x: f64, y: f64, rel: f64| (x - y).abs() <= rel * x.abs().max(y.abs());
+    assert!(near(a.power_kw, b.power_kw, 0.3), "power");
+    assert!(near(a.pressure_mpa, b.pressure_mpa, 0.3), "pressure");
+    // Throughput: within two of the largest particles leaving in the window (t/h).
+    let revs = &cpu.sensors.revolutions;
+    let (t0, t1) = (revs[revs.len() - 3].t_start, revs[revs.len() - 1].t_end);
+    let largest = [&cpu, &on_device]
+        .iter()
+        .flat_map(|r| r.products.iter())
+        .filter(|p| p.time > t0 && p.time <= t1)
+        .map(|p| p.mass)
+        .fold(0.0, f64::max);
+    let particle_tph = largest / (t1 - t0) * 3.6;
+    eprintln!("largest product particle in the window: {largest:.3e} kg = {particle_tph:.3e} t/h");
+    assert!(
+        (a.throughput_tph - b.throughput_tph).abs() <= 2.0 * particle_tph,
+        "throughput"
+    );
+    assert!(near(a.p80_mm, b.p80_mm, 0.25), "P80");
+    Ok(())
+}
