@@ -120,6 +120,57 @@ fn a_non_finite_body_on_the_device_is_reported_by_index() -> Result<(), String> 
     Ok(())
 }
 
+/// A 60-cell rock forced through at 1.5 × the critical time step: the device's energy guard
+/// (the CPU engine's test, from the per-step records) reports the instability while every
+/// value is still finite, and says so with the time steps; a stable run of the same rock
+/// passes it.
+#[test]
+fn an_unstable_time_step_on_the_device_is_caught_by_its_energy_guard() -> Result<(), String> {
+    let make = |factor: f64| -> Result<conecrusher::dem::Engine, String> {
+        let (mut e, _) = specimen(
+            &HullSpec::irregular(0.05),
+            60,
+            7,
+            "linear-softening",
+            0.5,
+            &Material::granite(),
+            UnitQuaternion::identity(),
+        )?;
+        let (crit, _, _) = e.critical_time_step();
+        e.config.dt = Some(factor * crit);
+        e.config.allow_unstable_dt = true;
+        e.config.gravity = V3::zeros();
+        let mut rng = Rng::new(5);
+        for v in e.bodies.vel.iter_mut() {
+            *v = V3::new(
+                rng.uniform() - 0.5,
+                rng.uniform() - 0.5,
+                rng.uniform() - 0.5,
+            ) * 0.05;
+        }
+        e.prepare().map_err(|x| x.to_string())?;
+        Ok(e)
+    };
+    let mut stable = DeviceEngine::from_engine(&mut make(0.5)?, Gpu::open()?)?;
+    stable.step(4000)?;
+    let mut dev = DeviceEngine::from_engine(&mut make(1.5)?, Gpu::open()?)?;
+    let mut err = String::new();
+    for _ in 0..200 {
+        if let Err(e) = dev.step(16) {
+            err = e;
+            break;
+        }
+    }
+    eprintln!("{err}");
+    assert!(
+        err.contains("energy grew") && err.contains("dt_crit"),
+        "{err}"
+    );
+    let d = dev.read()?;
+    assert!(d.vel.iter().all(|v| v.iter().all(|x| x.is_finite())));
+    Ok(())
+}
+
 #[test]
 fn a_scene_the_device_step_cannot_run_is_refused_with_the_reason() -> Result<(), String> {
     let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;

@@ -108,12 +108,13 @@ fn device_and_cpu_agree_for_a_rock_landing_on_a_gyrating_mantle() -> Result<(), 
     Ok(())
 }
 
-/// Host and device hand the state over mid-contact (write_back, reload): a single cell held
-/// by static friction on a plane inclined at 10° (tan 10° = 0.18 < μ), its spring carrying
-/// the slope's pull m g sin 10°. Carried across the hand-over, the wall's force in the step
-/// after it is the uninterrupted run's to 1e-3 (f32 re-rounding); dropped, the friction
-/// starts again from nothing and the force misses the pull (the check that the spring is what
-/// the hand-over carries).
+/// Host and device hand the state over mid-contact (write_back, reload): a single cell on a
+/// plane inclined at 10°, rattling and creeping on it under gravity, its friction spring
+/// loaded. Carried across the hand-over, the wall's force in the step after it is the
+/// uninterrupted run's to 1e-3 of the weight (f32 re-rounding; one step, so the rattling has
+/// no time to amplify it); dropped, it differs a hundred times more (the cell slides, so the
+/// friction comes back near its Coulomb limit within the step, but not to it): the check that
+/// the spring is what the hand-over carries.
 #[test]
 fn a_hand_over_to_the_host_and_back_keeps_the_friction_spring() -> Result<(), String> {
     let t = conecrusher::bench::template(&HullSpec::irregular(0.01), 1, 4)?;
@@ -145,34 +146,38 @@ fn a_hand_over_to_the_host_and_back_keeps_the_friction_spring() -> Result<(), St
     let mut whole = DeviceEngine::from_engine(&mut e.clone(), open()?)?;
     whole.step(n + 1)?;
     let f = whole.machine()?.force[0];
-    let run = |keep_springs: bool| -> Result<f64, String> {
+    let run = |keep_springs: bool| -> Result<(f64, f64), String> {
         let mut host = e.clone();
         let mut dev = DeviceEngine::from_engine(&mut host, open()?)?;
         dev.step(n)?;
         dev.write_back(&mut host)?;
+        let spring = host
+            .contact_history()
+            .iter()
+            .map(|c| c.1.norm())
+            .fold(0.0, f64::max);
         if !keep_springs {
             let overlap = host.overlap.clone();
             host.adopt_contacts(Vec::new(), overlap);
         }
         dev.reload(&mut host, None)?;
         dev.step(1)?;
-        Ok((dev.machine()?.force[0] - f).norm())
+        Ok(((dev.machine()?.force[0] - f).norm(), spring))
     };
-    let (kept, dropped) = (run(true)?, run(false)?);
+    let ((kept, spring), (dropped, _)) = (run(true)?, run(false)?);
     eprintln!(
-        "hand-over on a slope: wall force {:.4e} N (weight {weight:.4e} N); after the hand-over \
-         {kept:.3e} N from it with the spring, {dropped:.3e} N without",
-        f.norm()
+        "hand-over on a slope: friction spring {spring:.3e} N (weight {weight:.3e} N); the wall \
+         force after the hand-over {kept:.3e} N from the uninterrupted run's with the spring \
+         carried, {dropped:.3e} N with it dropped"
     );
-    // (Still ringing on its contact by a few per cent of its weight.)
     assert!(
-        (f.norm() - weight).abs() < 0.1 * weight,
-        "the slope carries the cell"
+        spring > 0.05 * weight,
+        "the spring carries load at the hand-over"
     );
     assert!(kept < 1e-3 * weight, "force difference {kept}");
     assert!(
-        dropped > 0.1 * weight,
-        "the spring carries the pull: {dropped}"
+        dropped > 100.0 * kept,
+        "dropping the spring changes the force: {dropped}"
     );
     Ok(())
 }

@@ -78,6 +78,7 @@ pub struct DeviceEngine {
     layout: wgpu::BindGroupLayout,
     pipelines: [wgpu::ComputePipeline; 10],
     loaded: Option<Loaded>,
+    ledger: Ledger,
     /// Steps taken on the device since the last upload.
     pub steps: u64,
     /// Time step, s.
@@ -103,6 +104,63 @@ struct Loaded {
     free_spin_wall: Option<usize>,
     /// Positions at upload (f64); the device adds its accumulated change.
     pos0: Vec<V3>,
+    /// Relative energy gain that counts as an instability (the engine's).
+    energy_tolerance: f64,
+    /// The critical time step of the bodies uploaded, s (for the messages).
+    dt_crit: f64,
+}
+
+/// The device's energy guard, as the CPU engine's: within an upload the bodies' energy may
+/// not grow beyond the work the walls put in (dissipation only takes energy out) by more than
+/// the tolerance times the run's energy scale. The scale is the CPU's: the largest energy
+/// seen plus the work put in and the energy dissipated over the whole run (uploads before
+/// this one included; dissipation inferred from each upload's balance). Checked from the
+/// per-step records.
+#[derive(Clone, Debug, Default)]
+struct Ledger {
+    /// Energy after the first step since the upload, J.
+    first: Option<f64>,
+    /// Energy after the last step checked, J.
+    last: f64,
+    /// Work the walls put in since, J (trapezoidal, as the CPU's ledger).
+    work: f64,
+    last_power: f64,
+    /// Largest energy magnitude since the upload, J.
+    peak: f64,
+    /// Steps checked.
+    checked: u64,
+    /// Earlier uploads: the largest energy magnitude, |work| and dissipation, J.
+    run_peak: f64,
+    run_work: f64,
+    run_dissipated: f64,
+}
+
+impl Ledger {
+    /// Close this upload's account into the run's and start a new one.
+    fn next_upload(&mut self) {
+        if let Some(first) = self.first {
+            self.run_peak = self.run_peak.max(self.peak);
+            self.run_work += self.work.abs();
+            self.run_dissipated += (first - self.last + self.work).max(0.0);
+        }
+        *self = Ledger {
+            run_peak: self.run_peak,
+            run_work: self.run_work,
+            run_dissipated: self.run_dissipated,
+            ..Ledger::default()
+        };
+    }
+
+    /// The run's energy scale now, J.
+    fn scale(&self) -> f64 {
+        self.peak.max(self.run_peak)
+            + self.work.abs()
+            + self.run_work
+            + self.run_dissipated
+            + self
+                .first
+                .map_or(0.0, |f| (f - self.last + self.work).max(0.0))
+    }
 }
 
 fn v4(v: &V3, w: f64) -> [f32; 4] {
@@ -399,6 +457,8 @@ fn load(
         n_walls: engine.walls.len(),
         free_spin_wall,
         pos0: engine.bodies.pos.clone(),
+        energy_tolerance: engine.config.energy_tolerance,
+        dt_crit: engine.critical_time_step().0,
     })
 }
 
@@ -461,6 +521,7 @@ impl DeviceEngine {
             layout,
             pipelines,
             loaded: None,
+            ledger: Ledger::default(),
             steps: 0,
             dt: 0.0,
         })
@@ -483,6 +544,7 @@ impl DeviceEngine {
         self.loaded = Some(load(&self.gpu, &self.layout, engine, hyd)?);
         self.dt = engine.dt();
         self.steps = 0;
+        self.ledger.next_upload();
         Ok(())
     }
 
@@ -497,9 +559,23 @@ impl DeviceEngine {
         self.gpu.adapter()
     }
 
-    /// Take `n` steps on the device (submitted in batches; nothing is read back), then check
-    /// the guard: a non-finite body is an error naming it.
+    /// Take `n` steps on the device (submitted in batches; nothing but the guard flags and
+    /// the step records is read back), checking after every 2048 steps: a non-finite body, a
+    /// cell with more partners than the device keeps, and energy growing with no work put in
+    /// (the CPU engine's guard, from the records) are errors that say which and when.
     pub fn step(&mut self, n: u64) -> Result<(), String> {
+        let mut left = n;
+        while left > 0 {
+            let k = left.min(walls::RECORD_STEPS as u64 / 2);
+            self.submit(k)?;
+            self.check_flags()?;
+            self.check_energy()?;
+            left -= k;
+        }
+        Ok(())
+    }
+
+    fn submit(&mut self, n: u64) -> Result<(), String> {
         const BATCH: u64 = 256;
         let l = self.l()?;
         let mut left = n;
@@ -529,8 +605,12 @@ impl DeviceEngine {
             left -= k;
             taken += k;
         }
-        let flag = self.gpu.download(&l.guard, 8)?;
         self.steps += taken;
+        Ok(())
+    }
+
+    fn check_flags(&self) -> Result<(), String> {
+        let flag = self.gpu.download(&self.l()?.guard, 8)?;
         let first = u32::from_le_bytes([flag[0], flag[1], flag[2], flag[3]]);
         let overflow = u32::from_le_bytes([flag[4], flag[5], flag[6], flag[7]]);
         if overflow != 0 {
@@ -548,6 +628,52 @@ impl DeviceEngine {
             ));
         }
         Ok(())
+    }
+
+    /// The energy guard over the records of the steps not checked yet.
+    fn check_energy(&mut self) -> Result<(), String> {
+        let m = self.machine()?;
+        let l = self.l()?;
+        let fresh = (self.steps - self.ledger.checked) as usize;
+        let start = m.records.len().saturating_sub(fresh);
+        let floor = 1e-9 * l.n_bodies as f64;
+        let (tol, dt, dt_crit) = (l.energy_tolerance, self.dt, l.dt_crit);
+        let mut at = self.ledger.checked;
+        let mut bad = None;
+        let g = &mut self.ledger;
+        for r in &m.records[start..] {
+            at += 1;
+            let Some(first) = g.first else {
+                g.first = Some(r.energy);
+                g.last = r.energy;
+                g.last_power = r.wall_power;
+                g.peak = r.energy_scale;
+                continue;
+            };
+            g.work += 0.5 * (g.last_power + r.wall_power) * dt;
+            g.last_power = r.wall_power;
+            g.last = r.energy;
+            g.peak = g.peak.max(r.energy_scale);
+            let gain = r.energy - first - g.work;
+            let scale = g.scale();
+            if !gain.is_finite() || gain > tol * (scale + floor) {
+                bad = Some((gain, scale, at));
+                break;
+            }
+        }
+        g.checked = self.steps;
+        let Some((gain, scale, at)) = bad else {
+            return Ok(());
+        };
+        let d = self.read()?;
+        let body = (0..d.vel.len())
+            .max_by(|&a, &b| d.vel[a].norm().total_cmp(&d.vel[b].norm()))
+            .unwrap_or(0);
+        Err(format!(
+            "the device step went unstable: the energy grew by {gain:.3e} J with no work put \
+             in (the run's scale {scale:.3e} J) by step {at}; fastest body {body}; dt = \
+             {dt:.3e} s, dt_crit = {dt_crit:.3e} s"
+        ))
     }
 
     /// Set the velocity of `body` (m/s) on the device, keeping its mass.
@@ -598,7 +724,8 @@ impl DeviceEngine {
     /// The walls, hydraulics and per-step records since the last upload.
     pub fn machine(&self) -> Result<MachineState, String> {
         let l = self.l()?;
-        let len = walls::HEADER_BYTES + 32 * (self.steps as usize).min(walls::RECORD_STEPS);
+        let len = walls::HEADER_BYTES
+            + walls::RECORD_BYTES * (self.steps as usize).min(walls::RECORD_STEPS);
         walls::unpack(&self.gpu.download(&l.machine, len as u64)?, l.n_walls)
     }
 

@@ -20,11 +20,12 @@ const WALL_BYTES: usize = 128;
 const HYDRAULICS_BYTES: usize = 64;
 /// Bytes before the per-step records.
 pub const HEADER_BYTES: usize = MAX_WALLS * WALL_BYTES + HYDRAULICS_BYTES;
-/// Steps the record holds from one upload (more steps still run; their records are dropped
-/// and [`records`] says so).
+/// Steps the ring of records holds: the last ones taken.
 pub const RECORD_STEPS: usize = 4096;
+/// Bytes of one step's record.
+pub const RECORD_BYTES: usize = 48;
 /// Bytes of the whole machine buffer.
-pub const MACHINE_BYTES: usize = HEADER_BYTES + RECORD_STEPS * 32;
+pub const MACHINE_BYTES: usize = HEADER_BYTES + RECORD_STEPS * RECORD_BYTES;
 
 /// The hydraulics that carry a wall (the crusher's mantle): the same law as
 /// `Crusher::step`, run on the device every step from the last evaluation's force.
@@ -67,6 +68,13 @@ pub struct StepRecord {
     pub relieving: bool,
     /// Spin speed after the step (relative to the ground), rad/s.
     pub spin_speed: f64,
+    /// The bodies' energy after the step: kinetic, gravity's potential relative to the
+    /// upload, elastic (bonds and contacts), J.
+    pub energy: f64,
+    /// Its magnitude (kinetic + |potential| + elastic), J.
+    pub energy_scale: f64,
+    /// Power every wall put in at the step, W.
+    pub wall_power: f64,
 }
 
 /// What the machine buffer holds after some steps.
@@ -88,7 +96,7 @@ pub struct MachineState {
     pub relieving: bool,
     /// Steps taken since upload (as the device counted them).
     pub steps: u64,
-    /// The records of those steps (the first [`RECORD_STEPS`]).
+    /// The records of the last of those steps (at most [`RECORD_STEPS`]), in order.
     pub records: Vec<StepRecord>,
 }
 
@@ -254,14 +262,23 @@ pub fn unpack(raw: &[u8], n_walls: usize) -> Result<MachineState, String> {
     s.relieving = word(h + 4) != 0;
     s.steps = word(h + 8) as u64;
     let kept = (s.steps as usize).min(RECORD_STEPS);
-    let rec = f32_values(&raw[HEADER_BYTES..(HEADER_BYTES + 32 * kept).min(raw.len())]);
-    for r in rec.chunks_exact(8) {
+    if raw.len() < HEADER_BYTES + RECORD_BYTES * RECORD_STEPS.min(s.steps as usize) {
+        return Err("the machine buffer's records came back short".into());
+    }
+    let ring = f32_values(&raw[HEADER_BYTES..]);
+    let first = s.steps as usize - kept;
+    for k in first..s.steps as usize {
+        let o = 12 * (k % RECORD_STEPS);
+        let r = &ring[o..o + 12];
         s.records.push(StepRecord {
             power: r[0] as f64,
             force_z: r[1] as f64,
             offset: r[3] as f64,
             relieving: r[4] != 0.0,
             spin_speed: r[5] as f64,
+            energy: r[6] as f64,
+            wall_power: r[7] as f64,
+            energy_scale: r[8] as f64,
         });
     }
     Ok(s)
@@ -285,14 +302,14 @@ pub fn advance_host(
         w.torque = s.torque[k];
         w.power = s.power[k];
         let free_spin = free_spin_wall == Some(k);
+        // The records cover the last steps only (a ring).
+        let first_recorded = steps as usize - s.records.len();
         if let Some(g) = &mut w.gyration {
             for n in 0..steps as usize {
                 g.phase += g.eccentric_speed * dt;
                 g.spin += g.spin_speed * dt;
-                if free_spin {
-                    if let Some(r) = s.records.get(n) {
-                        g.spin_speed = r.spin_speed;
-                    }
+                if free_spin && n >= first_recorded {
+                    g.spin_speed = s.records[n - first_recorded].spin_speed;
                 }
             }
             if free_spin {

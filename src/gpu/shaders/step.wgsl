@@ -73,8 +73,10 @@ struct Hydraulics {
     pad1: f32,
 }
 
-// Walls, hydraulics and, per step since upload, a record of the carried wall: (power W, force
-// z N, φ − φ₀ rad, offset m) and (relieving, ψ̇ rad/s, 0, 0).
+// Walls, hydraulics and a ring of per-step records: the carried wall's (power W, force z N,
+// φ − φ₀ rad, offset m), (relieving, ψ̇ rad/s, the bodies' energy J, every wall's power W)
+// and (the energy's magnitude J, 0, 0, 0). The energy is kinetic + gravity's potential
+// relative to the upload + elastic (bonds and contacts).
 struct Machine {
     walls: array<Wall, 2>,
     hyd: Hydraulics,
@@ -534,6 +536,7 @@ fn clip_overlap(b: Body, center: vec3<f32>, n: vec3<f32>) -> Overlap {
 // second partner (for a wall: on the body) and updates `ft`.
 fn contact_law(n: vec3<f32>, volume: f32, area: f32, v_rel: vec3<f32>, k_v: f32, k_t: f32,
                m_eff: f32, ft: ptr<function, vec3<f32>>) -> vec3<f32> {
+    // (The elastic energy it stores is contact_energy's.)
     let dt = prm.gravity.w;
     let k_n = k_v * max(area, 1e-30);
     let f_el = k_v * volume;
@@ -559,6 +562,13 @@ fn contact_law(n: vec3<f32>, volume: f32, area: f32, v_rel: vec3<f32>, k_v: f32,
     }
     *ft = fs;
     return n * f_n + total_t;
+}
+
+// Elastic energy of a contact (J): the normal spring's k_v V times the length `lever` (half
+// the overlap's volume over its area for two cells, the depth of its centroid for a wall, as
+// src/dem/contact/narrow.rs) plus the tangential spring's |f_t|²/(2 k_t).
+fn contact_energy(k_v: f32, volume: f32, lever: f32, k_t: f32, ft: vec3<f32>) -> f32 {
+    return k_v * volume * lever + dot(ft, ft) / (2.0 * k_t);
 }
 
 // The profile's nearest point to (r, z) and its normal into the domain, as
@@ -627,7 +637,7 @@ fn wall_omega(wall: Wall) -> vec3<f32> {
 // to the wall (force, torque about its origin, power, overlap) goes to b.wf[w] and b.wt[w]
 // for walls_sum.
 fn wall_contact(b: ptr<function, Body>, w: u32, force: ptr<function, vec3<f32>>,
-                torque: ptr<function, vec3<f32>>) {
+                torque: ptr<function, vec3<f32>>, energy: ptr<function, f32>) {
     let wall = machine.walls[w];
     (*b).wf[w] = vec4<f32>(0.0);
     (*b).wt[w] = vec4<f32>(0.0);
@@ -674,6 +684,7 @@ fn wall_contact(b: ptr<function, Body>, w: u32, force: ptr<function, vec3<f32>>,
     (*b).ft[w] = vec4<f32>(ft, 0.0);
     (*b).wf[w] = vec4<f32>(-f, dot(f, v_wall));
     (*b).wt[w] = vec4<f32>(-cross(at, f), g.volume);
+    *energy += contact_energy(k_v, g.volume, max(-dot(n, g.centroid), 0.0), k_t, ft);
     *force += f;
     *torque += cross(arm, f);
 }
@@ -713,12 +724,25 @@ fn walls_stage() {
 var<workgroup> sum_f: array<vec4<f32>, 256>;
 var<workgroup> sum_t: array<vec4<f32>, 256>;
 
-// Last of each step (one workgroup): each wall's force, torque and power summed over the
-// bodies in a fixed order (strided partial sums, then a tree), so a run repeats itself; then
-// free spin and the step's record.
+// Sum `sum_f` and `sum_t` over the workgroup into element 0 (a tree: fixed order).
+fn tree_sum(lid: u32) {
+    workgroupBarrier();
+    for (var half = 128u; half > 0u; half >>= 1u) {
+        if (lid < half) {
+            sum_f[lid] += sum_f[lid + half];
+            sum_t[lid] += sum_t[lid + half];
+        }
+        workgroupBarrier();
+    }
+}
+
+// Last of each step (one workgroup): each wall's force, torque and power, and the bodies'
+// energy, summed over the bodies in a fixed order (strided partial sums, then a tree), so a
+// run repeats itself; then free spin and the step's record.
 @compute @workgroup_size(256)
 fn walls_sum(@builtin(local_invocation_id) lid: vec3<u32>) {
     let nw = min(prm.n_walls, MAX_WALLS);
+    var power = 0.0;
     for (var w = 0u; w < nw; w++) {
         var f = vec4<f32>(0.0);
         var t = vec4<f32>(0.0);
@@ -728,51 +752,57 @@ fn walls_sum(@builtin(local_invocation_id) lid: vec3<u32>) {
         }
         sum_f[lid.x] = f;
         sum_t[lid.x] = t;
-        workgroupBarrier();
-        for (var half = 128u; half > 0u; half >>= 1u) {
-            if (lid.x < half) {
-                sum_f[lid.x] += sum_f[lid.x + half];
-                sum_t[lid.x] += sum_t[lid.x + half];
-            }
-            workgroupBarrier();
-        }
+        tree_sum(lid.x);
         if (lid.x == 0u) {
             machine.walls[w].force = sum_f[0];
             machine.walls[w].torque = vec4<f32>(sum_t[0].xyz, 0.0);
         }
+        power += sum_f[0].w;
         workgroupBarrier();
     }
-    let hw = machine.hyd.wall;
-    if (lid.x != 0u || hw >= nw) {
+    var e = vec4<f32>(0.0);
+    for (var k = lid.x; k < prm.n_bodies; k += 256u) {
+        e += vec4<f32>(bodies[k].torque.w, bodies[k].dq.w, 0.0, 0.0);
+    }
+    sum_f[lid.x] = e;
+    sum_t[lid.x] = vec4<f32>(0.0);
+    tree_sum(lid.x);
+    if (lid.x != 0u) {
         return;
     }
     let dt = prm.gravity.w;
-    var wall = machine.walls[hw];
+    let hw = machine.hyd.wall;
     let hy = machine.hyd;
-    if (hy.free_spin == 1u) {
-        // The rocks' torque about the axis against bearing friction, which stops the spin but
-        // never reverses it (Crusher::update_free_spin).
-        let tau = dot(wall.torque.xyz, qrot(wall.q, vec3<f32>(0.0, 0.0, 1.0)));
-        let s = wall.gyr.w;
-        var next = 0.0;
-        if (!(s == 0.0 && abs(tau) <= hy.spin_friction)) {
-            var dir = sign(tau);
-            if (s != 0.0) {
-                dir = sign(s);
+    var wall = Wall();
+    if (hw < nw) {
+        wall = machine.walls[hw];
+        if (hy.free_spin == 1u) {
+            // The rocks' torque about the axis against bearing friction, which stops the spin
+            // but never reverses it (Crusher::update_free_spin).
+            let tau = dot(wall.torque.xyz, qrot(wall.q, vec3<f32>(0.0, 0.0, 1.0)));
+            let s = wall.gyr.w;
+            var next = 0.0;
+            if (!(s == 0.0 && abs(tau) <= hy.spin_friction)) {
+                var dir = sign(tau);
+                if (s != 0.0) {
+                    dir = sign(s);
+                }
+                next = s + dt * (tau - hy.spin_friction * dir) / hy.spin_inertia;
+                if (s != 0.0 && sign(next) != sign(s)) {
+                    next = 0.0;
+                }
             }
-            next = s + dt * (tau - hy.spin_friction * dir) / hy.spin_inertia;
-            if (s != 0.0 && sign(next) != sign(s)) {
-                next = 0.0;
-            }
+            machine.walls[hw].gyr.w = next;
+            wall.gyr.w = next;
         }
-        machine.walls[hw].gyr.w = next;
     }
+    // The record is a ring of the last steps (host reads it before it wraps).
     let k = hy.steps;
-    if (2u * k + 1u < arrayLength(&machine.record)) {
-        machine.record[2u * k] = vec4<f32>(wall.force.w, wall.force.z, wall.shift.w,
-                                           hy.h0 + wall.shift.z);
-        machine.record[2u * k + 1u] = vec4<f32>(f32(hy.relieving), machine.walls[hw].gyr.w, 0.0, 0.0);
-    }
+    let cap = arrayLength(&machine.record) / 3u;
+    let at = 3u * (k % cap);
+    machine.record[at] = vec4<f32>(wall.force.w, wall.force.z, wall.shift.w, hy.h0 + wall.shift.z);
+    machine.record[at + 1u] = vec4<f32>(f32(hy.relieving), wall.gyr.w, sum_f[0].x, power);
+    machine.record[at + 2u] = vec4<f32>(sum_f[0].y, 0.0, 0.0, 0.0);
     machine.hyd.steps = k + 1u;
 }
 
@@ -971,6 +1001,7 @@ struct PairForce {
     hit: bool,
     ft: vec3<f32>,
     volume: f32,
+    elastic: f32,
 }
 
 fn body_center_rel(a: Body, b: Body) -> vec3<f32> {
@@ -986,6 +1017,7 @@ fn pair_force(ia: u32, ib: u32, ft_old: vec3<f32>) -> PairForce {
     r.hit = false;
     r.ft = vec3<f32>(0.0);
     r.volume = 0.0;
+    r.elastic = 0.0;
     let a = bodies[ia];
     let b = bodies[ib];
     let cb = body_center_rel(a, b);
@@ -1035,6 +1067,7 @@ fn pair_force(ia: u32, ib: u32, ft_old: vec3<f32>) -> PairForce {
     r.hit = true;
     r.ft = ft;
     r.volume = o.volume;
+    r.elastic = contact_energy(k_v, o.volume, 0.5 * o.volume / area, k_t, ft);
     return r;
 }
 
@@ -1056,7 +1089,7 @@ fn bonded_intact(k: u32, j: u32) -> bool {
 // Body k's contacts with other cells: candidates from the 27 buckets around it, taken in
 // ascending index (so the force sum has a fixed order), each with its tangential spring.
 fn cell_contacts(k: u32, force: ptr<function, vec3<f32>>, torque: ptr<function, vec3<f32>>,
-                 volume: ptr<function, f32>) {
+                 volume: ptr<function, f32>, energy: ptr<function, f32>) {
     let me = bodies[k];
     let m = m_buckets();
     var cand: array<u32, 48>;
@@ -1135,6 +1168,8 @@ fn cell_contacts(k: u32, force: ptr<function, vec3<f32>>, torque: ptr<function, 
             continue;
         }
         *volume += pf.volume;
+        // Each body of the pair takes half the pair's energy.
+        *energy += 0.5 * pf.elastic;
         if (used < MAX_PAIRS) {
             hist[k * MAX_PAIRS + used] = vec4<f32>(pf.ft, bitcast<f32>(j + 1u));
             used++;
@@ -1165,12 +1200,13 @@ fn contacts_stage(@builtin(global_invocation_id) id: vec3<u32>) {
     var force = vec3<f32>(0.0);
     var torque = vec3<f32>(0.0);
     var volume = 0.0;
+    var energy = 0.0;
     if (bodies[k].vel.w != 0.0) {
-        cell_contacts(k, &force, &torque, &volume);
+        cell_contacts(k, &force, &torque, &volume, &energy);
     }
     // Only these two fields of body k are written here; other invocations read the others.
     bodies[k].cforce = vec4<f32>(force, volume);
-    bodies[k].ctorque = vec4<f32>(torque, 0.0);
+    bodies[k].ctorque = vec4<f32>(torque, energy);
 }
 
 fn finite3(v: vec3<f32>) -> bool {
@@ -1191,9 +1227,13 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let inc = prm.geom_incidence;
     let base = inc + prm.n_bodies + 1u;
+    // Elastic energy of the body's share: half of each of its faces and cell contacts, all of
+    // its wall contacts, J.
+    var elastic = 0.0;
     for (var e = geom_u32[inc + k]; e < geom_u32[inc + k + 1u]; e++) {
         let entry = geom_u32[base + e];
         let o = dyn[entry >> 1u];
+        elastic += 0.5 * o.f_i.w;
         if ((entry & 1u) == 0u) {
             force += o.f_i.xyz;
             torque += o.t_i.xyz;
@@ -1210,16 +1250,28 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     if (b.vel.w != 0.0) {
         for (var w = 0u; w < min(prm.n_walls, MAX_WALLS); w++) {
-            wall_contact(&b, w, &force, &torque);
+            wall_contact(&b, w, &force, &torque, &elastic);
             overlap += b.wt[w].w;
         }
         force += b.cforce.xyz;
         torque += b.ctorque.xyz;
         overlap += b.cforce.w;
+        elastic += b.ctorque.w;
     }
     b.force = vec4<f32>(force, overlap);
-    b.torque = vec4<f32>(torque, 0.0);
     half_kick(&b, 0.5 * prm.gravity.w);
+    // The body's energy for the guard (walls_sum): kinetic, gravity's potential relative to
+    // the upload (−m g·Δx, exact in the change), elastic; and its magnitude for the scale.
+    var kinetic = 0.0;
+    var potential = 0.0;
+    if (b.vel.w != 0.0) {
+        let wb = qinv_rot(b.q, b.w.xyz);
+        kinetic = 0.5 * b.inertia.w * dot(b.vel.xyz, b.vel.xyz)
+            + 0.5 * dot(b.inertia.xyz * wb, wb);
+        potential = -b.inertia.w * dot(prm.gravity.xyz, b.dpos.xyz);
+    }
+    b.torque = vec4<f32>(torque, kinetic + potential + elastic);
+    b.dq = vec4<f32>(b.dq.xyz, kinetic + abs(potential) + elastic);
     let ok = finite3(b.pos.xyz) && finite3(b.vel.xyz) && finite3(b.w.xyz) && finite3(b.q.xyz)
         && abs(b.q.w) <= 1.5;
     if (!ok) {
