@@ -77,7 +77,7 @@
     <String name="bondLaw" valueReference="25" causality="parameter" variability="fixed" description="Bond law: brittle, linear-softening, sda-linear, sda-exponential or viscoplastic (empty: the scene's)">
       <Start value=""/>
     </String>
-    <String name="backend" valueReference="26" causality="parameter" variability="fixed" description="Engine backend: cpu (the CPU reference engine, f64), gpu (the device, falling back to the CPU with a logged reason where no adapter opens or its step does not cover the scene) or auto (the device for scenes of 20,000 cells or more; a crusher starts empty, so auto runs it on the CPU)">
+    <String name="backend" valueReference="26" causality="parameter" variability="fixed" description="Engine backend: cpu (the CPU reference engine, f64), gpu (the device, falling back to the CPU with a logged reason where no adapter opens or its step does not cover the scene) or auto (a hardware GPU for scenes of 20,000 cells or more, counted as the chamber holds them when full; the CPU otherwise)">
       <Start value="auto"/>
     </String>
   </ModelVariables>

@@ -67,7 +67,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         .parse()?;
     let start = Instant::now();
     let mut c = Crusher::new(scene)?;
-    let (mut selection, gpu) = select(choice, &c.engine, c.engine.bodies.len(), Gpu::open);
+    let (mut selection, gpu) = select(choice, &c.engine, c.cells_when_full(), Gpu::open);
     let mut device = match gpu.map(DeviceEngine::new).transpose() {
         Ok(d) => d,
         Err(e) => {

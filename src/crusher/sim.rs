@@ -180,6 +180,13 @@ impl Crusher {
         Ok(())
     }
 
+    /// Cells the chamber holds when the feed fills it (an estimate, see
+    /// [`super::capacity`]): the scene size the backend choice weighs.
+    pub fn cells_when_full(&self) -> usize {
+        super::capacity::cells_when_full(&self.scene, &self.machine, self.h_target)
+            .max(self.engine.bodies.len())
+    }
+
     /// The feed has found no room for longer than the scene's choke time.
     pub fn choked(&self) -> bool {
         self.feeder.choked

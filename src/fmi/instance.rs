@@ -347,7 +347,7 @@ impl Instance {
             .backend
             .parse()
             .map_err(|e: String| Failure::error(format!("backend: {e}")))?;
-        let (mut selection, gpu) = select(choice, &sim.engine, sim.engine.bodies.len(), Gpu::open);
+        let (mut selection, gpu) = select(choice, &sim.engine, sim.cells_when_full(), Gpu::open);
         self.device = None;
         if let Some(gpu) = gpu {
             match DeviceEngine::new(gpu) {

@@ -13,7 +13,8 @@ use serde::Serialize;
 /// Cells from which `auto` tries the device.
 pub const AUTO_DEVICE_CELLS: usize = 20_000;
 
-/// What the user asked for.
+/// What the user asked for. `auto` takes only a hardware adapter: a software one (lavapipe)
+/// runs the step slower than the CPU engine.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BackendChoice {
     /// The CPU reference engine.
@@ -83,6 +84,19 @@ pub fn select(
                 );
             }
             match open() {
+                Ok(gpu)
+                    if choice == BackendChoice::Auto
+                        && gpu.info.device_type == wgpu::DeviceType::Cpu =>
+                {
+                    cpu(
+                        Some(format!(
+                            "auto: the only adapter, {}, is a software one, slower than the CPU \
+                         engine; running on the CPU (ask for gpu to use it)",
+                            gpu.adapter()
+                        )),
+                        None,
+                    )
+                }
                 Ok(gpu) => (
                     Selection {
                         backend: "gpu",
@@ -154,12 +168,18 @@ mod tests {
         let (s, _) = select(BackendChoice::Auto, &e, 20, no_adapter);
         assert!(s.note.unwrap_or_default().contains("small scene"));
         let mut walled = rock()?;
-        let mut platen = crate::dem::walls::Wall::plane(
+        let platen = crate::dem::walls::Wall::plane(
             "platen",
             crate::geom::V3::zeros(),
             crate::geom::V3::z(),
-        );
-        platen.velocity = crate::geom::V3::new(0.0, 0.0, 0.1);
+        )
+        .gyrating(crate::dem::walls::Gyration {
+            nutation: 0.01,
+            phase: 0.0,
+            eccentric_speed: 1.0,
+            spin: 0.0,
+            spin_speed: 0.0,
+        });
         walled.add_wall(platen);
         let (s, _) = select(BackendChoice::Gpu, &walled, 1_000_000, no_adapter);
         assert_eq!(s.backend, "cpu");
@@ -170,10 +190,22 @@ mod tests {
     #[test]
     fn a_supported_large_scene_runs_on_the_adapter() -> Result<(), String> {
         let e = rock()?;
-        let (s, gpu) = select(BackendChoice::Auto, &e, 1_000_000, Gpu::open);
+        let (s, gpu) = select(BackendChoice::Gpu, &e, 1_000_000, Gpu::open);
         assert_eq!(s.backend, "gpu", "{:?}", s.note);
-        assert!(gpu.is_some());
+        let gpu = gpu.ok_or("no device")?;
         assert!(s.adapter.is_some());
+        // auto takes a hardware adapter only; lavapipe (CI) is a software one.
+        let software = gpu.info.device_type == wgpu::DeviceType::Cpu;
+        let (s, _) = select(BackendChoice::Auto, &e, 1_000_000, Gpu::open);
+        assert_eq!(
+            s.backend,
+            if software { "cpu" } else { "gpu" },
+            "{:?}",
+            s.note
+        );
+        if software {
+            assert!(s.note.unwrap_or_default().contains("software"));
+        }
         Ok(())
     }
 }
