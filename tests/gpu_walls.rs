@@ -271,3 +271,61 @@ fn device_hydraulics_follow_setting_and_relief_rates() -> Result<(), String> {
     }
     Ok(())
 }
+
+/// Free spin on the device: the mantle of the gyrating-cone landing, light (1e-5 kg·m²) and
+/// on a bearing of 1e-3 N·m, turned by the rock's friction. Each step's spin speed on the
+/// device against the CPU crusher's Coulomb law (`Crusher::update_free_spin`) replayed in
+/// f64 from the device's own axial torques: within the bound of one f32 rounding of the spin
+/// speed per step (steps × ε × |ψ̇|).
+#[test]
+fn device_free_spin_follows_the_coulomb_bearing_law() -> Result<(), String> {
+    let mut e = rock_on_mantle()?;
+    let (inertia, friction) = (1e-5, 1e-3);
+    let hyd = Hydraulics {
+        wall: 0,
+        offset: 0.0,
+        target: 0.0,
+        setting_rate: 0.0,
+        relief_rate: 0.0,
+        relief_pressure: 1e12,
+        travel: 1.0,
+        weight: 0.0,
+        piston_area: 1.0,
+        relieving: false,
+        free_spin: Some((inertia, friction)),
+    };
+    let mut dev = DeviceEngine::new(open()?)?;
+    dev.reload(&mut e, Some(&hyd))?;
+    let n = (2e-3 / e.dt()).ceil() as usize;
+    let n = n.min(conecrusher::gpu::walls::RECORD_STEPS);
+    dev.step(n as u64)?;
+    let m = dev.machine()?;
+    let dt = e.dt();
+    let mut s = e.walls[0].gyration.map_or(0.0, |g| g.spin_speed);
+    let s0 = s;
+    let mut worst: f64 = 0.0;
+    for r in &m.records {
+        // Crusher::update_free_spin in f64.
+        let tau = r.axial_torque;
+        s = if s == 0.0 && tau.abs() <= friction {
+            0.0
+        } else {
+            let dir = if s != 0.0 { s.signum() } else { tau.signum() };
+            let next = s + dt * (tau - friction * dir) / inertia;
+            if s != 0.0 && next.signum() != s.signum() {
+                0.0
+            } else {
+                next
+            }
+        };
+        worst = worst.max((r.spin_speed - s).abs());
+    }
+    let change = (s - s0).abs();
+    eprintln!(
+        "free spin: {n} steps, spin {s0:.3} → {s:.3} rad/s, device against the law {worst:.3e} rad/s"
+    );
+    assert!(change > 0.1, "the rock turned the mantle: {change}");
+    let bound = n as f64 * f32::EPSILON as f64 * s.abs().max(s0.abs());
+    assert!(worst < bound, "spin off by {worst} (bound {bound})");
+    Ok(())
+}

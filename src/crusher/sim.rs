@@ -497,3 +497,69 @@ fn probe_time_step(engine: &mut Engine, lib: &Library, scene: &Scene) -> Result<
     }
     Ok(scene.fidelity.time_step_safety * crit)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::crusher::scene::SpinSpec;
+
+    /// A crusher with free spin (inertia 0.02 kg·m², bearing friction 0.1 N·m) and no feed.
+    fn free_spinner() -> Crusher {
+        let mut scene = Scene::lab();
+        scene.machine.spin = SpinSpec::Free {
+            inertia_kgm2: 0.02,
+            bearing_torque_nm: 0.1,
+        };
+        scene.feed.rate_tph = 0.0;
+        Crusher::new(scene).expect("the lab scene builds")
+    }
+
+    /// The mantle's spin under a constant torque τ about its axis against Coulomb bearing
+    /// friction f, in closed form: at rest it sticks while |τ| ≤ f; from rest under τ > f it
+    /// spins up as (τ − f) t / I; with the torque gone friction stops it in s I / f, and
+    /// never turns it back.
+    #[test]
+    fn free_spin_follows_coulomb_friction_in_closed_form() {
+        let mut c = free_spinner();
+        let dt = 1e-4;
+        let axis = |c: &Crusher| c.mantle_wall().rotation * V3::z();
+        let set_torque = |c: &mut Crusher, tau: f64| {
+            let a = axis(c);
+            let m = c.mantle;
+            c.engine.walls[m].torque = a * tau;
+        };
+        // Below the friction: stuck.
+        set_torque(&mut c, 0.08);
+        for _ in 0..100 {
+            c.update_free_spin(dt);
+        }
+        assert_eq!(c.spin_speed, 0.0);
+        // Above it: (τ − f) t / I.
+        set_torque(&mut c, 0.5);
+        for _ in 0..1000 {
+            c.update_free_spin(dt);
+        }
+        let expect = (0.5 - 0.1) * 0.1 / 0.02;
+        assert!(
+            (c.spin_speed - expect).abs() < 1e-9 * expect,
+            "{}",
+            c.spin_speed
+        );
+        // Torque gone: friction stops it after s I / f = 0.4 s, and it stays stopped.
+        set_torque(&mut c, 0.0);
+        let s0 = c.spin_speed;
+        for _ in 0..3000 {
+            c.update_free_spin(dt);
+        }
+        let left = s0 - 0.1 / 0.02 * 0.3;
+        assert!((c.spin_speed - left).abs() < 1e-9 * s0, "{}", c.spin_speed);
+        for _ in 0..2000 {
+            c.update_free_spin(dt);
+        }
+        assert_eq!(c.spin_speed, 0.0);
+        // Against the spin direction: the same the other way round.
+        set_torque(&mut c, -0.5);
+        c.update_free_spin(dt);
+        assert!(c.spin_speed < 0.0);
+    }
+}

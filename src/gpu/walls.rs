@@ -75,6 +75,8 @@ pub struct StepRecord {
     pub energy_scale: f64,
     /// Power every wall put in at the step, W.
     pub wall_power: f64,
+    /// The rocks' torque about the carried wall's axis at the step, N·m.
+    pub axial_torque: f64,
 }
 
 /// What the machine buffer holds after some steps.
@@ -279,6 +281,7 @@ pub fn unpack(raw: &[u8], n_walls: usize) -> Result<MachineState, String> {
             energy: r[6] as f64,
             wall_power: r[7] as f64,
             energy_scale: r[8] as f64,
+            axial_torque: r[9] as f64,
         });
     }
     Ok(s)

@@ -75,7 +75,7 @@ struct Hydraulics {
 
 // Walls, hydraulics and a ring of per-step records: the carried wall's (power W, force z N,
 // φ − φ₀ rad, offset m), (relieving, ψ̇ rad/s, the bodies' energy J, every wall's power W)
-// and (the energy's magnitude J, 0, 0, 0). The energy is kinetic + gravity's potential
+// and (the energy's magnitude J, the rocks' torque about the carried wall's axis N·m, 0, 0). The energy is kinetic + gravity's potential
 // relative to the upload + elastic (bonds and contacts).
 struct Machine {
     walls: array<Wall, 2>,
@@ -774,12 +774,14 @@ fn walls_sum(@builtin(local_invocation_id) lid: vec3<u32>) {
     let hw = machine.hyd.wall;
     let hy = machine.hyd;
     var wall = Wall();
+    var tau = 0.0;
     if (hw < nw) {
         wall = machine.walls[hw];
+        // The rocks' torque about the wall's axis.
+        tau = dot(wall.torque.xyz, qrot(wall.q, vec3<f32>(0.0, 0.0, 1.0)));
         if (hy.free_spin == 1u) {
-            // The rocks' torque about the axis against bearing friction, which stops the spin
-            // but never reverses it (Crusher::update_free_spin).
-            let tau = dot(wall.torque.xyz, qrot(wall.q, vec3<f32>(0.0, 0.0, 1.0)));
+            // Against bearing friction, which stops the spin but never reverses it
+            // (Crusher::update_free_spin).
             let s = wall.gyr.w;
             var next = 0.0;
             if (!(s == 0.0 && abs(tau) <= hy.spin_friction)) {
@@ -802,7 +804,7 @@ fn walls_sum(@builtin(local_invocation_id) lid: vec3<u32>) {
     let at = 3u * (k % cap);
     machine.record[at] = vec4<f32>(wall.force.w, wall.force.z, wall.shift.w, hy.h0 + wall.shift.z);
     machine.record[at + 1u] = vec4<f32>(f32(hy.relieving), wall.gyr.w, sum_f[0].x, power);
-    machine.record[at + 2u] = vec4<f32>(sum_f[0].y, 0.0, 0.0, 0.0);
+    machine.record[at + 2u] = vec4<f32>(sum_f[0].y, tau, 0.0, 0.0);
     machine.hyd.steps = k + 1u;
 }
 
