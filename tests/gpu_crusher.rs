@@ -9,10 +9,11 @@
 //! sample allows: power and pressure within 30%, P80 within 25%, and the throughput within
 //! three of the largest product particles leaving in the window (a handful leave in it: one
 //! more or one fewer moves it by tens of per cent). The mass balance holds exactly on both.
-//! Measured (lavapipe, 2026-12-14): power +7%, pressure −9%, throughput +42% (1.7 of the
-//! largest particle), P80 +6%; the CPU moved by 1 nm: power −12%, pressure −9%, the same
-//! product. (An earlier build of the same physics, differing in f32 rounding only: power −13%,
-//! pressure −4%, throughput 1.4 particles, P80 +9%.)
+//! Measured (lavapipe, 2026-12-14): power +6%, pressure −2%, throughput −10% (0.4 of the
+//! largest particle), P80 +0.1%; the CPU moved by 1 nm: power −12%, pressure −9%, the same
+//! product. (Earlier builds of the same physics, differing in f32 rounding and in when the
+//! state was handed to the host: power −13% / +7%, pressure −4% / −9%, throughput 1.4 / 1.7
+//! particles, P80 +9% / +6%.)
 
 use conecrusher::crusher::{Crusher, Outputs, Scene};
 use conecrusher::gpu::context::Gpu;
@@ -83,5 +84,44 @@ fn the_lab_crusher_averages_agree_on_cpu_and_device() -> Result<(), String> {
         "throughput"
     );
     assert!(near(a.p80_mm, b.p80_mm, 0.25), "P80");
+    Ok(())
+}
+
+/// Between hand-overs the state stays on the device; the host skips a discharge pass when the
+/// device's watch flags nothing it could take out. Checked against the same run with the
+/// state brought back after every batch and every pass run (which errs if a pass takes out
+/// what the watch had not flagged): the two runs are the same to the last bit, since reloads
+/// happen at the same batches in both.
+#[test]
+fn keeping_the_state_on_the_device_changes_nothing() -> Result<(), String> {
+    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let mut start = Crusher::new(Scene::lab())?;
+    start.advance_to(0.5, 0, &mut |_| {})?;
+    let end = 0.55;
+    let mut dev = DeviceEngine::new(gpu)?;
+    let mut kept = start.clone();
+    kept.advance_on_device(end, &mut dev)?;
+    let (uploads, batches) = (dev.uploads, ((end - 0.5) / 1e-3).round());
+    eprintln!("{uploads} uploads for {batches} batches of 1 ms");
+    assert!(
+        (uploads as f64) < 0.5 * batches,
+        "the state stays on the device"
+    );
+    let mut checked = start.clone();
+    checked.advance_on_device_checked(end, &mut dev)?;
+    let (a, b) = (kept.outputs(), checked.outputs());
+    show("state kept on the device", &a);
+    show("brought back every batch", &b);
+    eprintln!(
+        "products {} / {}, cells {} / {}",
+        kept.products.len(),
+        checked.products.len(),
+        kept.engine.bodies.len(),
+        checked.engine.bodies.len()
+    );
+    assert_eq!(kept.engine.bodies.pos, checked.engine.bodies.pos);
+    assert_eq!(kept.products, checked.products);
+    assert_eq!(a, b);
+    assert!(kept.mass_balance_error_kg().abs() < 1e-12);
     Ok(())
 }

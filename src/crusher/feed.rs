@@ -173,6 +173,24 @@ impl Feeder {
         }
     }
 
+    /// Whether [`Feeder::feed`] after `dt` more seconds would try to place a rock (and so
+    /// look at the bodies): the rock due is owed by then. Draws the next rock if none is
+    /// drawn yet, as `feed` would first.
+    pub fn due_within(&mut self, lib: &Library, dt: f64) -> bool {
+        if self.rate <= 0.0 {
+            return false;
+        }
+        let due = match self.next {
+            Some(d) => d,
+            None => {
+                let d = self.draw(lib);
+                self.next = Some(d);
+                d
+            }
+        };
+        self.owed + self.rate * dt >= due.mass
+    }
+
     /// Release what the feed owes at time `t` (s) after a step of `dt` seconds, as room
     /// allows. `clear(pos, radius)` tells whether a sphere is free of bodies and walls.
     pub fn feed(

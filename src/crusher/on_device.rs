@@ -12,8 +12,8 @@
 use super::machine::Spin;
 use super::sensors::WindowEnd;
 use super::sim::{holdup, Crusher};
-use crate::gpu::engine::DeviceEngine;
-use crate::gpu::walls::{Hydraulics, RECORD_STEPS};
+use crate::gpu::engine::{DeviceEngine, Watch};
+use crate::gpu::walls::{Hydraulics, StepRecord, RECORD_STEPS};
 
 impl Crusher {
     /// The hydraulics as the device takes them, from the present state.
@@ -48,52 +48,138 @@ impl Crusher {
     }
 
     /// Step until the simulated time reaches `t` (s) with the engine on `dev`; while the
-    /// machine is empty the host steps it (walls alone, exactly as the CPU loop).
+    /// machine is empty the host steps it (walls alone, exactly as the CPU loop). The state
+    /// stays on the device from batch to batch while nothing enters or leaves; the host engine
+    /// is brought up to date at the end.
     pub fn advance_on_device(&mut self, t: f64, dev: &mut DeviceEngine) -> Result<(), String> {
+        self.run_on_device(t, dev, false)
+    }
+
+    /// [`Crusher::advance_on_device`] with the state brought back after every batch, and an
+    /// error if a discharge pass took something out that the device's watch had not flagged
+    /// (the check that skipping the hand-over never skips a discharge).
+    pub fn advance_on_device_checked(
+        &mut self,
+        t: f64,
+        dev: &mut DeviceEngine,
+    ) -> Result<(), String> {
+        self.run_on_device(t, dev, true)
+    }
+
+    fn run_on_device(&mut self, t: f64, dev: &mut DeviceEngine, check: bool) -> Result<(), String> {
         let dt = self.engine.dt();
+        dev.set_watch(Some(Watch {
+            outlet_z: self.bounds.outlet_z,
+            top_z: self.bounds.top_z,
+            max_r: self.bounds.max_r,
+            crumble: self.scene.fidelity.crumble_overlap,
+        }));
+        // Whether the device holds the state (and the host's bodies are behind it).
+        let (mut loaded, mut behind) = (false, false);
         while self.engine.time + 0.5 * dt < t {
             if self.engine.bodies.is_empty() {
                 self.step()?;
+                loaded = false;
                 continue;
             }
-            self.device_batch(self.batch_steps(t), dev)?;
+            let n = self.batch_steps(t);
+            let hyd = self.hydraulics();
+            self.set_gyration_speeds();
+            if loaded {
+                dev.update_drive(&hyd, self.speed, self.spin_speed)?;
+            } else {
+                dev.reload(&mut self.engine, Some(&hyd))?;
+                loaded = true;
+            }
+            let t0 = self.engine.time;
+            let phase0 = self.mantle_wall().gyration.map_or(0.0, |g| g.phase);
+            dev.step(n)
+                .map_err(|e| format!("at t = {t0:.6} s (device batch of {n} steps): {e}"))?;
+            let flagged = dev.take_watch()?;
+            let batch = n as f64 * dt;
+            let pass = self.pass_after(n);
+            let feeds = self.feeder.due_within(&self.library, batch);
+            let sync = check || feeds || (pass && flagged);
+            let m = if sync {
+                dev.write_back(&mut self.engine)?
+            } else {
+                dev.sync_clock(&mut self.engine)?
+            };
+            behind = !sync;
+            if m.records.len() as u64 != n {
+                return Err(format!(
+                    "the device recorded {} of {n} steps",
+                    m.records.len()
+                ));
+            }
+            self.sense(&m.records, t0, phase0);
+            let before = (
+                self.engine.bodies.len(),
+                self.products.len(),
+                self.lost_bodies,
+                self.feeder.rocks,
+            );
+            // Without a hand-over (no rock to place, nothing flagged at a pass) this feeds
+            // nothing and skips the pass, so the host's stale bodies are never looked at.
+            self.feed_and_discharge(batch, sync)?;
+            let after = (
+                self.engine.bodies.len(),
+                self.products.len(),
+                self.lost_bodies,
+                self.feeder.rocks,
+            );
+            if after != before {
+                if !sync {
+                    return Err("the host changed bodies it had not brought back".into());
+                }
+                if check && !flagged && (after.1, after.2) != (before.1, before.2) {
+                    return Err(format!(
+                        "at t = {:.6} s the discharge pass took out bodies the device's watch \
+                         had not flagged",
+                        self.engine.time
+                    ));
+                }
+                loaded = false;
+            }
+        }
+        if loaded && behind {
+            dev.write_back(&mut self.engine)?;
         }
         Ok(())
     }
 
-    fn device_batch(&mut self, n: u64, dev: &mut DeviceEngine) -> Result<(), String> {
-        let dt = self.engine.dt();
-        let (speed, spin) = (self.speed, self.spin_speed);
-        let phase0 = {
-            let w = &mut self.engine.walls[self.mantle];
-            match &mut w.gyration {
-                Some(g) => {
-                    g.eccentric_speed = speed;
-                    g.spin_speed = spin;
-                    g.phase
-                }
-                None => 0.0,
-            }
-        };
-        let hyd = self.hydraulics();
-        let t0 = self.engine.time;
-        dev.reload(&mut self.engine, Some(&hyd))?;
-        dev.step(n)
-            .map_err(|e| format!("at t = {t0:.6} s (device batch of {n} steps): {e}"))?;
-        let m = dev.write_back(&mut self.engine)?;
-        if m.steps != n || m.records.len() as u64 != n {
-            return Err(format!(
-                "the device recorded {} of {n} steps ({} counted)",
-                m.records.len(),
-                m.steps
-            ));
+    /// Whether a discharge pass falls at the end of the next `n` steps.
+    fn pass_after(&self, n: u64) -> bool {
+        let mut t = self.engine.time;
+        for _ in 0..n {
+            t += self.engine.dt();
         }
+        t >= self.next_discharge
+    }
+
+    /// Put the eccentric and spin speeds on the host's mantle (what the device takes at
+    /// upload).
+    fn set_gyration_speeds(&mut self) {
+        let (speed, spin) = (self.speed, self.spin_speed);
+        if let Some(g) = &mut self.engine.walls[self.mantle].gyration {
+            g.eccentric_speed = speed;
+            g.spin_speed = spin;
+        }
+    }
+
+    /// The revolution sensors from the device's records of the steps since time `t0` and
+    /// eccentric angle `phase0`, as the CPU loop feeds them step by step.
+    fn sense(&mut self, records: &[StepRecord], t0: f64, phase0: f64) {
+        let dt = self.engine.dt();
+        let n = records.len() as u64;
         let cells = self.engine.bodies.len();
         self.cell_steps += (cells as u64 * n) as f64;
         let g = self.engine.config.gravity.norm();
-        let (mut ts, mut phase) = (t0, phase0);
+        let speed = self.speed;
+        let mut phase = phase0;
+        let mut ts = t0;
         let held = holdup(&self.engine.bodies);
-        for r in &m.records {
+        for r in records {
             ts += dt;
             phase += speed * dt;
             if r.relieving && !self.relieving {
@@ -111,9 +197,8 @@ impl Crusher {
                 css_m: machine.css(r.offset),
             });
         }
-        if let (Spin::Free { .. }, Some(r)) = (self.machine.spin, m.records.last()) {
+        if let (Spin::Free { .. }, Some(r)) = (self.machine.spin, records.last()) {
             self.spin_speed = r.spin_speed;
         }
-        self.feed_and_discharge(n as f64 * dt)
     }
 }

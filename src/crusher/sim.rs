@@ -279,7 +279,7 @@ impl Crusher {
             .map_err(|e| format!("at t = {:.6} s: {e}", self.engine.time))?;
         self.cell_steps += self.engine.bodies.len() as f64;
         self.update_free_spin(dt);
-        self.feed_and_discharge(dt)?;
+        self.feed_and_discharge(dt, true)?;
         let t = self.engine.time;
         let w = &self.engine.walls[self.mantle];
         let g = self.engine.config.gravity.norm();
@@ -300,8 +300,9 @@ impl Crusher {
     }
 
     /// After `dt` seconds of steps: feed what is owed for them, and discharge when a pass is
-    /// due.
-    pub(super) fn feed_and_discharge(&mut self, dt: f64) -> Result<(), String> {
+    /// due (the pass itself runs only where `pass_runs`: the device loop skips it when its
+    /// watch has flagged nothing to take out, which is what it would then find).
+    pub(super) fn feed_and_discharge(&mut self, dt: f64, pass_runs: bool) -> Result<(), String> {
         let t = self.engine.time;
         let (concave, mantle) = (self.concave, self.mantle);
         self.feeder
@@ -319,7 +320,9 @@ impl Crusher {
             .map_err(|e| format!("feed at t = {t:.6} s: {e}"))?;
         if t >= self.next_discharge {
             self.next_discharge += DISCHARGE_INTERVAL;
-            self.discharge_now();
+            if pass_runs {
+                self.discharge_now();
+            }
         }
         self.cells_max = self.cells_max.max(self.engine.bodies.len());
         Ok(())

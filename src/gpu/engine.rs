@@ -50,7 +50,7 @@ const FACE_BYTES: usize = 96;
 const FACE_DYN_BYTES: usize = 96;
 const NODE_BYTES: usize = 32;
 const STATE_BYTES: usize = 28;
-const PARAMS_BYTES: usize = 96;
+const PARAMS_BYTES: usize = 112;
 const MAX_PAIRS: usize = 16;
 
 /// Bodies as read back from the device (f32 widened to f64).
@@ -72,6 +72,19 @@ pub struct DeviceBodies {
     pub overlap: Vec<f64>,
 }
 
+/// What the host's discharge pass acts on, for the device to flag ([`DeviceEngine::watch`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Watch {
+    /// Outlet plane: a fragment whose centroid is below it leaves, m.
+    pub outlet_z: f64,
+    /// A body above this height is lost, m.
+    pub top_z: f64,
+    /// A body farther from the machine axis is lost, m.
+    pub max_r: f64,
+    /// A cell overlapped by more than this fraction of its volume crumbles.
+    pub crumble: f64,
+}
+
 /// An engine's bodies and bonds on the device.
 pub struct DeviceEngine {
     gpu: Gpu,
@@ -79,6 +92,13 @@ pub struct DeviceEngine {
     pipelines: [wgpu::ComputePipeline; 10],
     loaded: Option<Loaded>,
     ledger: Ledger,
+    watch: Option<Watch>,
+    /// Steps since the upload already handed to the host (time, walls, records).
+    synced: u64,
+    /// The walls' shifts (since upload) already handed to the host, m.
+    synced_shift: Vec<V3>,
+    /// Uploads so far (the first and every reload).
+    pub uploads: u64,
     /// Steps taken on the device since the last upload.
     pub steps: u64,
     /// Time step, s.
@@ -183,6 +203,7 @@ fn load(
     layout: &wgpu::BindGroupLayout,
     engine: &mut Engine,
     hyd: Option<&Hydraulics>,
+    watch: Option<&Watch>,
 ) -> Result<Loaded, String> {
     if engine.bodies.is_empty() {
         return Err("the device step needs at least one body".into());
@@ -274,6 +295,10 @@ fn load(
         m.poisson_ratio as f32,
         0.0,
     ]));
+    let w = watch.map_or([0.0; 4], |w| {
+        [w.outlet_z, w.top_z, w.max_r, w.crumble].map(|x| x as f32)
+    });
+    params.extend_from_slice(&f32_bytes(&w));
     // The cell face planes follow the vertices, in the faces' order, then the profiles.
     for sh in shapes {
         for f in &sh.poly.faces {
@@ -522,6 +547,10 @@ impl DeviceEngine {
             pipelines,
             loaded: None,
             ledger: Ledger::default(),
+            watch: None,
+            uploads: 0,
+            synced: 0,
+            synced_shift: Vec::new(),
             steps: 0,
             dt: 0.0,
         })
@@ -541,10 +570,60 @@ impl DeviceEngine {
     pub fn reload(&mut self, engine: &mut Engine, hyd: Option<&Hydraulics>) -> Result<(), String> {
         Self::supports(engine)?;
         self.loaded = None;
-        self.loaded = Some(load(&self.gpu, &self.layout, engine, hyd)?);
+        self.loaded = Some(load(
+            &self.gpu,
+            &self.layout,
+            engine,
+            hyd,
+            self.watch.as_ref(),
+        )?);
         self.dt = engine.dt();
+        self.uploads += 1;
         self.steps = 0;
+        self.synced = 0;
+        self.synced_shift = vec![V3::zeros(); engine.walls.len()];
         self.ledger.next_upload();
+        Ok(())
+    }
+
+    /// Flag, from the next upload on, bodies the host's discharge pass may act on (see
+    /// [`DeviceEngine::take_watch`]); `None`: no watch.
+    pub fn set_watch(&mut self, w: Option<Watch>) {
+        self.watch = w;
+    }
+
+    /// Whether a body was flagged by the watch since the last call (conservative: a body
+    /// below the outlet or near the bounds, or overlapped near the crumbling threshold);
+    /// clears the flag.
+    pub fn take_watch(&self) -> Result<bool, String> {
+        let l = self.l()?;
+        let flag = self.gpu.download(&l.guard, 12)?;
+        self.gpu.queue.write_buffer(&l.guard, 8, &[0u8; 4]);
+        Ok(u32::from_le_bytes([flag[8], flag[9], flag[10], flag[11]]) != 0)
+    }
+
+    /// Change what drives the carried wall without a new upload: the hydraulics' setpoint
+    /// offset (m), the eccentric speed and the spin speed (rad/s).
+    pub fn update_drive(
+        &self,
+        hyd: &Hydraulics,
+        eccentric_speed: f64,
+        spin_speed: f64,
+    ) -> Result<(), String> {
+        let l = self.l()?;
+        if hyd.wall >= l.n_walls {
+            return Err(format!(
+                "the hydraulics carry wall {}, which is not there",
+                hyd.wall
+            ));
+        }
+        let at = walls::gyration_offset(hyd.wall) as u64;
+        let speeds = f32_bytes(&[eccentric_speed as f32, spin_speed as f32]);
+        self.gpu.queue.write_buffer(&l.machine, at + 8, &speeds);
+        let target = f32_bytes(&[hyd.target as f32]);
+        self.gpu
+            .queue
+            .write_buffer(&l.machine, walls::TARGET_OFFSET as u64, &target);
         Ok(())
     }
 
@@ -734,7 +813,7 @@ impl DeviceEngine {
     /// contact springs and overlaps, the walls' poses and sensors, time and step count. The
     /// energy ledger is not kept on the device and is left as it was. Returns the machine's
     /// state with the per-step records.
-    pub fn write_back(&self, e: &mut Engine) -> Result<MachineState, String> {
+    pub fn write_back(&mut self, e: &mut Engine) -> Result<MachineState, String> {
         let l = self.l()?;
         if e.bodies.len() != l.n_bodies || e.bonds.len() != l.n_nodes {
             return Err("write_back needs the engine the device state was made from".into());
@@ -763,13 +842,34 @@ impl DeviceEngine {
         }
         let contacts = self.springs()?;
         e.adopt_contacts(contacts, d.overlap);
-        let m = self.machine()?;
-        walls::advance_host(&mut e.walls, &m, self.steps, self.dt, l.free_spin_wall);
+        self.sync_clock(e)
+    }
+
+    /// Hand the host what the steps since the last hand-over did to the clock and the walls
+    /// (time, wall poses and sensors), leaving the bodies as the host has them. Returns the
+    /// machine's state with the records of those steps only.
+    pub fn sync_clock(&mut self, e: &mut Engine) -> Result<MachineState, String> {
+        let free_spin_wall = self.l()?.free_spin_wall;
+        let mut m = self.machine()?;
+        let new = self.steps - self.synced;
+        let keep = (new as usize).min(m.records.len());
+        m.records.drain(..m.records.len() - keep);
+        walls::advance_host(
+            &mut e.walls,
+            &m,
+            &self.synced_shift,
+            &m.records,
+            new,
+            self.dt,
+            free_spin_wall,
+        );
         // Time as the CPU counts it, one step at a time.
-        for _ in 0..self.steps {
+        for _ in 0..new {
             e.time += self.dt;
         }
-        e.steps += self.steps;
+        e.steps += new;
+        self.synced = self.steps;
+        self.synced_shift = m.shift.clone();
         Ok(m)
     }
 

@@ -20,6 +20,13 @@ const WALL_BYTES: usize = 128;
 const HYDRAULICS_BYTES: usize = 64;
 /// Bytes before the per-step records.
 pub const HEADER_BYTES: usize = MAX_WALLS * WALL_BYTES + HYDRAULICS_BYTES;
+/// Byte offset of the hydraulics' setpoint in the machine buffer.
+pub const TARGET_OFFSET: usize = MAX_WALLS * WALL_BYTES + 20;
+
+/// Byte offset of wall `k`'s gyration row (φ₀, θ, φ̇, ψ̇) in the machine buffer.
+pub fn gyration_offset(k: usize) -> usize {
+    k * WALL_BYTES + 80
+}
 /// Steps the ring of records holds: the last ones taken.
 pub const RECORD_STEPS: usize = 4096;
 /// Bytes of one step's record.
@@ -287,32 +294,34 @@ pub fn unpack(raw: &[u8], n_walls: usize) -> Result<MachineState, String> {
     Ok(s)
 }
 
-/// Move the host's walls by what the device did over `steps` steps of `dt` (the pose in f64,
-/// the eccentric angle and spin advanced step by step as `Wall::advance` does), and take the
-/// device's last forces. Under free spin, wall `free_spin_wall` takes each step's spin speed
-/// from the records.
+/// Move the host's walls by what the device did over `steps` more steps of `dt` (the pose in
+/// f64, the eccentric angle and spin advanced step by step as `Wall::advance` does; the
+/// origin by the device's shift beyond `shift_before`), and take the device's last forces.
+/// Under free spin, wall `free_spin_wall` takes each step's spin speed from `records` (those
+/// of the last of these steps).
 pub fn advance_host(
     walls: &mut [Wall],
     s: &MachineState,
+    shift_before: &[V3],
+    records: &[StepRecord],
     steps: u64,
     dt: f64,
     free_spin_wall: Option<usize>,
 ) {
     for (k, w) in walls.iter_mut().enumerate().take(MAX_WALLS) {
-        w.origin += s.shift[k];
+        w.origin += s.shift[k] - shift_before.get(k).copied().unwrap_or_default();
         w.velocity = s.velocity[k];
         w.force = s.force[k];
         w.torque = s.torque[k];
         w.power = s.power[k];
         let free_spin = free_spin_wall == Some(k);
-        // The records cover the last steps only (a ring).
-        let first_recorded = steps as usize - s.records.len();
+        let first_recorded = (steps as usize).saturating_sub(records.len());
         if let Some(g) = &mut w.gyration {
             for n in 0..steps as usize {
                 g.phase += g.eccentric_speed * dt;
                 g.spin += g.spin_speed * dt;
                 if free_spin && n >= first_recorded {
-                    g.spin_speed = s.records[n - first_recorded].spin_speed;
+                    g.spin_speed = records[n - first_recorded].spin_speed;
                 }
             }
             if free_spin {

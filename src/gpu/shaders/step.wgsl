@@ -105,6 +105,10 @@ struct Params {
     contact_kn: f32,      // contact stiffness scale × k_n, Pa
     poisson: f32,
     pad0: u32,
+    // What the host's discharge pass would act on (a body is flagged in guard[2] when it may):
+    // outlet plane z, top z, largest radius (m), crumbling threshold (fraction of a cell's
+    // volume; ≤ 0: no watch).
+    watch: vec4<f32>,
 }
 
 struct Body {
@@ -168,7 +172,8 @@ struct Node {
 // vertex indices (counter-clockwise about the outward normal); from prm.geom_incidence the
 // bodies' list starts (n_bodies + 1) and the lists (face << 1 | side).
 @group(0) @binding(6) var<storage, read> geom_u32: array<u32>;
-// guard[0]: 1 + index of the first body found non-finite (0: all finite).
+// guard[0]: 1 + index of the first body found non-finite (0: all finite); guard[1]: contact
+// slots overflowed; guard[2]: a body the discharge pass may remove (see Params.watch).
 @group(0) @binding(7) var<storage, read_write> guard: array<atomic<u32>>;
 // Cell vertices in their body frames at unit scale, xyz; from prm.geom_planes the cell faces'
 // planes (outward normal xyz, offset w at unit scale), in the faces' order.
@@ -1232,10 +1237,17 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
     // Elastic energy of the body's share: half of each of its faces and cell contacts, all of
     // its wall contacts, J.
     var elastic = 0.0;
+    // Volume the body's compressed bond faces squeeze into it (the host's crumbling test).
+    var squeeze = 0.0;
     for (var e = geom_u32[inc + k]; e < geom_u32[inc + k + 1u]; e++) {
         let entry = geom_u32[base + e];
         let o = dyn[entry >> 1u];
         elastic += 0.5 * o.f_i.w;
+        if (o.contact == 0u) {
+            let fc = faces[entry >> 1u];
+            let closer = fc.normal_i.w - length(fc.dxb0.xyz + o.delta.xyz);
+            squeeze += 0.5 * fc.normal_j.w * f32(fc.node_count) * max(closer, 0.0);
+        }
         if ((entry & 1u) == 0u) {
             force += o.f_i.xyz;
             torque += o.t_i.xyz;
@@ -1261,6 +1273,17 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
         elastic += b.ctorque.w;
     }
     b.force = vec4<f32>(force, overlap);
+    if (b.vel.w != 0.0 && prm.watch.w > 0.0) {
+        // Conservative (margins for f32): flag what the discharge pass may take out.
+        let x = b.pos.xyz + b.dpos.xyz;
+        let r = length(x.xy);
+        let volume = 4.18879020 * b.contact.y * b.contact.y * b.contact.y;
+        let margin = 1e-5;
+        if (x.z < prm.watch.x + margin || x.z > prm.watch.y - margin || r > prm.watch.z - margin
+            || overlap + squeeze > 0.95 * prm.watch.w * volume) {
+            atomicMax(&guard[2], 1u);
+        }
+    }
     half_kick(&b, 0.5 * prm.gravity.w);
     // The body's energy for the guard (walls_sum): kinetic, gravity's potential relative to
     // the upload (−m g·Δx, exact in the change), elastic; and its magnitude for the scale.
