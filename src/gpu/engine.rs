@@ -70,6 +70,10 @@ pub struct DeviceBodies {
     pub torque: Vec<V3>,
     /// Overlap volume of each body's contacts at the last evaluation, m³.
     pub overlap: Vec<f64>,
+    /// The part of it with other cells, m³.
+    pub cell_overlap: Vec<f64>,
+    /// The part with each wall, m³.
+    pub wall_overlap: Vec<[f64; 2]>,
 }
 
 /// What the host's discharge pass acts on, for the device to flag ([`DeviceEngine::watch`]).
@@ -796,6 +800,8 @@ impl DeviceEngine {
             out.force.push(v(24));
             out.torque.push(v(28));
             out.overlap.push(b[27] as f64);
+            out.cell_overlap.push(b[51] as f64);
+            out.wall_overlap.push([b[67] as f64, b[71] as f64]);
         }
         Ok(out)
     }
