@@ -1,7 +1,9 @@
 //! The crusher's loop with the engine step on the device ([`crate::gpu::engine`]): batches of
 //! steps from one discharge pass to the next (1 ms of simulated time), the mantle's gyration
-//! and hydraulics stepped on the device, its sensors recorded there every step; between
-//! batches the state comes back to the host engine for feed and discharge and goes up again.
+//! and hydraulics stepped on the device, its sensors recorded there every step. The state
+//! stays on the device; it comes back to the host engine only when a feed rock is due or the
+//! device's watch flags a body the discharge pass could take out, and goes up again only
+//! when feed or discharge changed the bodies.
 //!
 //! Approximations against the CPU loop, which feeds after every step: the feed is released
 //! once per batch (a rock can enter up to one batch, 1 ms, later than on the CPU; the mass
