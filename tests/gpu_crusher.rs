@@ -16,8 +16,9 @@
 //! particles, P80 +9% / +6%.)
 
 use conecrusher::crusher::{Crusher, Outputs, Scene};
-use conecrusher::gpu::context::Gpu;
 use conecrusher::gpu::engine::DeviceEngine;
+
+mod common;
 
 fn show(label: &str, o: &Outputs) {
     eprintln!(
@@ -29,7 +30,7 @@ fn show(label: &str, o: &Outputs) {
 
 #[test]
 fn the_lab_crusher_averages_agree_on_cpu_and_device() -> Result<(), String> {
-    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let gpu = common::gpu()?;
     let mut start = Crusher::new(Scene::lab())?;
     start.advance_to(0.5, 0, &mut |_| {})?;
     let end = 0.8;
@@ -94,7 +95,7 @@ fn the_lab_crusher_averages_agree_on_cpu_and_device() -> Result<(), String> {
 /// happen at the same batches in both.
 #[test]
 fn keeping_the_state_on_the_device_changes_nothing() -> Result<(), String> {
-    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let gpu = common::gpu()?;
     let mut start = Crusher::new(Scene::lab())?;
     start.advance_to(0.5, 0, &mut |_| {})?;
     let end = 0.55;

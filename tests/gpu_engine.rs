@@ -11,7 +11,6 @@
 use conecrusher::bench::specimen;
 use conecrusher::dem::Material;
 use conecrusher::geom::V3;
-use conecrusher::gpu::context::Gpu;
 use conecrusher::gpu::engine::DeviceEngine;
 use conecrusher::rng::Rng;
 use conecrusher::rock::HullSpec;
@@ -22,7 +21,7 @@ use common::{granite_engine, lower_to_clearance, Clearance};
 
 #[test]
 fn device_and_cpu_trajectories_agree_over_the_elastic_phase() -> Result<(), String> {
-    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let gpu = common::gpu()?;
     let size = 0.05;
     let (mut cpu, _) = specimen(
         &HullSpec::irregular(size),
@@ -108,7 +107,7 @@ fn small_rock() -> Result<conecrusher::dem::Engine, String> {
 
 #[test]
 fn a_non_finite_body_on_the_device_is_reported_by_index() -> Result<(), String> {
-    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let gpu = common::gpu()?;
     let mut e = small_rock()?;
     let mut dev = DeviceEngine::from_engine(&mut e, gpu)?;
     dev.step(3)?;
@@ -151,9 +150,9 @@ fn an_unstable_time_step_on_the_device_is_caught_by_its_energy_guard() -> Result
         e.prepare().map_err(|x| x.to_string())?;
         Ok(e)
     };
-    let mut stable = DeviceEngine::from_engine(&mut make(0.5)?, Gpu::open()?)?;
+    let mut stable = DeviceEngine::from_engine(&mut make(0.5)?, common::gpu()?)?;
     stable.step(4000)?;
-    let mut dev = DeviceEngine::from_engine(&mut make(1.5)?, Gpu::open()?)?;
+    let mut dev = DeviceEngine::from_engine(&mut make(1.5)?, common::gpu()?)?;
     let mut err = String::new();
     for _ in 0..200 {
         if let Err(e) = dev.step(16) {
@@ -173,7 +172,7 @@ fn an_unstable_time_step_on_the_device_is_caught_by_its_energy_guard() -> Result
 
 #[test]
 fn a_scene_the_device_step_cannot_run_is_refused_with_the_reason() -> Result<(), String> {
-    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let gpu = common::gpu()?;
     let mut e = small_rock()?;
     let tilted = conecrusher::dem::walls::Wall::plane("platen", V3::zeros(), V3::z()).gyrating(
         conecrusher::dem::walls::Gyration {
@@ -202,7 +201,7 @@ fn a_scene_the_device_step_cannot_run_is_refused_with_the_reason() -> Result<(),
 /// measured on lavapipe).
 #[test]
 fn device_and_cpu_agree_through_an_elastic_impact_on_a_plate() -> Result<(), String> {
-    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let gpu = common::gpu()?;
     let size = 0.05;
     let t = conecrusher::bench::template(&HullSpec::irregular(size), 60, 5)?;
     let (mut cpu, first) = granite_engine(&t, V3::new(0.0, 0.0, -9.81))?;
@@ -267,7 +266,7 @@ fn device_and_cpu_agree_through_an_elastic_impact_on_a_plate() -> Result<(), Str
 /// no node reaches onset). Tolerance 2e-3 of the closing speed, as for the plate.
 #[test]
 fn device_and_cpu_agree_through_a_collision_of_two_rocks() -> Result<(), String> {
-    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let gpu = common::gpu()?;
     let size = 0.04;
     let t = conecrusher::bench::template(&HullSpec::irregular(size), 30, 9)?;
     let (mut cpu, first) = granite_engine(&t, V3::zeros())?;
@@ -376,7 +375,7 @@ fn device_and_cpu_agree_through_a_collision_of_two_rocks() -> Result<(), String>
 fn device_and_cpu_break_the_same_bonds_in_a_shattering_impact() -> Result<(), String> {
     use conecrusher::bench::impact::{run_impact_on, ImpactOptions};
     use conecrusher::gpu::select::BackendChoice;
-    Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    common::gpu()?;
     let o = ImpactOptions {
         cells: 60,
         speed: 20.0,
@@ -404,7 +403,7 @@ fn device_and_cpu_break_the_same_bonds_in_a_shattering_impact() -> Result<(), St
 #[test]
 fn device_and_cpu_agree_for_a_rock_landing_in_a_funnel() -> Result<(), String> {
     use conecrusher::geom::profile::{Profile, Solid};
-    let gpu = Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))?;
+    let gpu = common::gpu()?;
     let size = 0.03;
     let t = conecrusher::bench::template(&HullSpec::irregular(size), 40, 12)?;
     let (mut cpu, first) = granite_engine(&t, V3::new(0.0, 0.0, -9.81))?;

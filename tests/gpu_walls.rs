@@ -7,7 +7,6 @@ use conecrusher::dem::walls::{Gyration, Wall};
 use conecrusher::dem::Engine;
 use conecrusher::geom::profile::{Profile, Solid};
 use conecrusher::geom::V3;
-use conecrusher::gpu::context::Gpu;
 use conecrusher::gpu::engine::DeviceEngine;
 use conecrusher::gpu::walls::Hydraulics;
 use conecrusher::rng::Rng;
@@ -16,10 +15,6 @@ use nalgebra::UnitQuaternion;
 
 mod common;
 use common::{granite_engine, lower_to_clearance, Clearance};
-
-fn open() -> Result<Gpu, String> {
-    Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))
-}
 
 /// A cone like a mantle (solid inside, apex 5 cm below the pivot at z = 0.3 m, widening to
 /// r = 0.1 m 25 cm below it), gyrating at 60 rad/s with a 0.02 rad nutation, spinning at
@@ -66,7 +61,7 @@ fn rock_on_mantle() -> Result<Engine, String> {
 /// and power, summed on the device, agree with the CPU's to 2% of their peaks over the run.
 #[test]
 fn device_and_cpu_agree_for_a_rock_landing_on_a_gyrating_mantle() -> Result<(), String> {
-    let gpu = open()?;
+    let gpu = common::gpu()?;
     let mut cpu = rock_on_mantle()?;
     let mut dev = DeviceEngine::from_engine(&mut cpu.clone(), gpu)?;
     let steps = (2.0e-3 / cpu.dt()).ceil() as u64;
@@ -143,12 +138,12 @@ fn a_hand_over_to_the_host_and_back_keeps_the_friction_spring() -> Result<(), St
         .map_err(|e| e.to_string())?;
     let weight = e.bodies.mass[0] * 9.81;
     let n = (0.2e-3 / e.dt()).ceil() as u64;
-    let mut whole = DeviceEngine::from_engine(&mut e.clone(), open()?)?;
+    let mut whole = DeviceEngine::from_engine(&mut e.clone(), common::gpu()?)?;
     whole.step(n + 1)?;
     let f = whole.machine()?.force[0];
     let run = |keep_springs: bool| -> Result<(f64, f64), String> {
         let mut host = e.clone();
-        let mut dev = DeviceEngine::from_engine(&mut host, open()?)?;
+        let mut dev = DeviceEngine::from_engine(&mut host, common::gpu()?)?;
         dev.step(n)?;
         dev.write_back(&mut host)?;
         let spring = host
@@ -214,7 +209,7 @@ fn device_hydraulics_follow_setting_and_relief_rates() -> Result<(), String> {
     let (weight, area, setting, relief_rate) = (49.05, 2.8e-3, 0.02, 1.0);
     // The setpoint is reached, and the end of travel in relief, at step 1500.
     let (target, travel) = (setting * 1500.0 * dt, relief_rate * 1500.0 * dt);
-    let mut dev = DeviceEngine::from_engine(&mut e.clone(), open()?)?;
+    let mut dev = DeviceEngine::from_engine(&mut e.clone(), common::gpu()?)?;
     for relief_pressure in [2.0 * weight / area, 0.5 * weight / area] {
         let hyd = Hydraulics {
             wall: 0,
@@ -294,7 +289,7 @@ fn device_free_spin_follows_the_coulomb_bearing_law() -> Result<(), String> {
         relieving: false,
         free_spin: Some((inertia, friction)),
     };
-    let mut dev = DeviceEngine::new(open()?)?;
+    let mut dev = DeviceEngine::new(common::gpu()?)?;
     dev.reload(&mut e, Some(&hyd))?;
     let n = (2e-3 / e.dt()).ceil() as usize;
     let n = n.min(conecrusher::gpu::walls::RECORD_STEPS);

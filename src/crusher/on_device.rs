@@ -159,16 +159,6 @@ impl Crusher {
         t >= self.next_discharge
     }
 
-    /// Put the eccentric and spin speeds on the host's mantle (what the device takes at
-    /// upload).
-    fn set_gyration_speeds(&mut self) {
-        let (speed, spin) = (self.speed, self.spin_speed);
-        if let Some(g) = &mut self.engine.walls[self.mantle].gyration {
-            g.eccentric_speed = speed;
-            g.spin_speed = spin;
-        }
-    }
-
     /// The revolution sensors from the device's records of the steps since time `t0` and
     /// eccentric angle `phase0`, as the CPU loop feeds them step by step.
     fn sense(&mut self, records: &[StepRecord], t0: f64, phase0: f64) {

@@ -264,16 +264,8 @@ impl Crusher {
             ((self.h_target - h) / dt).clamp(-self.machine.setting_rate, self.machine.setting_rate)
         };
         self.relieving = relieving;
-        let spin = self.spin_speed;
-        let speed = self.speed;
-        {
-            let w = &mut self.engine.walls[self.mantle];
-            w.velocity = V3::new(0.0, 0.0, v);
-            if let Some(g) = &mut w.gyration {
-                g.eccentric_speed = speed;
-                g.spin_speed = spin;
-            }
-        }
+        self.engine.walls[self.mantle].velocity = V3::new(0.0, 0.0, v);
+        self.set_gyration_speeds();
         self.engine
             .step()
             .map_err(|e| format!("at t = {:.6} s: {e}", self.engine.time))?;
@@ -297,6 +289,16 @@ impl Crusher {
             css_m: machine.css(engine.walls[mantle].origin.z - machine.pivot_z),
         });
         Ok(())
+    }
+
+    /// Put the eccentric and spin speeds on the mantle (for the step, or for the device's
+    /// upload).
+    pub(super) fn set_gyration_speeds(&mut self) {
+        let (speed, spin) = (self.speed, self.spin_speed);
+        if let Some(g) = &mut self.engine.walls[self.mantle].gyration {
+            g.eccentric_speed = speed;
+            g.spin_speed = spin;
+        }
     }
 
     /// After `dt` seconds of steps: feed what is owed for them, and discharge when a pass is

@@ -4,6 +4,12 @@
 
 use conecrusher::dem::Material;
 use conecrusher::geom::V3;
+use conecrusher::gpu::context::Gpu;
+
+/// The device for the GPU tests (lavapipe in CI), or why there is none.
+pub fn gpu() -> Result<Gpu, String> {
+    Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))
+}
 
 /// An empty granite engine (linear softening) with gravity `g` and `t` registered; returns
 /// the engine and the template's first shape.
