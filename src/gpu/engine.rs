@@ -33,7 +33,7 @@ const SHADER: &str = concat!(
 );
 const WORKGROUP: u32 = 64;
 /// The step's kernels, in the order they run.
-const STAGES: [&str; 10] = [
+const STAGES: [&str; 11] = [
     "walls_stage",
     "kick_drift",
     "grid_clear",
@@ -41,6 +41,7 @@ const STAGES: [&str; 10] = [
     "grid_scan",
     "grid_scatter",
     "faces_stage",
+    "pairs_stage",
     "contacts_stage",
     "gather",
     "walls_sum",
@@ -48,10 +49,12 @@ const STAGES: [&str; 10] = [
 const BODY_BYTES: usize = 288;
 const FACE_BYTES: usize = 96;
 const FACE_DYN_BYTES: usize = 96;
-const NODE_BYTES: usize = 32;
+const NODE_BYTES: usize = 24;
 const STATE_BYTES: usize = 28;
 const PARAMS_BYTES: usize = 112;
-const MAX_PAIRS: usize = 16;
+const MAX_PAIRS: usize = 12;
+/// Bytes of one cell-contact slot (spring and partner, force and volume, partner's torque).
+const SLOT_BYTES: usize = 48;
 
 /// Bodies as read back from the device (f32 widened to f64).
 #[derive(Clone, Debug, Default)]
@@ -93,7 +96,7 @@ pub struct Watch {
 pub struct DeviceEngine {
     gpu: Gpu,
     layout: wgpu::BindGroupLayout,
-    pipelines: [wgpu::ComputePipeline; 10],
+    pipelines: [wgpu::ComputePipeline; STAGES.len()],
     loaded: Option<Loaded>,
     ledger: Ledger,
     watch: Option<Watch>,
@@ -406,8 +409,10 @@ fn load(
         let (i, j) = bonds.node_bodies(k);
         let d0 =
             (b.pos[j] - b.pos[i]) + b.quat[j] * bonds.anchor_j[k] - b.quat[i] * bonds.anchor_i[k];
-        push4(&mut nb, v4(&bonds.anchor_i[k], 0.0));
-        push4(&mut nb, v4(&b.quat[i].inverse_transform_vector(&d0), 0.0));
+        let s0 = b.quat[i].inverse_transform_vector(&d0);
+        for v in [&bonds.anchor_i[k], &s0] {
+            nb.extend_from_slice(&f32_bytes(&[v.x as f32, v.y as f32, v.z as f32]));
+        }
         sb.extend_from_slice(&state_bytes(&bonds.state[k], !bonds.virgin[k]));
     }
 
@@ -491,20 +496,21 @@ fn load(
     })
 }
 
-/// The cell-contact springs of `history` in the device's slots: per body MAX_PAIRS of
-/// (spring xyz, partner + 1 as bits), both bodies of a pair holding the pair's spring.
+/// The cell-contact springs of `history` in the device's slots: per body MAX_PAIRS slots,
+/// each pair in its smaller index's (spring xyz, partner + 1 as bits; the rest of the slot is
+/// the step's output).
 fn pair_springs(history: &[(u64, V3)], n_bodies: usize) -> Vec<u8> {
-    let mut slots = vec![[0f32; 4]; MAX_PAIRS * n_bodies.max(1)];
+    let per = SLOT_BYTES / 16;
+    let mut slots = vec![[0f32; 4]; per * MAX_PAIRS * n_bodies.max(1)];
     let mut used = vec![0usize; n_bodies];
     for &(key, ft) in history {
         if let ContactKey::Pair(i, j) = ContactKey::of(key) {
-            for (me, other) in [(i as usize, j), (j as usize, i)] {
-                if me < n_bodies && used[me] < MAX_PAIRS {
-                    let partner = f32::from_bits(other + 1);
-                    slots[me * MAX_PAIRS + used[me]] =
-                        [ft.x as f32, ft.y as f32, ft.z as f32, partner];
-                    used[me] += 1;
-                }
+            let (lo, hi) = (i.min(j) as usize, i.max(j));
+            if lo < n_bodies && used[lo] < MAX_PAIRS {
+                let partner = f32::from_bits(hi + 1);
+                slots[per * (lo * MAX_PAIRS + used[lo])] =
+                    [ft.x as f32, ft.y as f32, ft.z as f32, partner];
+                used[lo] += 1;
             }
         }
     }
@@ -542,7 +548,7 @@ impl DeviceEngine {
             &[T::Uniform, rw, ro, rw, ro, rw, ro, rw, ro, rw, rw, rw],
             &STAGES,
         )?;
-        let pipelines: [wgpu::ComputePipeline; 10] = pipes
+        let pipelines: [wgpu::ComputePipeline; STAGES.len()] = pipes
             .try_into()
             .map_err(|_| "the step pipelines were not made".to_string())?;
         Ok(DeviceEngine {
@@ -673,9 +679,9 @@ impl DeviceEngine {
                     let wb = (l.n_bodies as u32).div_ceil(WORKGROUP);
                     let wf = (l.n_faces as u32).div_ceil(WORKGROUP).max(1);
                     let wm = l.buckets.div_ceil(WORKGROUP);
-                    // walls, kick_drift, grid (clear, count, scan, scatter), faces, contacts,
-                    // gather, wall sums.
-                    let sizes = [1, wb, wm, wb, 1, wb, wf, wb, wb, 1];
+                    // walls, kick_drift, grid (clear, count, scan, scatter), faces, pairs,
+                    // contacts, gather, wall sums.
+                    let sizes = [1, wb, wm, wb, 1, wb, wf, wb, wb, wb, 1];
                     for _ in 0..k {
                         for (p, &n) in self.pipelines.iter().zip(&sizes) {
                             pass.set_pipeline(p);
@@ -699,7 +705,7 @@ impl DeviceEngine {
         if overflow != 0 {
             return Err(format!(
                 "a cell had more contact partners than the device keeps ({} candidates or \
-                 {MAX_PAIRS} contacts) by step {}",
+                 {MAX_PAIRS} contacts with cells of larger index) by step {}",
                 48, self.steps
             ));
         }
@@ -886,11 +892,11 @@ impl DeviceEngine {
         let hist = f32_values(
             &self
                 .gpu
-                .download(&l.hist, (16 * MAX_PAIRS * l.n_bodies) as u64)?,
+                .download(&l.hist, (SLOT_BYTES * MAX_PAIRS * l.n_bodies) as u64)?,
         );
-        for (k, s) in hist.chunks_exact(4).enumerate() {
+        for (k, s) in hist.chunks_exact(SLOT_BYTES / 4).enumerate() {
             let (body, partner) = ((k / MAX_PAIRS) as u32, s[3].to_bits());
-            // Each pair is held by both bodies; take it once, from the smaller index.
+            // Each pair is held by its smaller index.
             if partner != 0 && body < partner - 1 {
                 let ft = V3::new(s[0] as f64, s[1] as f64, s[2] as f64);
                 out.push((pair_key(body, partner - 1), ft));
@@ -942,7 +948,7 @@ impl DeviceEngine {
     /// this step's arrays, and the grid's fixed part.
     pub fn bytes(&self) -> (usize, usize, usize, usize) {
         (
-            BODY_BYTES + 16 * MAX_PAIRS + 8,
+            BODY_BYTES + SLOT_BYTES * MAX_PAIRS + 8,
             FACE_BYTES + FACE_DYN_BYTES,
             NODE_BYTES + STATE_BYTES,
             4 * (3 * self.loaded.as_ref().map_or(0, |l| l.buckets) as usize + 1),

@@ -156,9 +156,10 @@ struct FaceDyn {
     pad: u32,
 }
 
+// Scalars, not vec3s: 24 B a node instead of 32 (nodes are most of a rock's device memory).
 struct Node {
-    anchor_i: vec4<f32>,  // a_i, body i frame
-    s: vec4<f32>,         // opening at upload, body i frame
+    anchor_i: array<f32, 3>,  // a_i, body i frame
+    s: array<f32, 3>,         // opening at upload, body i frame
 }
 
 @group(0) @binding(0) var<uniform> prm: Params;
@@ -181,12 +182,15 @@ struct Node {
 // The broad phase's hashed grid, rebuilt every step: counts[M] | cursor[M] | starts[M + 1] |
 // bucket of each body [n] | bodies sorted by bucket [n].
 @group(0) @binding(9) var<storage, read_write> grid: array<atomic<u32>>;
-// Tangential contact springs per body and partner (MAX_PAIRS slots): xyz the force, w the
-// partner's index + 1 (as bits; 0 = free).
+// Cell-contact records per body (MAX_PAIRS slots of SLOT vec4, filled from the first), each
+// pair held by its smaller index: [0] xyz the tangential spring, w the partner's index + 1 (as
+// bits; 0 = free); [1] xyz the force on the partner, w the overlap volume; [2] xyz the
+// partner's torque about its centroid.
 @group(0) @binding(10) var<storage, read_write> hist: array<vec4<f32>>;
 @group(0) @binding(11) var<storage, read_write> machine: Machine;
 
-const MAX_PAIRS: u32 = 16u;
+const MAX_PAIRS: u32 = 12u;
+const SLOT: u32 = 3u;
 const MAX_CANDIDATES: u32 = 48u;
 const MAX_POLY: u32 = 40u;
 
@@ -348,8 +352,9 @@ fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
         let lp = LawParams(prm.g_i, prm.g_ii, prm.viscosity, prm.law);
         for (var m = 0u; m < face.node_count; m++) {
             let k = face.node_start + m;
-            let a_i = nodes[k].anchor_i.xyz;
-            let s0 = nodes[k].s.xyz;
+            let nd = nodes[k];
+            let a_i = vec3<f32>(nd.anchor_i[0], nd.anchor_i[1], nd.anchor_i[2]);
+            let s0 = vec3<f32>(nd.s[0], nd.s[1], nd.s[2]);
             let b = a_i + s0 - face.dxb0.xyz;
             let dv = qrot(bi.q, s0 + delta + rot_minus_id(rel, b));
             let arm_i = qrot(bi.q, a_i);
@@ -1005,6 +1010,7 @@ fn separated_by_faces_of(a: Cell, b: Cell, tol: f32) -> bool {
 struct PairForce {
     force: vec3<f32>,
     point: vec3<f32>,
+    arm_b: vec3<f32>,     // the point relative to b's centroid
     hit: bool,
     ft: vec3<f32>,
     volume: f32,
@@ -1021,6 +1027,7 @@ fn pair_force(ia: u32, ib: u32, ft_old: vec3<f32>) -> PairForce {
     var r: PairForce;
     r.force = vec3<f32>(0.0);
     r.point = vec3<f32>(0.0);
+    r.arm_b = vec3<f32>(0.0);
     r.hit = false;
     r.ft = vec3<f32>(0.0);
     r.volume = 0.0;
@@ -1040,11 +1047,33 @@ fn pair_force(ia: u32, ib: u32, ft_old: vec3<f32>) -> PairForce {
     if (separated_by_faces_of(ca, cbc, tol) || separated_by_faces_of(cbc, ca, tol)) {
         return r;
     }
+    // The overlap lies in the slab between b's lowest and a's highest vertex along the line
+    // of centres (none: apart along it, as the CPU's first test). The tetrahedra's apex is put
+    // on that line in the middle of the slab. In exact arithmetic any apex gives the same
+    // volume; in f32 a face of one cell lying (nearly) in the other's plane is clipped with
+    // rounding-level signs, on each side independently, and what such a face wrongly adds is
+    // its area times the apex's distance from it / 3: from the centres' midpoint a slab of the
+    // cell's own size (~1e-9 m³ for 5 mm cells, which threw opened cracks apart), from inside
+    // the overlap's slab its thickness.
+    let d = cb / max(length(cb), 1e-30);
+    var hi_a = -1e30;
+    var lo_b = 1e30;
+    let va = geom_u32[4u * ca.shape];
+    for (var k = 0u; k < geom_u32[4u * ca.shape + 1u]; k++) {
+        hi_a = max(hi_a, dot(d, cell_vertex(ca, va + k)));
+    }
+    let vb = geom_u32[4u * cbc.shape];
+    for (var k = 0u; k < geom_u32[4u * cbc.shape + 1u]; k++) {
+        lo_b = min(lo_b, dot(d, cell_vertex(cbc, vb + k)));
+    }
+    if (hi_a < lo_b) {
+        return r;
+    }
+    let apex = d * (0.5 * (hi_a + lo_b));
     var o: PairOverlap;
     o.volume = 0.0;
     o.centroid = vec3<f32>(0.0);
     o.s_a = vec3<f32>(0.0);
-    let apex = 0.5 * cb;
     clip_faces(ca, cbc, apex, true, &o);
     clip_faces(cbc, ca, apex, false, &o);
     let area = length(o.s_a);
@@ -1071,6 +1100,7 @@ fn pair_force(ia: u32, ib: u32, ft_old: vec3<f32>) -> PairForce {
     var ft = ft_old;
     r.force = contact_law(n, o.volume, area, v_rel, k_v, k_t, m_eff, &ft);
     r.point = p;
+    r.arm_b = p - cb;
     r.hit = true;
     r.ft = ft;
     r.volume = o.volume;
@@ -1093,13 +1123,13 @@ fn bonded_intact(k: u32, j: u32) -> bool {
     return false;
 }
 
-// Body k's contacts with other cells: candidates from the 27 buckets around it, taken in
-// ascending index (so the force sum has a fixed order), each with its tangential spring.
-fn cell_contacts(k: u32, force: ptr<function, vec3<f32>>, torque: ptr<function, vec3<f32>>,
-                 volume: ptr<function, f32>, energy: ptr<function, f32>) {
+// The bodies near k (within bounding-sphere reach, from the 27 buckets around it), in
+// ascending index so that sums over them have a fixed order: with `upper`, those of larger
+// index that no intact bond joins to k (the pairs k computes); otherwise those of smaller
+// index (the pairs that hold k's share). `slack` widens the reach. Returns how many.
+fn neighbours(k: u32, upper: bool, slack: f32, cand: ptr<function, array<u32, 48>>) -> u32 {
     let me = bodies[k];
     let m = m_buckets();
-    var cand: array<u32, 48>;
     var nc = 0u;
     let x = grid_pos(me);
     let c0 = vec3<i32>(floor(x / prm.grid_cell));
@@ -1126,26 +1156,26 @@ fn cell_contacts(k: u32, force: ptr<function, vec3<f32>>, torque: ptr<function, 
                 let s1 = atomicLoad(&grid[2u * m + h + 1u]);
                 for (var s = s0; s < s1; s++) {
                     let j = atomicLoad(&grid[3u * m + 1u + prm.n_bodies + s]);
-                    if (j == k) {
+                    if ((upper && j <= k) || (!upper && j >= k)) {
                         continue;
                     }
                     let other = bodies[j];
                     if (me.vel.w == 0.0 && other.vel.w == 0.0) {
                         continue;
                     }
-                    let rr = me.contact.z + other.contact.z;
+                    let rr = slack * (me.contact.z + other.contact.z);
                     let d = body_center_rel(me, other);
-                    if (dot(d, d) > rr * rr || bonded_intact(k, j)) {
+                    if (dot(d, d) > rr * rr || (upper && bonded_intact(k, j))) {
                         continue;
                     }
                     if (nc < MAX_CANDIDATES) {
                         // Insert in ascending order.
                         var at = nc;
-                        while (at > 0u && cand[at - 1u] > j) {
-                            cand[at] = cand[at - 1u];
+                        while (at > 0u && (*cand)[at - 1u] > j) {
+                            (*cand)[at] = (*cand)[at - 1u];
                             at--;
                         }
-                        cand[at] = j;
+                        (*cand)[at] = j;
                         nc++;
                     } else {
                         atomicMax(&guard[1], 1u);
@@ -1154,11 +1184,32 @@ fn cell_contacts(k: u32, force: ptr<function, vec3<f32>>, torque: ptr<function, 
             }
         }
     }
-    // Old springs, then the touching partners into the slots.
-    var old_ft: array<vec4<f32>, 16>;
-    for (var t = 0u; t < MAX_PAIRS; t++) {
-        old_ft[t] = hist[k * MAX_PAIRS + t];
+    return nc;
+}
+
+// Every cell pair is computed once, by its smaller index k, with the pair's tangential spring
+// in k's slots; k takes its force, torque, overlap and all of the pair's elastic energy at
+// once, and leaves the partner's force and torque in the slot for contacts_stage. (Computed
+// from both sides, as before, the two results could differ: the compiler may round the same
+// expression differently in two places, and a face lying in the other cell's plane is then
+// kept on one side and not the other, which broke Newton's third law by a slab of overlap.)
+@compute @workgroup_size(64)
+fn pairs_stage(@builtin(global_invocation_id) id: vec3<u32>) {
+    let k = id.x;
+    if (k >= prm.n_bodies) {
+        return;
     }
+    var cand: array<u32, 48>;
+    let nc = neighbours(k, true, 1.0, &cand);
+    // Old springs, then the touching partners into the slots.
+    var old_ft: array<vec4<f32>, 12>;
+    for (var t = 0u; t < MAX_PAIRS; t++) {
+        old_ft[t] = hist[(k * MAX_PAIRS + t) * SLOT];
+    }
+    var force = vec3<f32>(0.0);
+    var torque = vec3<f32>(0.0);
+    var volume = 0.0;
+    var energy = 0.0;
     var used = 0u;
     for (var t = 0u; t < nc; t++) {
         let j = cand[t];
@@ -1168,52 +1219,63 @@ fn cell_contacts(k: u32, force: ptr<function, vec3<f32>>, torque: ptr<function, 
                 ft = old_ft[u].xyz;
             }
         }
-        let lo = min(k, j);
-        let hi = max(k, j);
-        let pf = pair_force(lo, hi, ft);
+        let pf = pair_force(k, j, ft);
         if (!pf.hit) {
             continue;
         }
-        *volume += pf.volume;
-        // Each body of the pair takes half the pair's energy.
-        *energy += 0.5 * pf.elastic;
-        if (used < MAX_PAIRS) {
-            hist[k * MAX_PAIRS + used] = vec4<f32>(pf.ft, bitcast<f32>(j + 1u));
-            used++;
-        } else {
+        if (used == MAX_PAIRS) {
             atomicMax(&guard[1], 2u);
+            continue;
         }
-        if (k == lo) {
-            // Force on a (= k) is −F; the point is relative to a's centroid.
-            *force -= pf.force;
-            *torque -= cross(pf.point, pf.force);
-        } else {
-            let arm = pf.point - body_center_rel(bodies[lo], me);
-            *force += pf.force;
-            *torque += cross(arm, pf.force);
-        }
+        let s = (k * MAX_PAIRS + used) * SLOT;
+        hist[s] = vec4<f32>(pf.ft, bitcast<f32>(j + 1u));
+        hist[s + 1u] = vec4<f32>(pf.force, pf.volume);
+        hist[s + 2u] = vec4<f32>(cross(pf.arm_b, pf.force), 0.0);
+        used++;
+        // Force on k (= a) is −F; the point is relative to k's centroid.
+        force -= pf.force;
+        torque -= cross(pf.point, pf.force);
+        volume += pf.volume;
+        energy += pf.elastic;
     }
     for (var t = used; t < MAX_PAIRS; t++) {
-        hist[k * MAX_PAIRS + t] = vec4<f32>(0.0);
-    }
-}
-
-@compute @workgroup_size(64)
-fn contacts_stage(@builtin(global_invocation_id) id: vec3<u32>) {
-    let k = id.x;
-    if (k >= prm.n_bodies) {
-        return;
-    }
-    var force = vec3<f32>(0.0);
-    var torque = vec3<f32>(0.0);
-    var volume = 0.0;
-    var energy = 0.0;
-    if (bodies[k].vel.w != 0.0) {
-        cell_contacts(k, &force, &torque, &volume, &energy);
+        hist[(k * MAX_PAIRS + t) * SLOT] = vec4<f32>(0.0);
     }
     // Only these two fields of body k are written here; other invocations read the others.
     bodies[k].cforce = vec4<f32>(force, volume);
     bodies[k].ctorque = vec4<f32>(torque, energy);
+}
+
+// Body k's shares of the pairs its smaller-index neighbours computed, added to its own.
+@compute @workgroup_size(64)
+fn contacts_stage(@builtin(global_invocation_id) id: vec3<u32>) {
+    let k = id.x;
+    if (k >= prm.n_bodies || bodies[k].vel.w == 0.0) {
+        return;
+    }
+    // A pair in contact has its centres within reach; the slack keeps every such pair among
+    // the candidates whatever the rounding of the reach test here.
+    var cand: array<u32, 48>;
+    let nc = neighbours(k, false, 1.01, &cand);
+    var f = bodies[k].cforce;
+    var torque = bodies[k].ctorque.xyz;
+    for (var t = 0u; t < nc; t++) {
+        let i = cand[t];
+        for (var u = 0u; u < MAX_PAIRS; u++) {
+            let s = (i * MAX_PAIRS + u) * SLOT;
+            let p = bitcast<u32>(hist[s].w);
+            if (p == 0u) {
+                break;
+            }
+            if (p == k + 1u) {
+                f += hist[s + 1u];
+                torque += hist[s + 2u].xyz;
+                break;
+            }
+        }
+    }
+    bodies[k].cforce = f;
+    bodies[k].ctorque = vec4<f32>(torque, bodies[k].ctorque.w);
 }
 
 fn finite3(v: vec3<f32>) -> bool {
@@ -1234,8 +1296,8 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let inc = prm.geom_incidence;
     let base = inc + prm.n_bodies + 1u;
-    // Elastic energy of the body's share: half of each of its faces and cell contacts, all of
-    // its wall contacts, J.
+    // Elastic energy of the body's share: half of each of its faces, all of the cell contacts
+    // it computes (those with partners of larger index) and of its wall contacts, J.
     var elastic = 0.0;
     // Volume the body's compressed bond faces squeeze into it (the host's crumbling test).
     var squeeze = 0.0;
@@ -1270,8 +1332,9 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
         force += b.cforce.xyz;
         torque += b.ctorque.xyz;
         overlap += b.cforce.w;
-        elastic += b.ctorque.w;
     }
+    // A pair's energy is with its smaller index, which may be a fixed body.
+    elastic += b.ctorque.w;
     b.force = vec4<f32>(force, overlap);
     if (b.vel.w != 0.0 && prm.watch.w > 0.0) {
         // Conservative (margins for f32): flag what the discharge pass may take out.
