@@ -483,11 +483,31 @@ fn clip_overlap(b: Body, center: vec3<f32>, n: vec3<f32>) -> Overlap {
     let fstart = geom_u32[4u * shape + 2u];
     let fcount = geom_u32[4u * shape + 3u];
     let scale = b.pos.w;
-    // Apex of the tetrahedra: the centre's projection onto the plane.
-    let apex = center - n * dot(n, center);
+    // Apex of the tetrahedra: on the plane (the cut's own face then adds nothing), at the
+    // projection of the mean of the vertices below it, which lie in the overlap (the centre's
+    // projection, up to a cell's size away from a grazing contact, left the volume as the
+    // difference of terms ~size/depth times larger, ~50% off at 0.2 µm deep in f32).
+    var below = vec3<f32>(0.0);
+    var n_below = 0.0;
+    let nv = geom_u32[4u * shape + 1u];
+    for (var k = 0u; k < nv; k++) {
+        let x = center + qrot(b.q, geom_verts[vstart + k].xyz * scale);
+        if (dot(n, x) < 0.0) {
+            below += x;
+            n_below += 1.0;
+        }
+    }
+    if (n_below == 0.0) {
+        return o;
+    }
+    let mean = below / n_below;
+    let apex = mean - n * dot(n, mean);
     var area_sum = vec3<f32>(0.0);
     var moment = vec3<f32>(0.0);
     var vol = 0.0;
+    // The box of the clipped faces' vertices, which holds the overlap.
+    var lo = vec3<f32>(1e30);
+    var hi = vec3<f32>(-1e30);
     for (var f = 0u; f < fcount; f++) {
         let fi = prm.geom_faces + 2u * (fstart + f);
         let istart = prm.geom_index + geom_u32[fi];
@@ -516,6 +536,8 @@ fn clip_overlap(b: Body, center: vec3<f32>, n: vec3<f32>) -> Overlap {
                     emit = true;
                 }
                 if (emit) {
+                    lo = min(lo, x);
+                    hi = max(hi, x);
                     if (count == 0u) {
                         root = x;
                     } else if (count >= 2u) {
@@ -534,7 +556,11 @@ fn clip_overlap(b: Body, center: vec3<f32>, n: vec3<f32>) -> Overlap {
     }
     if (vol > 0.0) {
         o.volume = vol;
-        o.centroid = moment / vol;
+        // Kept in the box: for an overlap near f32's resolution of the cell's coordinates (a
+        // cell resting on or grazing the wall) the moment over the volume is a ratio of
+        // rounding errors, and a point far off turned the contact's force into a huge torque
+        // (a spinning cell grazing the mantle gained hundreds of joules in one step).
+        o.centroid = clamp(moment / vol, lo, hi);
         o.area = length(area_sum);
     }
     return o;
@@ -911,6 +937,8 @@ fn grid_scatter(@builtin(global_invocation_id) id: vec3<u32>) {
 struct PairOverlap {
     volume: f32,
     centroid: vec3<f32>,
+    lo: vec3<f32>,        // the box of the clipped faces' vertices, which holds the overlap
+    hi: vec3<f32>,
     s_a: vec3<f32>,       // area vector of the overlap's faces on a's boundary (a → b)
 }
 
@@ -969,6 +997,10 @@ fn clip_faces(a: Cell, b: Cell, apex: vec3<f32>, is_a: bool, acc: ptr<function, 
         if (n < 3u) {
             continue;
         }
+        for (var k = 0u; k < n; k++) {
+            (*acc).lo = min((*acc).lo, poly[k]);
+            (*acc).hi = max((*acc).hi, poly[k]);
+        }
         var area = vec3<f32>(0.0);
         for (var k = 1u; k + 1u < n; k++) {
             let t = dot(poly[0] - apex, cross(poly[k] - apex, poly[k + 1u] - apex)) / 6.0;
@@ -1002,6 +1034,43 @@ fn separated_by_faces_of(a: Cell, b: Cell, tol: f32) -> bool {
         }
     }
     return false;
+}
+
+struct Support {
+    high: f32,           // the highest of a's vertices along the direction, m
+    inside: vec3<f32>,   // the sum of a's vertices inside every face plane of b, m
+    count: f32,          // how many those are
+}
+
+// Cell a's support along unit `d` and its vertices inside cell b.
+fn support_and_inside(a: Cell, b: Cell, d: vec3<f32>) -> Support {
+    let va = geom_u32[4u * a.shape];
+    let nva = geom_u32[4u * a.shape + 1u];
+    let fb = geom_u32[4u * b.shape + 2u];
+    let nfb = geom_u32[4u * b.shape + 3u];
+    var s: Support;
+    s.high = -1e30;
+    s.inside = vec3<f32>(0.0);
+    s.count = 0.0;
+    for (var k = 0u; k < nva; k++) {
+        let x = cell_vertex(a, va + k);
+        s.high = max(s.high, dot(d, x));
+        // In b's frame at unit scale, where its face planes are stored.
+        let xb = qinv_rot(b.q, x - b.center) / b.scale;
+        var inside = true;
+        for (var p = 0u; p < nfb; p++) {
+            let pl = geom_verts[prm.geom_planes + fb + p];
+            if (dot(pl.xyz, xb) > pl.w) {
+                inside = false;
+                break;
+            }
+        }
+        if (inside) {
+            s.inside += x;
+            s.count += 1.0;
+        }
+    }
+    return s;
 }
 
 // Contact of body `a` (the smaller index) with body `bb`, in coordinates relative to a's
@@ -1047,40 +1116,44 @@ fn pair_force(ia: u32, ib: u32, ft_old: vec3<f32>) -> PairForce {
     if (separated_by_faces_of(ca, cbc, tol) || separated_by_faces_of(cbc, ca, tol)) {
         return r;
     }
-    // The overlap lies in the slab between b's lowest and a's highest vertex along the line
-    // of centres (none: apart along it, as the CPU's first test). The tetrahedra's apex is put
-    // on that line in the middle of the slab. In exact arithmetic any apex gives the same
-    // volume; in f32 a face of one cell lying (nearly) in the other's plane is clipped with
-    // rounding-level signs, on each side independently, and what such a face wrongly adds is
-    // its area times the apex's distance from it / 3: from the centres' midpoint a slab of the
-    // cell's own size (~1e-9 m³ for 5 mm cells, which threw opened cracks apart), from inside
-    // the overlap's slab its thickness.
+    // The tetrahedra's apex: the mean of the cells' vertices inside the other cell, which lies
+    // in the overlap (it is convex); where no vertex is inside, the middle of the slab between
+    // b's lowest and a's highest vertex along the line of centres (no slab: apart along that
+    // line, the CPU's first test). In exact arithmetic any apex gives the same volume; in f32
+    // a face of one cell lying (nearly) in the other's plane is clipped with rounding-level
+    // signs, on each side independently, and what such a face wrongly adds is its area times
+    // the apex's distance from it / 3: from the centres' midpoint a slab of the cell's own
+    // size (~1e-9 m³ for 5 mm cells, which threw opened cracks apart), from inside the
+    // overlap its thickness.
     let d = cb / max(length(cb), 1e-30);
-    var hi_a = -1e30;
-    var lo_b = 1e30;
-    let va = geom_u32[4u * ca.shape];
-    for (var k = 0u; k < geom_u32[4u * ca.shape + 1u]; k++) {
-        hi_a = max(hi_a, dot(d, cell_vertex(ca, va + k)));
-    }
-    let vb = geom_u32[4u * cbc.shape];
-    for (var k = 0u; k < geom_u32[4u * cbc.shape + 1u]; k++) {
-        lo_b = min(lo_b, dot(d, cell_vertex(cbc, vb + k)));
-    }
+    let sa = support_and_inside(ca, cbc, d);
+    let sb = support_and_inside(cbc, ca, -d);
+    let hi_a = sa.high;
+    let lo_b = -sb.high;
     if (hi_a < lo_b) {
         return r;
     }
-    let apex = d * (0.5 * (hi_a + lo_b));
+    var apex = d * (0.5 * (hi_a + lo_b));
+    if (sa.count + sb.count > 0.0) {
+        apex = (sa.inside + sb.inside) / (sa.count + sb.count);
+    }
     var o: PairOverlap;
     o.volume = 0.0;
     o.centroid = vec3<f32>(0.0);
     o.s_a = vec3<f32>(0.0);
+    o.lo = vec3<f32>(1e30);
+    o.hi = vec3<f32>(-1e30);
     clip_faces(ca, cbc, apex, true, &o);
     clip_faces(cbc, ca, apex, false, &o);
     let area = length(o.s_a);
     if (o.volume <= 0.0 || area <= 0.0) {
         return r;
     }
-    let p = o.centroid / o.volume;
+    // The centroid, kept in the overlap's box: for an overlap near f32's resolution of the
+    // cells' coordinates (a cell resting or grazing) the first moment over the volume is a
+    // ratio of rounding errors, and a point far off would turn the contact's force into a
+    // huge torque.
+    let p = clamp(o.centroid / o.volume, o.lo, o.hi);
     let n = o.s_a / area;
     // The CPU's contact_params(a, Some(b)).
     let k_v = prm.contact_kn / (a.contact.x + b.contact.x);
