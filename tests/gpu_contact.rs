@@ -166,7 +166,9 @@ fn cells_meeting_through_nearly_coplanar_faces_overlap_as_the_f64_clip_says() ->
 /// lab run to 1 s is the end-to-end check.) Each overlap is checked against the CPU's f64 cut
 /// of the same cell as the device holds it: within the cell's bottom area × 1 nm, and within
 /// 5% where the overlap exceeds 1e-18 m³ (measured: 2.3%; with the tetrahedra's apex at the
-/// centre's projection, as before, small overlaps were off by up to 48%).
+/// centre's projection, as before, small overlaps were off by up to 48%); and the contact
+/// forces (mostly damping and friction of the spinning cells) against the CPU engine's at the
+/// same state, within 10% where over 1e-4 N (measured: 4.4%).
 #[test]
 fn a_grazing_wall_contact_acts_at_a_point_of_the_cell() -> Result<(), String> {
     use conecrusher::dem::contact::narrow::poly_halfspace;
@@ -254,12 +256,28 @@ fn a_grazing_wall_contact_acts_at_a_point_of_the_cell() -> Result<(), String> {
         }
         let _ = (x, q);
     }
+    // The CPU's forces at the device's post-step state (the first half kick was zero, so the
+    // velocities are still the initial ones): damping and friction dominate these contacts.
+    let mut at = e.clone();
+    at.bodies.pos = d.pos.clone();
+    at.bodies.quat = d.quat.clone();
+    at.prepare().map_err(|x| x.to_string())?;
+    let mut worst_f = 0.0f64;
+    for i in 0..placed.len() {
+        let g = e.config.gravity * e.bodies.mass[i];
+        let (want, got) = (at.bodies.force[i] - g, d.force[i] - g);
+        if want.norm() > 1e-4 {
+            worst_f = worst_f.max((want - got).norm() / want.norm());
+        }
+    }
     eprintln!(
         "{} cells: worst torque arm / radius {worst_arm:.3}, worst |ΔV| / area {worst_dv:.3e} m, \
-         worst relative error of overlaps over 1e-18 m³ {worst_rel:.2e}",
+         worst relative error of overlaps over 1e-18 m³ {worst_rel:.2e}, of contact forces over \
+         1e-4 N {worst_f:.2e}",
         placed.len()
     );
     assert!(worst_dv < 1e-9, "overlap against the f64 cut");
     assert!(worst_rel < 0.05, "resolved overlaps against the f64 cut");
+    assert!(worst_f < 0.1, "contact forces against the CPU's");
     Ok(())
 }
