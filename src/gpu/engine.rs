@@ -6,7 +6,8 @@
 //! Scope of this device step: bodies that are dynamic or fixed, bonds, gravity, contacts
 //! between cells (a hashed grid rebuilt each step by counting sort, separating-plane tests,
 //! the overlap of two cells by clipping each one's faces against the other's planes, the
-//! contact law with a tangential spring per pair, at most 16 touching partners per cell) and
+//! contact law with a tangential spring per pair, each pair computed once by its smaller
+//! index, at most 12 touching partners of larger index per cell) and
 //! contacts with up to two walls, planes or surfaces of revolution (the tangent plane at the
 //! profile's point nearest each cell, as the CPU), fixed, translating or gyrating like the
 //! crusher's mantle, with their force, torque and power summed on the device, and the

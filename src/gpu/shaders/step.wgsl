@@ -6,7 +6,10 @@
 //   grid_* (broad phase)   a hashed grid by counting sort;
 //   faces      (per face)  the face's separation, every node's law or crack closure and
 //                          dashpot, summed into one force and two torques per face;
-//   contacts   (per body)  cell–cell contacts with a tangential spring per partner;
+//   pairs      (per body)  cell–cell contacts with the partners of larger index, each pair
+//                          once, its tangential spring and the partner's share in the
+//                          body's slots;
+//   contacts   (per body)  the shares the partners of smaller index left, in index order;
 //   gather     (per body)  gravity, the body's faces through its CSR incidence list (no
 //                          atomics, the sum order fixed) and its contacts with the walls
 //                          (overlap of the clipped cell, volumetric spring, dashpot,
@@ -1074,8 +1077,8 @@ fn support_and_inside(a: Cell, b: Cell, d: vec3<f32>) -> Support {
 }
 
 // Contact of body `a` (the smaller index) with body `bb`, in coordinates relative to a's
-// centroid; both bodies of a pair run this same computation, so the two forces are exact
-// opposites. Returns the force on b and the contact point (relative to a), or zero.
+// centroid, run once per pair (pairs_stage). Returns the force on b and the contact point
+// (relative to a), or zero.
 struct PairForce {
     force: vec3<f32>,
     point: vec3<f32>,
