@@ -75,6 +75,32 @@ fn short_run(mut s: Scene, t: f64) -> Crusher {
     c
 }
 
+/// The crusher's engine is prepared empty (its time step from the probe rocks); once a rock is
+/// in, its critical time step is known and above the step (the energy guard's messages quote it).
+#[test]
+fn the_critical_time_step_is_known_once_rocks_are_in() {
+    let c = short_run(Scene::lab(), 0.2);
+    assert!(!c.engine.bodies.is_empty(), "a rock was fed by 0.2 s");
+    let (crit, _, _) = c.engine.critical_time_step();
+    assert!(
+        c.engine.dt_crit().is_finite(),
+        "dt_crit {}",
+        c.engine.dt_crit()
+    );
+    assert!(
+        c.engine.dt() < c.engine.dt_crit(),
+        "dt {} dt_crit {}",
+        c.engine.dt(),
+        c.engine.dt_crit()
+    );
+    // The same bodies as at the last feed (nothing left yet), so the same estimate.
+    assert!(
+        (c.engine.dt_crit() - crit).abs() <= 1e-12 * crit,
+        "{} vs {crit}",
+        c.engine.dt_crit()
+    );
+}
+
 #[test]
 fn mass_balance_holds_and_runs_repeat_exactly() {
     let a = short_run(Scene::lab(), 0.6);

@@ -389,9 +389,12 @@ impl Engine {
             });
         }
         self.admit(base as usize);
-        if self.ready && !self.config.allow_unstable_dt {
+        if self.ready {
+            // The estimate with the new rock in (an engine prepared empty, as the crusher's,
+            // had none until now).
             let (crit, _, _) = self.critical_time_step();
-            if self.dt > crit {
+            self.dt_crit = crit;
+            if self.dt > crit && !self.config.allow_unstable_dt {
                 return Err(DemError::UnstableTimeStep {
                     dt: self.dt,
                     dt_crit: crit,
