@@ -34,10 +34,8 @@ fn as_f32((x, q, s, k): Placed) -> Placed {
     )
 }
 
-#[test]
-fn cells_meeting_through_nearly_coplanar_faces_overlap_as_the_f64_clip_says() -> Result<(), String>
-{
-    let gpu = common::gpu()?;
+/// An 8-cell granite rock of 12 mm (cells of ~5 mm), bonded: the cells and their shapes.
+fn small_rock() -> Result<conecrusher::dem::Engine, String> {
     let (rock, _) = specimen(
         &HullSpec::irregular(0.012),
         8,
@@ -47,6 +45,23 @@ fn cells_meeting_through_nearly_coplanar_faces_overlap_as_the_f64_clip_says() ->
         &Material::granite(),
         UnitQuaternion::identity(),
     )?;
+    Ok(rock)
+}
+
+/// `rock`'s engine (shapes, material, settings) with its bodies and bonds taken out, and
+/// gravity `g`.
+fn emptied(rock: &conecrusher::dem::Engine, g: V3) -> conecrusher::dem::Engine {
+    let mut e = rock.clone();
+    e.remove_bodies(&vec![true; e.bodies.len()]);
+    e.config.gravity = g;
+    e
+}
+
+#[test]
+fn cells_meeting_through_nearly_coplanar_faces_overlap_as_the_f64_clip_says() -> Result<(), String>
+{
+    let gpu = common::gpu()?;
+    let rock = small_rock()?;
     let b = &rock.bodies;
     let (i, j) = rock.bonds.face_bodies[0];
     let (i, j) = (i as usize, j as usize);
@@ -100,9 +115,7 @@ fn cells_meeting_through_nearly_coplanar_faces_overlap_as_the_f64_clip_says() ->
             }
         }
     }
-    let mut e = rock.clone();
-    e.remove_bodies(&vec![true; e.bodies.len()]);
-    e.config.gravity = V3::zeros();
+    let mut e = emptied(&rock, V3::zeros());
     for (p, q) in &pairs {
         for &(x, r, s, k) in [p, q] {
             e.add_body(s, x, r, k, Motion::Dynamic);
@@ -174,18 +187,8 @@ fn a_grazing_wall_contact_acts_at_a_point_of_the_cell() -> Result<(), String> {
     use conecrusher::dem::contact::narrow::poly_halfspace;
     use conecrusher::dem::walls::Wall;
     let gpu = common::gpu()?;
-    let (rock, _) = specimen(
-        &HullSpec::irregular(0.012),
-        8,
-        5,
-        "linear-softening",
-        0.5,
-        &Material::granite(),
-        UnitQuaternion::identity(),
-    )?;
-    let mut e = rock.clone();
-    e.remove_bodies(&vec![true; e.bodies.len()]);
-    e.config.gravity = V3::new(0.0, 0.0, -9.81);
+    let rock = small_rock()?;
+    let mut e = emptied(&rock, V3::new(0.0, 0.0, -9.81));
     // Exact in f32, as the device holds it.
     let wall_point = V3::new(0.3125, -0.125, 0.1875);
     e.add_wall(Wall::plane("floor", wall_point, V3::z()));
