@@ -57,6 +57,21 @@ fn emptied(rock: &conecrusher::dem::Engine, g: V3) -> conecrusher::dem::Engine {
     e
 }
 
+/// One device step of `e` from its bodies as placed: prepared, with the forces prepare() found
+/// cleared (they would move the cells in the first half kick), so the step's contacts are
+/// evaluated where the cells were put (turned only by their own spin); the bodies read back.
+fn first_step(
+    e: &mut conecrusher::dem::Engine,
+    gpu: conecrusher::gpu::context::Gpu,
+) -> Result<conecrusher::gpu::engine::DeviceBodies, String> {
+    e.prepare().map_err(|x| x.to_string())?;
+    e.bodies.force.iter_mut().for_each(|f| *f = V3::zeros());
+    e.bodies.torque.iter_mut().for_each(|t| *t = V3::zeros());
+    let mut dev = DeviceEngine::from_engine(e, gpu)?;
+    dev.step(1)?;
+    dev.read()
+}
+
 #[test]
 fn cells_meeting_through_nearly_coplanar_faces_overlap_as_the_f64_clip_says() -> Result<(), String>
 {
@@ -121,14 +136,8 @@ fn cells_meeting_through_nearly_coplanar_faces_overlap_as_the_f64_clip_says() ->
             e.add_body(s, x, r, k, Motion::Dynamic);
         }
     }
-    e.prepare().map_err(|x| x.to_string())?;
-    // The forces prepare() found would move the cells in the first half kick.
-    e.bodies.force.iter_mut().for_each(|f| *f = V3::zeros());
-    e.bodies.torque.iter_mut().for_each(|t| *t = V3::zeros());
-    let mut dev = DeviceEngine::from_engine(&mut e, gpu)?;
-    // At rest and without gravity the first step evaluates the contacts where they were put.
-    dev.step(1)?;
-    let d = dev.read()?;
+    // Without gravity the first step evaluates the contacts where they were put.
+    let d = first_step(&mut e, gpu)?;
     let (mut worst, mut touching) = (0.0f64, 0);
     for (t, (p, q)) in pairs.iter().enumerate() {
         let place = |&(x, r, s, k): &Placed| {
@@ -220,14 +229,9 @@ fn a_grazing_wall_contact_acts_at_a_point_of_the_cell() -> Result<(), String> {
         let i = e.add_body(s, x, q, k, Motion::Dynamic);
         e.bodies.angvel[i] = V3::new(200.0, -120.0, 60.0);
     }
-    e.prepare().map_err(|x| x.to_string())?;
-    e.bodies.force.iter_mut().for_each(|f| *f = V3::zeros());
-    e.bodies.torque.iter_mut().for_each(|t| *t = V3::zeros());
-    let mut dev = DeviceEngine::from_engine(&mut e, gpu)?;
-    dev.step(1)?;
-    let d = dev.read()?;
+    let d = first_step(&mut e, gpu)?;
     let (mut worst_arm, mut worst_dv, mut worst_rel) = (0.0f64, 0.0f64, 0.0f64);
-    for (i, &(x, q, s, k)) in placed.iter().enumerate() {
+    for (i, &(_, _, s, k)) in placed.iter().enumerate() {
         let shape = &e.shapes.shapes[s as usize];
         let radius = shape.radius * k;
         let contact = d.force[i] - e.config.gravity * e.bodies.mass[i];
@@ -257,7 +261,6 @@ fn a_grazing_wall_contact_acts_at_a_point_of_the_cell() -> Result<(), String> {
             // Resolved in f32 (an edge ~30 nm deep and more): the volume itself.
             worst_rel = worst_rel.max((got - want).abs() / want);
         }
-        let _ = (x, q);
     }
     // The CPU's forces at the device's post-step state (the first half kick was zero, so the
     // velocities are still the initial ones): damping and friction dominate these contacts.
