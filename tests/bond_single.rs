@@ -12,16 +12,21 @@ const H: f64 = 0.005;
 /// Two rigid 10 mm cubes, a fixed and b kinematic, joined across their shared face by a
 /// four-node bond with the given strengths.
 fn bonded_cubes(law: &str, strength_n: f64, strength_t: f64) -> (Engine, usize) {
+    // Rate-independent: the viscoplastic law's crack viscosity is tested on its own.
+    let m = Material {
+        viscosity: 0.0,
+        ..Material::granite()
+    };
+    bonded_cubes_of(m, law, strength_n, strength_t)
+}
+
+/// As [`bonded_cubes`], of the material `m`.
+fn bonded_cubes_of(m: Material, law: &str, strength_n: f64, strength_t: f64) -> (Engine, usize) {
     let cfg = EngineConfig {
         gravity: V3::zeros(),
         law: law.into(),
         dt: Some(1e-7),
         ..EngineConfig::default()
-    };
-    // Rate-independent: the viscoplastic law's crack viscosity is tested on its own.
-    let m = Material {
-        viscosity: 0.0,
-        ..Material::granite()
     };
     let mut e = Engine::new(m, cfg).unwrap();
     let s = e.shapes.add(Shape::new(Polyhedron::cuboid(
@@ -178,5 +183,58 @@ fn every_regularized_law_dissipates_g_i_times_area_on_the_engine() {
             "{law}"
         );
         assert_eq!(e.bonds.intact_faces(), 0, "{law} broke");
+    }
+}
+
+/// Press the cubes together (or pull them apart) to the normal traction `sigma` (Pa, positive
+/// = tension), hold it, and slide b along y: the peak shear traction, Pa.
+fn shear_peak_at(friction_deg: f64, sigma: f64) -> f64 {
+    let m = Material {
+        viscosity: 0.0,
+        bond_friction_angle_deg: friction_deg,
+        ..Material::granite()
+    };
+    let (kn, _) = m.bond_stiffness();
+    let (sn, c) = (m.tensile_strength, m.shear_strength);
+    let (mut e, b) = bonded_cubes_of(m, "linear-softening", sn, c);
+    let a = 4.0 * H * H;
+    let u_n = sigma * 2.0 * H / kn;
+    let steps = 4000;
+    e.bodies.vel[b] = V3::new(u_n / (steps as f64 * 1e-7), 0.0, 0.0);
+    e.prepare().unwrap();
+    e.run_steps(steps).unwrap();
+    let held = -e.bodies.force[b].x / a;
+    assert!(
+        (held - sigma).abs() < 1e-3 * sigma.abs(),
+        "{held} vs {sigma}"
+    );
+    e.bodies.vel[b] = V3::new(0.0, 0.05, 0.0);
+    let mut peak: f64 = 0.0;
+    for _ in 0..30_000 {
+        e.step().unwrap();
+        peak = peak.max(-e.bodies.force[b].y / a);
+    }
+    peak
+}
+
+/// Mohr–Coulomb bonds (`bond_friction_angle_deg`): held in compression at σ, a node fails in
+/// shear at c + tan φ |σ|; without friction, or held in tension, the compression adds nothing
+/// and the quadratic onset (σ/σ̄)² + (τ/τ̄)² = 1 sets the peak, c √(1 − (σ/σ̄)²).
+#[test]
+fn compression_raises_the_shear_strength_of_a_frictional_bond_by_tan_phi() {
+    let m = Material::granite();
+    let (sn, c) = (m.tensile_strength, m.shear_strength);
+    let tan = 30f64.to_radians().tan();
+    for (phi, sigma, want) in [
+        (30.0, -50e6, c + tan * 50e6),
+        (30.0, -10e6, c + tan * 10e6),
+        (0.0, -50e6, c),
+        (30.0, 0.5 * sn, c * (1.0f64 - 0.25).sqrt()),
+    ] {
+        let peak = shear_peak_at(phi, sigma);
+        assert!(
+            (peak - want).abs() < 2e-3 * want,
+            "φ {phi}°, σ {sigma:e}: peak {peak:e} Pa, Mohr–Coulomb {want:e}"
+        );
     }
 }

@@ -450,3 +450,40 @@ fn device_and_cpu_agree_for_a_rock_landing_in_a_funnel() -> Result<(), String> {
     assert!(worst < 2e-3 * speed, "velocity difference {worst}");
     Ok(())
 }
+
+/// Mohr–Coulomb bonds on the device: the 60-cell rock at 10 m/s on the plate (it cracks where
+/// it lands, in compression and shear) with a bond friction angle of 40°, on both backends.
+/// The broken-node counts agree within the shattering test's tolerance (5%), and the friction
+/// changes the count by more than that on the CPU, so a device ignoring it would fail.
+#[test]
+fn device_and_cpu_agree_on_frictional_bonds_in_an_impact() -> Result<(), String> {
+    use conecrusher::bench::impact::{run_impact_on, ImpactOptions};
+    use conecrusher::gpu::select::BackendChoice;
+    common::gpu()?;
+    let at = |phi: f64, backend| {
+        let o = ImpactOptions {
+            cells: 60,
+            speed: 10.0,
+            size: 0.05,
+            material: Material {
+                bond_friction_angle_deg: phi,
+                ..Material::granite()
+            },
+            ..ImpactOptions::default()
+        };
+        run_impact_on(&o, backend).map(|v| v["broken_nodes"].as_f64().unwrap_or(f64::NAN))
+    };
+    let plain = at(0.0, BackendChoice::Cpu)?;
+    let cpu = at(40.0, BackendChoice::Cpu)?;
+    let dev = at(40.0, BackendChoice::Gpu)?;
+    eprintln!("broken nodes: φ 0° cpu {plain}; φ 40° cpu {cpu} gpu {dev}");
+    assert!(
+        (dev - cpu).abs() <= 0.05 * cpu,
+        "broken nodes {dev} vs {cpu}"
+    );
+    assert!(
+        (cpu - plain).abs() > 0.1 * plain,
+        "friction changed {plain} → {cpu}"
+    );
+    Ok(())
+}

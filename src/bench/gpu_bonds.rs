@@ -84,6 +84,7 @@ pub fn run_gpu_bonds(o: &GpuBondOptions) -> Result<GpuBondReport, String> {
         g_i: 50.0,
         g_ii: 250.0,
         viscosity: 0.0,
+        friction_tan: 0.0,
     };
     let law = law_by_name(&o.law)?;
     let inp = inputs(&m, o.nodes);

@@ -6,6 +6,7 @@
 //! (force plus the torques about both centroids). A body then gathers its faces through a
 //! fixed list, so no atomics are needed and the sums never depend on the thread count.
 
+use super::bondlaw::mixed::mohr_coulomb;
 use super::bondlaw::{BondInput, BondLaw, BondMaterial, BondOutput};
 use super::bonds::{Bonds, NodeState};
 use super::closure::{self, ClosureParams};
@@ -237,6 +238,7 @@ struct FaceData {
     length: f64,
     area: f64,
     strength_n: f64,
+    /// Cohesion c of the shear strength, Pa (raised per node by its compression).
     strength_t: f64,
     slide_limit: f64,
     /// The two cells have turned apart too far for the nodes' kinematics to mean anything.
@@ -294,10 +296,11 @@ fn node(
     // σ = K_n u_n and τ = K_t u_t along d_t, and their state is never read. The onset check
     // (σ/σ̄)² + (τ/τ̄)² < 1 needs only squares, so this path has no root and no division.
     let ut2 = d_t.norm_squared();
+    let sigma = f.kn * u_n;
+    let stn = mohr_coulomb(f.strength_t, bm.friction_tan, sigma);
     if *virgin && !f.torn {
-        let sigma = f.kn * u_n;
         let sp = sigma.max(0.0);
-        let (sn, stn) = (f.strength_n, f.strength_t);
+        let sn = f.strength_n;
         if sp * sp * stn * stn + f.kt * f.kt * ut2 * sn * sn < sn * sn * stn * stn {
             let traction = n * sigma + d_t * f.kt;
             let energy = 0.5 * (sigma * u_n + f.kt * ut2);
@@ -313,7 +316,7 @@ fn node(
         kn: f.kn,
         kt: f.kt,
         strength_n: f.strength_n,
-        strength_t: f.strength_t,
+        strength_t: stn,
         dt: p.dt,
     };
     *virgin = false;

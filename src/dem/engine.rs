@@ -267,6 +267,7 @@ impl Engine {
             g_i: material.fracture_energy_i,
             g_ii: material.g_ii(),
             viscosity: material.viscosity,
+            friction_tan: material.bond_friction_tan(),
         };
         let zeta = restitution::damping_ratio_for(material.restitution);
         Ok(Engine {

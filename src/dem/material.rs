@@ -19,8 +19,14 @@ pub struct Material {
     pub poisson_ratio: f64,
     /// Bond tensile strength σ̄, Pa.
     pub tensile_strength: f64,
-    /// Bond shear strength (cohesion) τ̄, Pa.
+    /// Bond shear strength τ̄, Pa; with `bond_friction_angle_deg` it is the cohesion c of
+    /// the Mohr–Coulomb strength c + tan φ ⟨−σ⟩ (the JSON may call it `cohesion`).
+    #[serde(alias = "cohesion")]
     pub shear_strength: f64,
+    /// Internal friction angle φ of the bonds, degrees (default 0: the shear strength does not
+    /// depend on the normal traction). A compressed node needs τ̄ = c + tan φ |σ| to fail.
+    #[serde(default)]
+    pub bond_friction_angle_deg: f64,
     /// Mode I fracture energy G_I, J/m².
     pub fracture_energy_i: f64,
     /// Mode II fracture energy G_II, J/m² (defaults to 5 G_I when absent).
@@ -87,6 +93,11 @@ impl Material {
             .unwrap_or(5.0 * self.fracture_energy_i)
     }
 
+    /// tan φ of the bonds' internal friction angle.
+    pub fn bond_friction_tan(&self) -> f64 {
+        self.bond_friction_angle_deg.to_radians().tan()
+    }
+
     /// Check every field's range, naming the first bad one.
     pub fn validate(&self) -> Result<(), String> {
         let pos = |name: &str, v: f64| -> Result<(), String> {
@@ -121,6 +132,14 @@ impl Material {
             return Err(format!(
                 "material field 'friction' must be ≥ 0, got {}",
                 self.friction
+            ));
+        }
+        if !(self.bond_friction_angle_deg.is_finite()
+            && (0.0..=60.0).contains(&self.bond_friction_angle_deg))
+        {
+            return Err(format!(
+                "material field 'bond_friction_angle_deg' must be in [0, 60] degrees, got {}",
+                self.bond_friction_angle_deg
             ));
         }
         if !(self.bond_damping_ratio.is_finite() && (0.0..=1.0).contains(&self.bond_damping_ratio))
@@ -176,5 +195,26 @@ mod tests {
         let mut bad = g;
         bad.density = f64::NAN;
         assert!(bad.validate().unwrap_err().contains("density"));
+    }
+
+    #[test]
+    fn cohesion_and_friction_angle_are_read_and_checked() {
+        let text = include_str!("../../resources/granite.json").replace(
+            "\"shear_strength\"",
+            "\"bond_friction_angle_deg\": 30.0, \"cohesion\"",
+        );
+        let m: Material = serde_json::from_str(&text).unwrap();
+        m.validate().unwrap();
+        assert_eq!(m.shear_strength, Material::granite().shear_strength);
+        assert!((m.bond_friction_tan() - 30f64.to_radians().tan()).abs() < 1e-15);
+        assert_eq!(Material::granite().bond_friction_tan(), 0.0);
+        let bad = Material {
+            bond_friction_angle_deg: 75.0,
+            ..m
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .contains("bond_friction_angle_deg"));
     }
 }

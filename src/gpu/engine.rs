@@ -301,7 +301,7 @@ fn load(
         (2.0 * rmax).max(1e-6) as f32,
         (m.contact_stiffness_scale * k_n) as f32,
         m.poisson_ratio as f32,
-        0.0,
+        m.bond_friction_tan() as f32,
     ]));
     let w = watch.map_or([0.0; 4], |w| {
         [w.outlet_z, w.top_z, w.max_r, w.crumble].map(|x| x as f32)

@@ -2,6 +2,14 @@
 
 use super::{BondInput, BondMaterial, BondOutput};
 
+/// Shear strength τ̄ = c + tan φ ⟨−σ⟩ (Pa) of a node with cohesion `cohesion` (Pa) and friction
+/// `friction_tan` (tan φ) under the normal traction `sigma` (Pa, positive = tension):
+/// Mohr–Coulomb, so a compressed node needs more shear to fail and tension leaves it at c.
+/// Both backends form every node's shear strength through this rule before its law runs.
+pub fn mohr_coulomb(cohesion: f64, friction_tan: f64, sigma: f64) -> f64 {
+    cohesion + friction_tan * (-sigma).max(0.0)
+}
+
 /// Effective opening, onset and fracture energy of one node's current loading direction.
 #[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Effective {

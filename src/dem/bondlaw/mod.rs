@@ -32,6 +32,10 @@ pub struct BondMaterial {
     pub g_ii: f64,
     /// Crack viscosity s_d of the viscoplastic law (eq. 25), Pa·s/m.
     pub viscosity: f64,
+    /// tan φ of the bonds' internal friction angle: a node's shear strength is
+    /// τ̄ = c + tan φ ⟨−σ⟩ ([`mixed::mohr_coulomb`]); 0 makes it the cohesion c alone.
+    #[serde(default)]
+    pub friction_tan: f64,
 }
 
 /// One node's kinematics for this step.
@@ -49,7 +53,8 @@ pub struct BondInput {
     pub kt: f64,
     /// Tensile strength σ̄, Pa.
     pub strength_n: f64,
-    /// Shear strength τ̄, Pa.
+    /// Shear strength τ̄ at this step's normal traction, Pa (the cohesion raised by the
+    /// compression, [`mixed::mohr_coulomb`]).
     pub strength_t: f64,
     /// Time step, s (for rate-dependent laws).
     pub dt: f64,
@@ -166,6 +171,7 @@ pub(crate) mod test_support {
             g_i: 50.0,
             g_ii: 250.0,
             viscosity: 0.0,
+            friction_tan: 0.0,
         }
     }
 }

@@ -107,7 +107,7 @@ struct Params {
     grid_cell: f32,       // grid spacing, m (twice the largest bounding radius)
     contact_kn: f32,      // contact stiffness scale × k_n, Pa
     poisson: f32,
-    pad0: u32,
+    bond_friction: f32,   // tan φ of the bonds' Mohr–Coulomb shear strength
     // What the host's discharge pass would act on (a body is flagged in guard[2] when it may):
     // outlet plane z, top z, largest radius (m), crumbling threshold (fraction of a cell's
     // volume; ≤ 0: no watch).
@@ -366,9 +366,11 @@ fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
             let d_t = dv - n * u_n;
             let ut2 = dot(d_t, d_t);
             var st = states[k];
+            // Mohr–Coulomb: compression raises the shear strength (the CPU's mohr_coulomb).
+            let strength_t = face.strength_t + prm.bond_friction * max(-kn * u_n, 0.0);
             if ((st.flags & LOADED) == 0u && !torn_face) {
                 let sp = max(kn * u_n, 0.0) / face.strength_n;
-                let tt2 = kt * kt * ut2 / (face.strength_t * face.strength_t);
+                let tt2 = kt * kt * ut2 / (strength_t * strength_t);
                 if (sp * sp + tt2 < 1.0) {
                     let sigma = kn * u_n;
                     apply(&acc, area, face.damping, arm_i, arm_j, n * sigma + d_t * kt,
@@ -378,7 +380,7 @@ fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
             }
             st.flags |= LOADED;
             let u_t = sqrt(ut2);
-            let inp = Input(u_n, u_t, kn, kt, face.strength_n, face.strength_t, dt, 0.0);
+            let inp = Input(u_n, u_t, kn, kt, face.strength_n, strength_t, dt, 0.0);
             let was_broken = (st.flags & BROKEN) != 0u;
             let before = st.dissipated;
             let torn = torn_face || max(u_n, u_t) > face.slide_limit;
