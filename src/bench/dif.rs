@@ -15,6 +15,9 @@ pub struct DifPoint {
     pub peak_stress_pa: f64,
     /// Peak over the slowest rate's peak.
     pub dif: f64,
+    /// Energy dissipated by the bonds per cross-section, J/m² (rises with rate where the
+    /// material has a fracture viscosity s_d*).
+    pub fracture_energy_j_per_m2: f64,
 }
 
 /// The series.
@@ -30,7 +33,8 @@ pub struct DifReport {
     pub wall_s: f64,
 }
 
-/// Run the tension bench at every rate in `rates` (1/s); writes rate, peak and DIF to `csv`.
+/// Run the tension bench at every rate in `rates` (1/s); writes rate, peak, DIF and the
+/// dissipated energy per cross-section to `csv`.
 pub fn run_dif(
     base: &TensionOptions,
     rates: &[f64],
@@ -56,6 +60,7 @@ pub fn run_dif(
             rate_per_s: rate,
             peak_stress_pa: r.peak_stress_pa,
             dif: 0.0,
+            fracture_energy_j_per_m2: r.fracture_energy_j_per_m2,
         });
     }
     let reference = points[0].peak_stress_pa;
@@ -65,9 +70,25 @@ pub fn run_dif(
     if let Some(path) = csv {
         let rows: Vec<Vec<f64>> = points
             .iter()
-            .map(|p| vec![p.rate_per_s, p.peak_stress_pa, p.dif])
+            .map(|p| {
+                vec![
+                    p.rate_per_s,
+                    p.peak_stress_pa,
+                    p.dif,
+                    p.fracture_energy_j_per_m2,
+                ]
+            })
             .collect();
-        crate::io::csv::write_csv(path, &["rate_per_s", "peak_stress_pa", "dif"], &rows)?;
+        crate::io::csv::write_csv(
+            path,
+            &[
+                "rate_per_s",
+                "peak_stress_pa",
+                "dif",
+                "fracture_energy_j_per_m2",
+            ],
+            &rows,
+        )?;
     }
     Ok(DifReport {
         law: base.law.clone(),

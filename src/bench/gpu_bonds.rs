@@ -85,6 +85,7 @@ pub fn run_gpu_bonds(o: &GpuBondOptions) -> Result<GpuBondReport, String> {
         g_ii: 250.0,
         viscosity: 0.0,
         friction_tan: 0.0,
+        fracture_viscosity: 0.0,
     };
     let law = law_by_name(&o.law)?;
     let inp = inputs(&m, o.nodes);

@@ -107,7 +107,8 @@ pub struct FidelitySpec {
     /// Contact stiffness relative to the bond stiffness (default: the material's).
     #[serde(default)]
     pub contact_stiffness_scale: Option<f64>,
-    /// Softened-rock similitude factor s (default 1): E × s, strengths and crack viscosity
+    /// Softened-rock similitude factor s (default 1): E × s, strengths and crack and
+    /// fracture viscosities
     /// × √s, fracture energies unchanged. This keeps the impact number σ / (v √(ρE)) and the
     /// brittleness σ² l / (E G) of the real rock; strains at failure grow by 1/√s, quasi-static
     /// forces and power scale by √s and the time step grows by 1/√s. Gravity is not scaled.
@@ -273,6 +274,7 @@ impl Scene {
         m.tensile_strength *= s.sqrt();
         m.shear_strength *= s.sqrt();
         m.viscosity *= s.sqrt();
+        m.fracture_viscosity *= s.sqrt();
         if let Some(c) = self.fidelity.contact_stiffness_scale {
             m.contact_stiffness_scale = c;
         }

@@ -268,6 +268,7 @@ impl Engine {
             g_ii: material.g_ii(),
             viscosity: material.viscosity,
             friction_tan: material.bond_friction_tan(),
+            fracture_viscosity: material.fracture_viscosity,
         };
         let zeta = restitution::damping_ratio_for(material.restitution);
         Ok(Engine {

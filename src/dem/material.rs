@@ -48,6 +48,11 @@ pub struct Material {
     /// Crack viscosity s_d of the viscoplastic law (eq. 25), Pa·s/m (0: rate-independent).
     #[serde(default)]
     pub viscosity: f64,
+    /// Fracture viscosity s_d* of the viscoplastic law, Pa·s/m (default 0): the fracture
+    /// energy rises with the crack's opening rate β̇ as G (1 + s_d* β̇ / σ̄)² (σ̄ → σ̄ + s_d* β̇
+    /// in eq. 22).
+    #[serde(default)]
+    pub fracture_viscosity: f64,
     /// Cells per mineral grain (absent or 1: every cell is a grain). Bonds inside a grain keep
     /// the nominal strengths; bonds between grains get `grain_boundary_strength_factor`.
     #[serde(default)]
@@ -147,6 +152,12 @@ impl Material {
             return Err(format!(
                 "material field 'bond_damping_ratio' must be in [0, 1], got {}",
                 self.bond_damping_ratio
+            ));
+        }
+        if !(self.fracture_viscosity.is_finite() && self.fracture_viscosity >= 0.0) {
+            return Err(format!(
+                "material field 'fracture_viscosity' must be ≥ 0, got {}",
+                self.fracture_viscosity
             ));
         }
         if !(self.viscosity.is_finite() && self.viscosity >= 0.0) {

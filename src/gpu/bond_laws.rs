@@ -59,6 +59,7 @@ fn material_bytes(m: &BondMaterial, law: u32, n: u32, steps: u32) -> Vec<u8> {
     for w in [law, n, steps] {
         b.extend_from_slice(&w.to_le_bytes());
     }
+    b.extend_from_slice(&f32_bytes(&[m.fracture_viscosity as f32, 0.0, 0.0, 0.0]));
     b
 }
 
@@ -362,6 +363,9 @@ mod tests {
         let kernel = BondLawKernel::new(&gpu)?;
         let mut m = material();
         m.viscosity = 2.0e6;
+        // The viscoplastic law's rate-dependent fracture energy: at this path's ~0.35 m/s of
+        // opening it raises G by about 1.8 times.
+        m.fracture_viscosity = 1.0e7;
         let sn = 10e6;
         for law in DEVICE_LAWS {
             let cpu = law_by_name(law)?;

@@ -52,7 +52,7 @@ const FACE_BYTES: usize = 96;
 const FACE_DYN_BYTES: usize = 96;
 const NODE_BYTES: usize = 24;
 const STATE_BYTES: usize = 28;
-const PARAMS_BYTES: usize = 112;
+const PARAMS_BYTES: usize = 128;
 const MAX_PAIRS: usize = 12;
 /// Bytes of one cell-contact slot (spring and partner, force and volume, partner's torque).
 const SLOT_BYTES: usize = 48;
@@ -307,6 +307,7 @@ fn load(
         [w.outlet_z, w.top_z, w.max_r, w.crumble].map(|x| x as f32)
     });
     params.extend_from_slice(&f32_bytes(&w));
+    params.extend_from_slice(&f32_bytes(&[m.fracture_viscosity as f32, 0.0, 0.0, 0.0]));
     // The cell face planes follow the vertices, in the faces' order, then the profiles.
     for sh in shapes {
         for f in &sh.poly.faces {

@@ -36,6 +36,10 @@ pub struct BondMaterial {
     /// τ̄ = c + tan φ ⟨−σ⟩ ([`mixed::mohr_coulomb`]); 0 makes it the cohesion c alone.
     #[serde(default)]
     pub friction_tan: f64,
+    /// Fracture viscosity s_d* of the viscoplastic law's rate-dependent fracture energy,
+    /// Pa·s/m (0: G_c does not depend on the rate).
+    #[serde(default)]
+    pub fracture_viscosity: f64,
 }
 
 /// One node's kinematics for this step.
@@ -172,6 +176,7 @@ pub(crate) mod test_support {
             g_ii: 250.0,
             viscosity: 0.0,
             friction_tan: 0.0,
+            fracture_viscosity: 0.0,
         }
     }
 }

@@ -20,6 +20,8 @@ pub trait Softening {
     fn traction(&self, beta: f64) -> f64;
     /// ds/dβ, Pa/m.
     fn slope(&self, beta: f64) -> f64;
+    /// ∂s/∂G at fixed β, Pa·m²/J (how the traction rises with the fracture energy).
+    fn traction_dg(&self, beta: f64) -> f64;
     /// ∫ s dβ from b0 to b1, J/m².
     fn work(&self, b0: f64, b1: f64) -> f64;
     /// β at which the crack can carry nothing more (or a negligible tail), m.
@@ -40,6 +42,13 @@ impl Softening for Linear {
     }
     fn slope(&self, _beta: f64) -> f64 {
         -self.t0 * self.t0 / (2.0 * self.g)
+    }
+    fn traction_dg(&self, beta: f64) -> f64 {
+        if self.traction(beta) > 0.0 {
+            self.t0 * self.t0 * beta / (2.0 * self.g * self.g)
+        } else {
+            0.0
+        }
     }
     fn work(&self, b0: f64, b1: f64) -> f64 {
         let (b0, b1) = (b0.min(self.beta_end()), b1.min(self.beta_end()));
@@ -68,6 +77,9 @@ impl Softening for Exponential {
     fn slope(&self, beta: f64) -> f64 {
         -self.t0 / self.g * self.traction(beta)
     }
+    fn traction_dg(&self, beta: f64) -> f64 {
+        self.traction(beta) * self.t0 * beta / (self.g * self.g)
+    }
     fn work(&self, b0: f64, b1: f64) -> f64 {
         self.g * ((-self.t0 * b0 / self.g).exp() - (-self.t0 * b1 / self.g).exp())
     }
@@ -77,13 +89,15 @@ impl Softening for Exponential {
 }
 
 /// The common entry of the strong-discontinuity laws: nothing for a broken node, otherwise the
-/// return-mapping update with the crack traction `soft(T_0, G_c)` of this step's loading
-/// direction and the crack viscosity `viscosity` (Pa·s/m).
+/// return-mapping update with the crack traction `soft(T_0, G)` of this step's loading
+/// direction, the crack viscosity `viscosity` (s_d, Pa·s/m) and the fracture viscosity
+/// `fracture_viscosity` (s_d*, Pa·s/m; see [`Toughness`]).
 pub fn respond_with<S: Softening>(
     m: &BondMaterial,
     input: &BondInput,
     st: &mut NodeState,
     viscosity: f64,
+    fracture_viscosity: f64,
     soft: impl Fn(f64, f64) -> S,
 ) -> BondOutput {
     if st.broken {
@@ -96,17 +110,62 @@ pub fn respond_with<S: Softening>(
     } else {
         input.strength_n
     };
-    update(&e, input, st, &soft(t0, e.g_c), viscosity)
+    let tough = Toughness {
+        g_c: e.g_c,
+        s_star: fracture_viscosity,
+        t0,
+        rate_max: st.aux[2],
+        dt: input.dt,
+    };
+    update(&e, input, st, |g| soft(t0, g), &tough, viscosity)
 }
 
-/// One return-mapping update. `e` is the node's effective state, `viscosity` s_d (Pa·s/m)
-/// and `dt` the step (s). History: `aux[0]` = α, `aux[1]` = β, `aux[2]` = last β̇ (m/s).
-/// Returns the tractions; sets `broken` and `coarse` as the engine expects.
-pub fn update(
+/// The crack's fracture energy in one step: G = G_c (1 + s_d* β̇ / T_0)² (σ̄ → σ̄ + s_d* β̇ in
+/// eq. 22), with β̇ the larger of the fastest opening of earlier steps and this step's own
+/// Δβ/Δt, which the return mapping solves for together with Δβ. As the running maximum, the
+/// toughness never falls back: a crack opened fast and then held does not fail because its
+/// quasi-static β_end lies behind it.
+pub struct Toughness {
+    /// Quasi-static mixed-mode fracture energy G_c, J/m².
+    pub g_c: f64,
+    /// Fracture viscosity s_d*, Pa·s/m (0: G = G_c).
+    pub s_star: f64,
+    /// Peak traction T_0, Pa.
+    pub t0: f64,
+    /// Fastest crack opening β̇ of earlier steps, m/s.
+    pub rate_max: f64,
+    /// Time step, s.
+    pub dt: f64,
+}
+
+impl Toughness {
+    /// (G, dG/dΔβ) for this step's increment `d_beta` (m): J/m² and J/m³.
+    pub fn at(&self, d_beta: f64) -> (f64, f64) {
+        if self.s_star == 0.0 {
+            return (self.g_c, 0.0);
+        }
+        let own = if self.dt > 0.0 { d_beta / self.dt } else { 0.0 };
+        let f = 1.0 + self.s_star * own.max(self.rate_max) / self.t0;
+        let slope = if own > self.rate_max {
+            2.0 * self.g_c * f * self.s_star / (self.t0 * self.dt)
+        } else {
+            0.0
+        };
+        (self.g_c * f * f, slope)
+    }
+}
+
+/// One return-mapping update. `e` is the node's effective state, `soft(G)` the crack's
+/// softening at fracture energy G, `tough` the step's fracture energy, `viscosity` s_d
+/// (Pa·s/m) and `dt` the step (s). History: `aux[0]` = α, `aux[1]` = β, `aux[2]` = the
+/// largest β̇ of any step so far (m/s). Returns the tractions; sets `broken` and `coarse` as
+/// the engine expects.
+pub fn update<S: Softening>(
     e: &Effective,
     input: &BondInput,
     st: &mut NodeState,
-    s: &dyn Softening,
+    soft: impl Fn(f64) -> S,
+    tough: &Toughness,
     viscosity: f64,
 ) -> BondOutput {
     let k = e.kn;
@@ -118,6 +177,7 @@ pub fn update(
     };
     let trial = k * (e.delta - alpha);
     let mut d_beta = 0.0;
+    let s = soft(tough.at(0.0).0);
     if trial > s.traction(beta) {
         if k + s.slope(beta) + eta <= 0.0 {
             // Snap-back: the cell is too coarse for this fracture energy. Fail at once,
@@ -125,25 +185,29 @@ pub fn update(
             st.coarse = true;
             return fail(e, input, st, alpha);
         }
-        // Newton on r(Δβ) = trial − KΔβ − s(β + Δβ) − ηΔβ (linear: exact in one step).
+        // Newton on r(Δβ) = trial − KΔβ − s(β + Δβ; G(Δβ)) − ηΔβ (linear and rate-independent:
+        // exact in one step). r falls strictly (s rises with G), so the root is unique.
         for _ in 0..50 {
-            let r = trial - k * d_beta - s.traction(beta + d_beta) - eta * d_beta;
-            let dr = -k - s.slope(beta + d_beta) - eta;
+            let (g, dg) = tough.at(d_beta);
+            let s = soft(g);
+            let b = beta + d_beta;
+            let r = trial - k * d_beta - s.traction(b) - eta * d_beta;
+            let dr = -k - s.slope(b) - s.traction_dg(b) * dg - eta;
             let step = -r / dr;
             d_beta = (d_beta + step).max(0.0);
             if step.abs() <= 1e-13 * (beta + d_beta).max(1e-30) {
                 break;
             }
         }
+        let s = soft(tough.at(d_beta).0);
         st.dissipated += s.work(beta, beta + d_beta) + eta * d_beta * d_beta;
         st.aux[0] = alpha + d_beta;
         st.aux[1] = beta + d_beta;
     }
-    st.aux[2] = if input.dt > 0.0 {
-        d_beta / input.dt
-    } else {
-        0.0
-    };
+    if input.dt > 0.0 {
+        st.aux[2] = st.aux[2].max(d_beta / input.dt);
+    }
+    let s = soft(tough.at(d_beta).0);
     let (alpha, beta) = (st.aux[0], st.aux[1]);
     st.damage = (beta / s.beta_end()).min(1.0);
     if beta >= s.beta_end() {

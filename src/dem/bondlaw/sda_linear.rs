@@ -15,7 +15,7 @@ impl BondLaw for SdaLinear {
     }
 
     fn respond(&self, m: &BondMaterial, input: &BondInput, st: &mut NodeState) -> BondOutput {
-        respond_with(m, input, st, 0.0, |t0, g| Linear { t0, g })
+        respond_with(m, input, st, 0.0, 0.0, |t0, g| Linear { t0, g })
     }
 }
 

@@ -1,9 +1,12 @@
 //! Consistent viscoplastic strong discontinuity (eqs 24–26): the crack's resistance is
 //! T_0 + k_s β + s_d β̇, with β̇ ≈ Δβ/Δt, so the stress stays on the (rate-dependent) yield
 //! surface and the return mapping of the rate-independent law still applies. Faster loading
-//! raises the peak (the dynamic increase factor) and the energy spent. (The further option of
-//! a rate-dependent fracture energy, σ̄ → σ̄ + s_d* β̇ in eq. 22, is not implemented yet: with
-//! β̇ from the previous step it oscillates, and it needs the implicit form in the Newton step.)
+//! raises the peak (the dynamic increase factor) and the energy spent.
+//!
+//! Rate-dependent fracture energy (the option after eq. 26): σ̄ → σ̄ + s_d* β̇ in eq. 22 with
+//! the softening modulus k_s of the quasi-static law, so G_c → G_c (1 + s_d* β̇ / T_0)²
+//! (`fracture_viscosity` s_d*, Pa·s/m; 0 turns it off). β̇ is the fastest crack opening the
+//! node has reached, this step's solved implicitly with the jump ([`super::sda::Toughness`]).
 
 use super::sda::{respond_with, Linear};
 use super::{BondInput, BondLaw, BondMaterial, BondOutput};
@@ -18,7 +21,9 @@ impl BondLaw for Viscoplastic {
     }
 
     fn respond(&self, m: &BondMaterial, input: &BondInput, st: &mut NodeState) -> BondOutput {
-        respond_with(m, input, st, m.viscosity, |t0, g| Linear { t0, g })
+        respond_with(m, input, st, m.viscosity, m.fracture_viscosity, |t0, g| {
+            Linear { t0, g }
+        })
     }
 }
 
@@ -75,5 +80,47 @@ mod tests {
         assert!((peaks[0] - 10e6).abs() / 10e6 < 0.01, "{peaks:?}");
         // Faster loading also spends more energy (the viscous part of the crack's resistance).
         assert!(peak(&m, 10.0).1 > peak(&m, 1e-4).1);
+    }
+
+    /// The rate-dependent fracture energy alone (s_d = 0, s_d* > 0), pure mode I at a constant
+    /// opening rate u̇: while the crack softens at slope k_s, T = K(u − β) = T_0 + k_s β gives a
+    /// constant β̇ = K u̇ / (K + k_s), and with k_s = −T_0² / (2G) and G = G_I (1 + s_d* β̇ /
+    /// T_0)² (solved together by fixed point) the dissipated energy must be that G. Slow
+    /// loading gives back G_I; faster loading spends more, monotonically; a crack opened fast
+    /// and then held does not fail.
+    #[test]
+    fn fracture_energy_rises_with_the_crack_opening_rate_as_eq22_with_the_rate_term() {
+        let s_star = 1e6;
+        let m = BondMaterial {
+            fracture_viscosity: s_star,
+            ..material()
+        };
+        let (l, t0) = (0.005, 10e6);
+        let k = m.k_n / l;
+        let mut last = 0.0;
+        for rate in [1e-4, 0.3, 1.0, 3.0, 10.0] {
+            let (_, g) = peak(&m, rate);
+            let mut want = m.g_i;
+            for _ in 0..50 {
+                let ks = -t0 * t0 / (2.0 * want);
+                let beta_dot = k * rate / (k + ks);
+                want = m.g_i * (1.0 + s_star * beta_dot / t0).powi(2);
+            }
+            assert!((g - want).abs() < 1e-4 * want, "u̇ {rate}: G {g} vs {want}");
+            assert!(g > last, "u̇ {rate}: {g} after {last}");
+            last = g;
+        }
+        assert!((peak(&m, 1e-4).1 - m.g_i).abs() < 1e-3 * m.g_i);
+        // A crack opened fast and then held does not fail: its toughness stays raised.
+        let mut st = NodeState::default();
+        let (dt, mut u) = (1e-8, 0.0);
+        while st.aux[1] < 2.0 * m.g_i / t0 * 1.2 {
+            u += 10.0 * dt;
+            Viscoplastic.respond(&m, &mode_i(&m, l, t0, u, dt), &mut st);
+        }
+        for _ in 0..1000 {
+            Viscoplastic.respond(&m, &mode_i(&m, l, t0, u, dt), &mut st);
+        }
+        assert!(!st.broken, "held past the quasi-static β_end");
     }
 }

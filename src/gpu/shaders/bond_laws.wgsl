@@ -11,6 +11,10 @@ struct Material {
     law: u32,
     n: u32,      // nodes (respond_nodes) or curves (respond_curves)
     steps: u32,  // points per curve (respond_curves)
+    fracture_viscosity: f32,
+    pad0: f32,
+    pad1: f32,
+    pad2: f32,
 }
 
 @group(0) @binding(0) var<uniform> mat: Material;
@@ -21,7 +25,7 @@ struct Material {
 @group(0) @binding(4) var<storage, read> path: array<vec2<f32>>;
 
 fn law_params() -> LawParams {
-    return LawParams(mat.g_i, mat.g_ii, mat.viscosity, mat.law);
+    return LawParams(mat.g_i, mat.g_ii, mat.viscosity, mat.law, mat.fracture_viscosity);
 }
 
 @compute @workgroup_size(64)

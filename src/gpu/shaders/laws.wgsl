@@ -23,6 +23,7 @@ struct LawParams {
     g_ii: f32,
     viscosity: f32,
     law: u32,
+    fracture_viscosity: f32, // s_d* of the rate-dependent fracture energy (viscoplastic)
 }
 
 struct Input {
@@ -168,6 +169,27 @@ fn s_slope(expo: bool, t0: f32, g: f32, beta: f32) -> f32 {
     return -t0 * t0 / (2.0 * g);
 }
 
+// ∂s/∂G at fixed β (sda.rs `traction_dg`).
+fn s_traction_dg(expo: bool, t0: f32, g: f32, beta: f32) -> f32 {
+    let s = s_traction(expo, t0, g, beta);
+    if (expo) {
+        return s * t0 * beta / (g * g);
+    }
+    return select(0.0, t0 * t0 * beta / (2.0 * g * g), s > 0.0);
+}
+
+// The step's fracture energy and its slope dG/dΔβ (sda.rs `Toughness::at`):
+// G = G_c (1 + s_d* max(β̇_max, Δβ/Δt) / T_0)².
+fn toughness(g_c: f32, s_star: f32, t0: f32, rate_max: f32, dt: f32, d_beta: f32) -> vec2<f32> {
+    if (s_star == 0.0) {
+        return vec2<f32>(g_c, 0.0);
+    }
+    let own = select(0.0, d_beta / dt, dt > 0.0);
+    let f = 1.0 + s_star * max(own, rate_max) / t0;
+    let slope = select(0.0, 2.0 * g_c * f * s_star / (t0 * dt), own > rate_max);
+    return vec2<f32>(g_c * f * f, slope);
+}
+
 fn s_beta_end(expo: bool, t0: f32, g: f32) -> f32 {
     if (expo) {
         return -log(EXP_TAIL) * g / t0;
@@ -195,10 +217,12 @@ fn sda_fail(e: Effective, st: ptr<function, State>, alpha: f32) -> Out {
     return none();
 }
 
-fn sda(p: LawParams, inp: Input, st: ptr<function, State>, expo: bool, viscosity: f32) -> Out {
+fn sda(p: LawParams, inp: Input, st: ptr<function, State>, expo: bool, viscosity: f32,
+       s_star: f32) -> Out {
     let e = effective(p, inp);
     let t0 = select(inp.strength_n, e.kn * e.delta_0, e.has_onset);
-    let g = e.g_c;
+    let rate_max = (*st).a2;
+    var g = toughness(e.g_c, s_star, t0, rate_max, inp.dt, 0.0).x;
     let k = e.kn;
     let alpha0 = (*st).a0;
     let beta0 = (*st).a1;
@@ -212,19 +236,24 @@ fn sda(p: LawParams, inp: Input, st: ptr<function, State>, expo: bool, viscosity
         }
         for (var it = 0; it < 50; it++) {
             let b = beta0 + d_beta;
+            let gt = toughness(e.g_c, s_star, t0, rate_max, inp.dt, d_beta);
+            g = gt.x;
             let r = trial - k * d_beta - s_traction(expo, t0, g, b) - eta * d_beta;
-            let dr = -k - s_slope(expo, t0, g, b) - eta;
+            let dr = -k - s_slope(expo, t0, g, b) - s_traction_dg(expo, t0, g, b) * gt.y - eta;
             let step = -r / dr;
             d_beta = max(d_beta + step, 0.0);
             if (abs(step) <= 1e-7 * max(beta0 + d_beta, 1e-30)) {
                 break;
             }
         }
+        g = toughness(e.g_c, s_star, t0, rate_max, inp.dt, d_beta).x;
         (*st).dissipated += s_work(expo, t0, g, beta0, beta0 + d_beta) + eta * d_beta * d_beta;
         (*st).a0 = alpha0 + d_beta;
         (*st).a1 = beta0 + d_beta;
     }
-    (*st).a2 = select(0.0, d_beta / inp.dt, inp.dt > 0.0);
+    if (inp.dt > 0.0) {
+        (*st).a2 = max(rate_max, d_beta / inp.dt);
+    }
     let alpha = (*st).a0;
     let beta = (*st).a1;
     let end = s_beta_end(expo, t0, g);
@@ -251,9 +280,9 @@ fn respond(p: LawParams, inp: Input, st: ptr<function, State>) -> Out {
     switch p.law {
         case 0u: { return brittle(p, inp, st); }
         case 1u: { return linear_softening(p, inp, st); }
-        case 2u: { return sda(p, inp, st, false, 0.0); }
-        case 3u: { return sda(p, inp, st, true, 0.0); }
-        default: { return sda(p, inp, st, false, p.viscosity); }
+        case 2u: { return sda(p, inp, st, false, 0.0, 0.0); }
+        case 3u: { return sda(p, inp, st, true, 0.0, 0.0); }
+        default: { return sda(p, inp, st, false, p.viscosity, p.fracture_viscosity); }
     }
 }
 

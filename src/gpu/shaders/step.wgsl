@@ -112,6 +112,8 @@ struct Params {
     // outlet plane z, top z, largest radius (m), crumbling threshold (fraction of a cell's
     // volume; ≤ 0: no watch).
     watch: vec4<f32>,
+    // x: fracture viscosity s_d* of the viscoplastic law, Pa·s/m; yzw unused.
+    rates: vec4<f32>,
 }
 
 struct Body {
@@ -352,7 +354,7 @@ fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
         let area = face.normal_j.w;
         let kn = prm.k_n / l;
         let kt = prm.k_t / l;
-        let lp = LawParams(prm.g_i, prm.g_ii, prm.viscosity, prm.law);
+        let lp = LawParams(prm.g_i, prm.g_ii, prm.viscosity, prm.law, prm.rates.x);
         for (var m = 0u; m < face.node_count; m++) {
             let k = face.node_start + m;
             let nd = nodes[k];
