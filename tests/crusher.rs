@@ -324,3 +324,66 @@ fn a_copy_of_the_crusher_steps_on_bit_identically() {
     b.set_css_mm(9.0).unwrap();
     assert_eq!(a.css_mm(), 7.0);
 }
+
+/// `crumble_stress_mpa`: the squeeze fraction at which a cell crumbles is the one at which the
+/// engine's own wall contact puts the crushing stress on it. A 10 mm cube pressed into a plane
+/// by exactly that fraction of its volume carries F with F / (π r_eq²) = σ_c √s (the softened
+/// rock's strength), measured from the contact force; without the option, or with a strength
+/// beyond what the overlap limit allows, the scene's `crumble_overlap` stands.
+#[test]
+fn a_cell_crumbles_where_its_squeeze_carries_the_crushing_stress() {
+    use conecrusher::dem::shapes::Shape;
+    use conecrusher::dem::walls::Wall;
+    use conecrusher::dem::{Engine, EngineConfig, Motion};
+    use conecrusher::geom::Polyhedron;
+    use nalgebra::UnitQuaternion;
+    let plain = Crusher::new(Scene::lab()).unwrap();
+    assert_eq!(
+        plain.crumble_fraction(),
+        Scene::lab().fidelity.crumble_overlap
+    );
+    let mut s = Scene::lab();
+    s.fidelity.crumble_stress_mpa = Some(13.0);
+    let c = Crusher::new(s.clone()).unwrap();
+    let f = c.crumble_fraction();
+    assert!(f > 0.0 && f < s.fidelity.crumble_overlap, "{f}");
+
+    let h = 0.005;
+    let cfg = EngineConfig {
+        gravity: V3::zeros(),
+        dt: Some(1e-8),
+        ..EngineConfig::default()
+    };
+    let mut e = Engine::new(s.material().unwrap(), cfg).unwrap();
+    let shape = e.shapes.add(Shape::new(Polyhedron::cuboid(
+        -V3::repeat(h),
+        V3::repeat(h),
+        0,
+    )));
+    let volume = 8.0 * h * h * h;
+    let depth = f * volume / (4.0 * h * h);
+    e.add_body(
+        shape,
+        V3::new(0.0, 0.0, h - depth),
+        UnitQuaternion::identity(),
+        1.0,
+        Motion::Dynamic,
+    );
+    e.add_wall(Wall::plane("plate", V3::zeros(), V3::z()));
+    e.prepare().unwrap();
+    e.step().unwrap();
+    let r_eq = (3.0 * volume / (4.0 * std::f64::consts::PI)).cbrt();
+    let stress = e.bodies.force[0].z / (std::f64::consts::PI * r_eq * r_eq);
+    let want = 13.0e6 * s.fidelity.material_scale.sqrt();
+    assert!(
+        (stress - want).abs() < 0.01 * want,
+        "stress at the crumble squeeze {stress:e} Pa, crushing strength {want:e} Pa"
+    );
+
+    s.fidelity.crumble_stress_mpa = Some(1e6);
+    let capped = Crusher::new(s).unwrap();
+    assert_eq!(
+        capped.crumble_fraction(),
+        Scene::lab().fidelity.crumble_overlap
+    );
+}

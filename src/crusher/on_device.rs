@@ -74,7 +74,7 @@ impl Crusher {
             outlet_z: self.bounds.outlet_z,
             top_z: self.bounds.top_z,
             max_r: self.bounds.max_r,
-            crumble: self.scene.fidelity.crumble_overlap,
+            crumble: self.crumble_fraction(),
         }));
         // Whether the device holds the state (and the host's bodies are behind it).
         let (mut loaded, mut behind) = (false, false);

@@ -121,6 +121,13 @@ pub struct FidelitySpec {
     /// to fines (default 0.15; see `crusher::discharge::crumble`).
     #[serde(default = "d_crumble")]
     pub crumble_overlap: f64,
+    /// Crushing strength of a cell, MPa of the unsoftened rock (× √s under `material_scale`,
+    /// like the bond strengths; default none). When given, a cell also crumbles once the stress
+    /// its squeeze puts on it, F / (π r²), exceeds this: a pinched cell then carries what a
+    /// lump of rock of its size carries, not what its contact stiffness makes of the squeeze.
+    /// See `Crusher::crumble_fraction`.
+    #[serde(default)]
+    pub crumble_stress_mpa: Option<f64>,
     /// Bond law (default linear-softening).
     #[serde(default = "d_law")]
     pub law: String,
@@ -155,6 +162,7 @@ impl Default for FidelitySpec {
             material_scale: 1.0,
             time_step_safety: d_safety(),
             crumble_overlap: d_crumble(),
+            crumble_stress_mpa: None,
             law: d_law(),
         }
     }
@@ -411,6 +419,9 @@ impl Scene {
             ));
         }
         pos("fidelity.crumble_overlap", q.crumble_overlap)?;
+        if let Some(c) = q.crumble_stress_mpa {
+            pos("fidelity.crumble_stress_mpa", c)?;
+        }
         crate::dem::bondlaw::law_by_name(&q.law).map_err(|e| e.to_string())?;
         if let Some(s) = &self.output.sieves_mm {
             if s.is_empty() {

@@ -187,6 +187,27 @@ impl Crusher {
             .max(self.engine.bodies.len())
     }
 
+    /// The squeeze, as a fraction of a cell's volume, past which a cell crumbles (see
+    /// [`super::discharge::crumble`]): the scene's `crumble_overlap`, or less where a crushing
+    /// strength σ_c is given. A cell of volume-equivalent radius r squeezed by V against a
+    /// wall carries F = k_v V with k_v = E_c / (LEVER_RATIO r) (E_c the contact modulus,
+    /// s·k_n), so its stress F / (π r²) reaches σ_c at V / (4/3 π r³) = (3/4) LEVER_RATIO σ_c /
+    /// E_c, whatever its size. Approximation named: the wall's lever (a cell–cell contact,
+    /// with two levers, carries half the force at the same squeeze).
+    pub fn crumble_fraction(&self) -> f64 {
+        let f = &self.scene.fidelity;
+        match f.crumble_stress_mpa {
+            Some(mpa) => {
+                let sigma = mpa * 1e6 * f.material_scale.sqrt();
+                let e_c =
+                    self.engine.material.contact_stiffness_scale * self.engine.bond_material().k_n;
+                let by_stress = 0.75 * crate::dem::engine::LEVER_RATIO * sigma / e_c;
+                by_stress.min(f.crumble_overlap)
+            }
+            None => f.crumble_overlap,
+        }
+    }
+
     /// The feed has found no room for longer than the scene's choke time.
     pub fn choked(&self) -> bool {
         self.feeder.choked
@@ -332,7 +353,8 @@ impl Crusher {
 
     fn discharge_now(&mut self) {
         let t = self.engine.time;
-        let fines = crumble(&mut self.engine, self.scene.fidelity.crumble_overlap, t);
+        let threshold = self.crumble_fraction();
+        let fines = crumble(&mut self.engine, threshold, t);
         for p in &fines {
             self.product_kg += p.mass;
             self.fines_kg += p.mass;
