@@ -15,7 +15,7 @@ use std::process::ExitCode;
 mod run_cmd;
 
 const USAGE: &str = "usage:
-  conecrusher run [SCENE.json] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--snapshots S] [--backend cpu|gpu|auto] [--json]
+  conecrusher run [SCENE.json] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--snapshots S] [--backend cpu|gpu|auto] [--cells-per-rock N] [--material-scale S] [--json]
   conecrusher pack [--lib target/release/libconecrusher.so] [--out fmu/ConeCrusher.fmu]
   conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--backend cpu|gpu|auto] [--json]
   conecrusher bench gpu-step [--cells N] [--steps S] [--law L] [--seed N] [--json]

@@ -19,6 +19,8 @@ pub const RUN_FLAGS: &[&str] = &[
     "out",
     "snapshots",
     "backend",
+    "cells-per-rock",
+    "material-scale",
 ];
 
 /// Run the command.
@@ -57,6 +59,16 @@ pub fn run(args: &[String]) -> Result<(), String> {
             return Err(format!("--snapshots must be ≥ 0 s, got {v}"));
         }
         scene.output.snapshot_interval_s = v;
+    }
+    // Fidelity overrides (the scene's checks below refuse what is out of range).
+    if let Some(v) = f.get::<usize>("cells-per-rock")? {
+        scene.fidelity.cells_per_rock = v;
+    }
+    if let Some(v) = f.get::<f64>("material-scale")? {
+        if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+            return Err(format!("--material-scale must be in (0, 1], got {v}"));
+        }
+        scene.fidelity.material_scale = v;
     }
     let time = positive("time", f.get::<f64>("time")?.unwrap_or(1.0))?;
     let out = PathBuf::from(f.get::<String>("out")?.unwrap_or_else(|| "out/run".into()));

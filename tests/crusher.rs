@@ -253,7 +253,14 @@ fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
     let exe = env!("CARGO_BIN_EXE_conecrusher");
     let dir = std::env::temp_dir().join(format!("conecrusher-cli-{}", std::process::id()));
     let out = Command::new(exe)
-        .args(["run", "--time", "0.25", "--feed", "0", "--json", "--out"])
+        .args(["run", "--time", "0.25", "--feed", "0", "--json"])
+        .args([
+            "--cells-per-rock",
+            "6",
+            "--material-scale",
+            "0.002",
+            "--out",
+        ])
         .arg(&dir)
         .output()
         .unwrap();
@@ -284,6 +291,8 @@ fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
         assert!(j.get(k).is_some(), "summary lacks {k}");
     }
     assert_eq!(j["feed_tph"], 0.0);
+    assert_eq!(j["cells_per_rock"], 6);
+    assert_eq!(j["material_scale"], 0.002);
     let ts = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
     assert_eq!(
         ts.lines().count(),
@@ -300,6 +309,9 @@ fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
         vec!["run", "--speed", "0"],
         vec!["run", "/no/such/scene.json"],
         vec!["run", "--time", "abc"],
+        vec!["run", "--cells-per-rock", "0"],
+        vec!["run", "--material-scale", "0"],
+        vec!["run", "--material-scale", "1.5"],
     ] {
         let o = Command::new(exe).args(&bad).output().unwrap();
         assert_eq!(o.status.code(), Some(2), "{bad:?}");
