@@ -275,3 +275,46 @@ fn drop_weight_t10_grows_with_energy_and_saturates() {
     assert!(t[3] - t[2] < t[1] - t[0], "{t:?}");
     assert!(r.a > 0.0 && r.b > 0.0);
 }
+
+/// Fracture energy against resolution in direct tension (50 and 200 cells). The brittle law
+/// releases σ̄² l / 2k_n per node (eq. 10), so its energy per crack area falls as the cells
+/// get finer. The regularized law (linear softening, G_II = G_I so that every failed node
+/// owes G_I whatever its mode) dissipates G_I on the crack's faces at both resolutions: within
+/// 10% of G_I and within 5% of each other (measured 53.6 and 54.7 J/m²). The damage spread
+/// beside the crack (20% and 34% of the total) is reported, not asserted: this granite's
+/// process zone E G / σ̄² ≈ 21 mm is as wide as the 20 mm specimen.
+#[test]
+fn crack_faces_dissipate_g_at_any_resolution_and_the_brittle_law_does_not() {
+    let per_crack = |law: &str, cells: usize, m: Material| {
+        let r = run_tension(&TensionOptions {
+            cells,
+            law: law.into(),
+            material: m,
+            ..TensionOptions::default()
+        })
+        .unwrap();
+        assert!(r.separated, "{law} {cells}");
+        (
+            r.dissipated_j / r.crack_area_m2,
+            r.crack_faces_dissipated_j / r.crack_area_m2,
+        )
+    };
+    let g = Material::granite();
+    let (b50, _) = per_crack("brittle", 50, g.clone());
+    let (b200, _) = per_crack("brittle", 200, g.clone());
+    assert!(b200 < 0.8 * b50, "brittle: {b50} → {b200} J/m²");
+    let even = Material {
+        fracture_energy_ii: Some(g.fracture_energy_i),
+        ..g.clone()
+    };
+    let (_, s50) = per_crack("linear-softening", 50, even.clone());
+    let (_, s200) = per_crack("linear-softening", 200, even);
+    let gi = g.fracture_energy_i;
+    for s in [s50, s200] {
+        assert!(
+            (s - gi).abs() < 0.1 * gi,
+            "crack faces {s} J/m² vs G_I {gi}"
+        );
+    }
+    assert!((s200 - s50).abs() < 0.05 * s50, "{s50} → {s200} J/m²");
+}

@@ -74,6 +74,13 @@ pub struct TensionReport {
     pub crack_area_m2: f64,
     /// Dissipated energy per actual crack area, J/m².
     pub dissipated_per_crack_area_j_per_m2: f64,
+    /// What the bond laws dissipated on the crack's faces (those whose bonds all failed), J.
+    pub crack_faces_dissipated_j: f64,
+    /// What the bond laws dissipated on faces that did not fail entirely (damage spread
+    /// beside the crack), J.
+    pub diffuse_dissipated_j: f64,
+    /// Friction of closed crack faces (the rest of `dissipated_j`), J.
+    pub closure_friction_j: f64,
     /// Grip displacement at the peak, m.
     pub displacement_at_peak_m: f64,
     /// Steps taken.
@@ -191,6 +198,21 @@ pub fn run_tension(o: &TensionOptions) -> Result<TensionReport, String> {
         .filter(|&f| e.bonds.face_intact[f] == 0)
         .map(|f| e.bonds.face_area[f])
         .sum();
+    // The laws' energy, face by face: Σ node dissipation (J/m²) × node area.
+    let (mut on_crack, mut diffuse) = (0.0, 0.0);
+    for f in 0..e.bonds.face_count() {
+        let (start, n) = e.bonds.face_nodes[f];
+        let law: f64 = e.bonds.state[start as usize..(start + n) as usize]
+            .iter()
+            .map(|s| s.dissipated)
+            .sum::<f64>()
+            * e.bonds.face_node_area[f];
+        if e.bonds.face_intact[f] == 0 {
+            on_crack += law;
+        } else {
+            diffuse += law;
+        }
+    }
     Ok(TensionReport {
         cells: e.bodies.len(),
         law: e.law_name().to_string(),
@@ -205,6 +227,9 @@ pub fn run_tension(o: &TensionOptions) -> Result<TensionReport, String> {
         } else {
             0.0
         },
+        crack_faces_dissipated_j: on_crack,
+        diffuse_dissipated_j: diffuse,
+        closure_friction_j: dissipated - on_crack - diffuse,
         displacement_at_peak_m: u_at_peak,
         steps: e.steps,
         dt_s: e.dt(),
