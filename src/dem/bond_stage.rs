@@ -373,7 +373,7 @@ fn node(
 
 /// Add one node's traction (Pa), its dashpot, energies (J/m²) and torques to the face sum.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 fn apply(
     f: &FaceData,
     arm_i: V3,
