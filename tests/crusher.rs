@@ -399,3 +399,52 @@ fn a_cell_crumbles_where_its_squeeze_carries_the_crushing_stress() {
         Scene::lab().fidelity.crumble_overlap
     );
 }
+
+/// The device loop's batches end where the CPU loop releases the next rock: for a run of
+/// rocks, `steps_until_due` (and `accrue` plus one `feed`, as the device loop calls them)
+/// releases each one after the same step as calling `feed` after every step, with the same
+/// mass owed to the last bit.
+#[test]
+fn a_batch_ends_at_the_step_the_cpu_loop_releases_the_next_rock() {
+    use conecrusher::crusher::feed::{Feeder, Library};
+    use conecrusher::dem::{Engine, EngineConfig};
+    let s = Scene::lab();
+    let mut e = Engine::new(s.material().unwrap(), EngineConfig::default()).unwrap();
+    let lib = Library::build(&s.fidelity, 1, &mut e).unwrap();
+    let rate = 0.1 / 3.6;
+    let dt = 2.67e-6;
+    let mut e2 = e.clone();
+    let (mut cpu, mut dev) = (
+        Feeder::new(&s.feed, rate, e.material.density, 1),
+        Feeder::new(&s.feed, rate, e.material.density, 1),
+    );
+    // The CPU loop: feed after every step; note the steps at which a rock is released.
+    let mut released = Vec::new();
+    for k in 1..=200_000u64 {
+        let before = cpu.rocks;
+        cpu.feed(&mut e, &lib, k as f64 * dt, dt, |_, _, _| true)
+            .unwrap();
+        if cpu.rocks > before {
+            released.push(k);
+        }
+    }
+    assert!(released.len() >= 3, "{released:?}");
+    // The device loop: batches of up to 375 steps, cut where a rock falls due.
+    let (mut k, mut dev_released) = (0u64, Vec::new());
+    while k < 200_000 {
+        let n = dev.steps_until_due(&lib, dt, 375.min(200_000 - k));
+        let due = dev.due_within(&lib, dt, n);
+        k += n;
+        let before = dev.rocks;
+        dev.accrue(dt, n - 1);
+        dev.feed(&mut e2, &lib, k as f64 * dt, dt, |_, _, _| true)
+            .unwrap();
+        assert_eq!(dev.rocks > before, due, "step {k}");
+        if dev.rocks > before {
+            dev_released.push(k);
+        }
+    }
+    assert_eq!(released, dev_released);
+    assert_eq!(cpu.owed.to_bits(), dev.owed.to_bits());
+    assert_eq!(cpu.fed.to_bits(), dev.fed.to_bits());
+}

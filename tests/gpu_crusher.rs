@@ -9,9 +9,10 @@
 //! sample allows: power and pressure within 30%, P80 within 25%, and the throughput within
 //! three of the largest product particles leaving in the window (a handful leave in it: one
 //! more or one fewer moves it by tens of per cent). The mass balance holds exactly on both.
-//! Measured (lavapipe, 2026-12-14, with each cell pair computed once and the narrow phase's
-//! apex inside the overlap): power +26%, pressure −10%, throughput 1.3e-2 t/h more (1.0 of the
-//! largest particle), P80 +7%; the CPU moved by 1 nm: power −12%, pressure −9%. Started 1, 2,
+//! Measured (lavapipe, 2026-12-15, the feed entering at the CPU's step): power +19%, pressure
+//! −10%, throughput 6.8e-3 t/h more (1.25 of the largest particle), P80 +5%; the CPU moved by
+//! 1 nm: power −12%, pressure −9%. (2026-12-14, the feed once per 1 ms batch: power +26%,
+//! pressure −10%, P80 +7%; the power offset is open, docs/gpu.md.) Started 1, 2,
 //! 3, 5 nm apart, seven device runs give power 1.9–2.4e-3 kW (mean 2.15e-3) and four CPU runs
 //! 1.50–1.73e-3 (mean 1.61e-3); with the wall's apex as before, four device runs 1.66–1.89e-3.
 //! The nudged starts share their first revolution, so these spreads understate the runs'

@@ -173,10 +173,10 @@ impl Feeder {
         }
     }
 
-    /// Whether [`Feeder::feed`] after `dt` more seconds would try to place a rock (and so
-    /// look at the bodies): the rock due is owed by then. Draws the next rock if none is
-    /// drawn yet, as `feed` would first.
-    pub fn due_within(&mut self, lib: &Library, dt: f64) -> bool {
+    /// Whether [`Feeder::feed`] after `steps` more steps of `dt` seconds would try to place a
+    /// rock (and so look at the bodies): the rock due is owed by then, or already waits for
+    /// room. Draws the next rock if none is drawn yet, as `feed` would first.
+    pub fn due_within(&mut self, lib: &Library, dt: f64, steps: u64) -> bool {
         if self.rate <= 0.0 {
             return false;
         }
@@ -188,7 +188,50 @@ impl Feeder {
                 d
             }
         };
-        self.owed + self.rate * dt >= due.mass
+        let mut owed = self.owed;
+        for _ in 0..steps {
+            owed += self.rate * dt;
+        }
+        owed >= due.mass
+    }
+
+    /// Steps of `dt` seconds (at most `max`) after which [`Feeder::feed`], called after every
+    /// step, would first find the rock due owed: the CPU loop's release step, found by the same
+    /// repeated additions. A rock already owed and waiting for room gives `max` (it is tried
+    /// again after the batch). Draws the next rock if none is drawn yet, as `feed` would first.
+    pub fn steps_until_due(&mut self, lib: &Library, dt: f64, max: u64) -> u64 {
+        if self.rate <= 0.0 || max == 0 {
+            return max;
+        }
+        let due = match self.next {
+            Some(d) => d,
+            None => {
+                let d = self.draw(lib);
+                self.next = Some(d);
+                d
+            }
+        };
+        if self.owed >= due.mass {
+            return max;
+        }
+        let mut owed = self.owed;
+        for k in 1..=max {
+            owed += self.rate * dt;
+            if owed >= due.mass {
+                return k;
+            }
+        }
+        max
+    }
+
+    /// Add what `steps` steps of `dt` seconds owe, one step at a time (the sums of the CPU
+    /// loop, which calls [`Feeder::feed`] after every step).
+    pub fn accrue(&mut self, dt: f64, steps: u64) {
+        if self.rate > 0.0 {
+            for _ in 0..steps {
+                self.owed += self.rate * dt;
+            }
+        }
     }
 
     /// Release what the feed owes at time `t` (s) after a step of `dt` seconds, as room

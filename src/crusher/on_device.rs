@@ -5,9 +5,13 @@
 //! device's watch flags a body the discharge pass could take out, and goes up again only
 //! when feed or discharge changed the bodies.
 //!
-//! Approximations against the CPU loop, which feeds after every step: the feed is released
-//! once per batch (a rock can enter up to one batch, 1 ms, later than on the CPU; the mass
-//! owed is the same), and the window end's hold-up and cell count are those of the batch.
+//! The feed enters at the CPU loop's step: a batch ends at the step after which the CPU would
+//! first owe the next rock, and the mass owed is summed step by step as the CPU sums it.
+//! (Before, the feed was released once per 1 ms batch, up to a millisecond late; the device's
+//! power offset in the lab crusher, docs/gpu.md, is there either way.) Approximations
+//! against the CPU loop: a rock that waits for room
+//! in the hopper is tried again once per batch, not every step, and the window end's hold-up
+//! and cell count are those of the batch.
 //! Everything else (hydraulics, relief, free spin, power and pressure per step, revolution
 //! windows closing at the step the eccentric completes a turn) follows the CPU step by step.
 
@@ -84,7 +88,10 @@ impl Crusher {
                 loaded = false;
                 continue;
             }
+            // A batch ends where the CPU loop would release the next rock, so the device places
+            // it at the same step (a rock waiting for room is tried again once per batch).
             let n = self.batch_steps(t);
+            let n = self.feeder.steps_until_due(&self.library, dt, n);
             let hyd = self.hydraulics();
             self.set_gyration_speeds();
             if loaded {
@@ -98,9 +105,8 @@ impl Crusher {
             dev.step(n)
                 .map_err(|e| format!("at t = {t0:.6} s (device batch of {n} steps): {e}"))?;
             let flagged = dev.take_watch()?;
-            let batch = n as f64 * dt;
             let pass = self.pass_after(n);
-            let feeds = self.feeder.due_within(&self.library, batch);
+            let feeds = self.feeder.due_within(&self.library, dt, n);
             let sync = check || feeds || (pass && flagged);
             let m = if sync {
                 dev.write_back(&mut self.engine)?
@@ -122,8 +128,10 @@ impl Crusher {
                 self.feeder.rocks,
             );
             // Without a hand-over (no rock to place, nothing flagged at a pass) this feeds
-            // nothing and skips the pass, so the host's stale bodies are never looked at.
-            self.feed_and_discharge(batch, sync)?;
+            // nothing and skips the pass, so the host's stale bodies are never looked at. The
+            // feed owes what the CPU loop's step-by-step sums owe.
+            self.feeder.accrue(dt, n - 1);
+            self.feed_and_discharge(dt, sync)?;
             let after = (
                 self.engine.bodies.len(),
                 self.products.len(),
