@@ -173,6 +173,28 @@ impl Feeder {
         }
     }
 
+    /// The rock due next, drawn now if none is drawn yet.
+    fn due(&mut self, lib: &Library) -> Due {
+        match self.next {
+            Some(d) => d,
+            None => {
+                let d = self.draw(lib);
+                self.next = Some(d);
+                d
+            }
+        }
+    }
+
+    /// What is owed after `steps` more steps of `dt` seconds, summed one step at a time as
+    /// the CPU loop sums it, kg.
+    fn owed_after(&self, dt: f64, steps: u64) -> f64 {
+        let mut owed = self.owed;
+        for _ in 0..steps {
+            owed += self.rate * dt;
+        }
+        owed
+    }
+
     /// Whether [`Feeder::feed`] after `steps` more steps of `dt` seconds would try to place a
     /// rock (and so look at the bodies): the rock due is owed by then, or already waits for
     /// room. Draws the next rock if none is drawn yet, as `feed` would first.
@@ -180,19 +202,8 @@ impl Feeder {
         if self.rate <= 0.0 {
             return false;
         }
-        let due = match self.next {
-            Some(d) => d,
-            None => {
-                let d = self.draw(lib);
-                self.next = Some(d);
-                d
-            }
-        };
-        let mut owed = self.owed;
-        for _ in 0..steps {
-            owed += self.rate * dt;
-        }
-        owed >= due.mass
+        let due = self.due(lib);
+        self.owed_after(dt, steps) >= due.mass
     }
 
     /// Steps of `dt` seconds (at most `max`) after which [`Feeder::feed`], called after every
@@ -203,14 +214,7 @@ impl Feeder {
         if self.rate <= 0.0 || max == 0 {
             return max;
         }
-        let due = match self.next {
-            Some(d) => d,
-            None => {
-                let d = self.draw(lib);
-                self.next = Some(d);
-                d
-            }
-        };
+        let due = self.due(lib);
         if self.owed >= due.mass {
             return max;
         }
@@ -228,9 +232,7 @@ impl Feeder {
     /// loop, which calls [`Feeder::feed`] after every step).
     pub fn accrue(&mut self, dt: f64, steps: u64) {
         if self.rate > 0.0 {
-            for _ in 0..steps {
-                self.owed += self.rate * dt;
-            }
+            self.owed = self.owed_after(dt, steps);
         }
     }
 
@@ -252,14 +254,7 @@ impl Feeder {
             return Ok(());
         }
         loop {
-            let due = match self.next {
-                Some(d) => d,
-                None => {
-                    let d = self.draw(lib);
-                    self.next = Some(d);
-                    d
-                }
-            };
+            let due = self.due(lib);
             if self.owed < due.mass {
                 return Ok(());
             }
