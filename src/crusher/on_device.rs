@@ -7,11 +7,9 @@
 //!
 //! The feed enters at the CPU loop's step: a batch ends at the step after which the CPU would
 //! first owe the next rock, and the mass owed is summed step by step as the CPU sums it.
-//! (Before, the feed was released once per 1 ms batch, up to a millisecond late; the device's
-//! power offset in the lab crusher, docs/gpu.md, is there either way.) Approximations
-//! against the CPU loop: a rock that waits for room
-//! in the hopper is tried again once per batch, not every step, and the window end's hold-up
-//! and cell count are those of the batch.
+//! Approximations against the CPU loop: a rock that waits for room in the hopper is tried
+//! again once per batch, not every step, and the window end's hold-up and cell count are
+//! those of the batch.
 //! Everything else (hydraulics, relief, free spin, power and pressure per step, revolution
 //! windows closing at the step the eccentric completes a turn) follows the CPU step by step.
 

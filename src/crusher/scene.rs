@@ -107,11 +107,12 @@ pub struct FidelitySpec {
     /// Contact stiffness relative to the bond stiffness (default: the material's).
     #[serde(default)]
     pub contact_stiffness_scale: Option<f64>,
-    /// Softened-rock similitude factor s (default 1): E × s, strengths and crack and
-    /// fracture viscosities
-    /// × √s, fracture energies unchanged. This keeps the impact number σ / (v √(ρE)) and the
-    /// brittleness σ² l / (E G) of the real rock; strains at failure grow by 1/√s, quasi-static
-    /// forces and power scale by √s and the time step grows by 1/√s. Gravity is not scaled.
+    /// Softened-rock similitude factor s (default 1): E × s, strengths and crack and fracture
+    /// viscosities × √s, fracture energies unchanged. This keeps the impact number
+    /// σ / (v √(ρE)) and the brittleness σ² l / (E G) of the real rock; strains at failure
+    /// grow by 1/√s, quasi-static forces and power scale by √s (in the crusher only with
+    /// `crumble_stress_mpa`: VALIDATION.md) and the time step grows by 1/√s. Gravity is not
+    /// scaled.
     #[serde(default = "d_one")]
     pub material_scale: f64,
     /// Fraction of the critical time step (default 0.5).
