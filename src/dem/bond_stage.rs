@@ -65,19 +65,52 @@ pub struct BondStage {
     out: Vec<FaceForce>,
     incidence_start: Vec<u32>,
     incidence: Vec<u32>,
+    /// Per face, what its nodes share that does not change while the bodies and bonds stay
+    /// (see [`FaceConst`]); built with the gather lists.
+    consts: Vec<FaceConst>,
+    /// The (k_n, k_t, damping ratio) the constants were formed with.
+    consts_key: [f64; 3],
+}
+
+/// What a face's nodes share that depends only on the bodies' masses, the face and the
+/// bond material, formed once instead of every step.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize, serde::Deserialize)]
+struct FaceConst {
+    /// Normal penalty k_n / l, Pa/m.
+    kn: f64,
+    /// Tangential penalty k_t / l, Pa/m.
+    kt: f64,
+    /// A quarter of the face's size √A, m.
+    slide_limit: f64,
+    /// Dashpot coefficient of each node, N·s/m.
+    damping: f64,
 }
 
 impl BondStage {
-    /// Forget the gather lists (bodies or bonds changed).
+    /// Forget the gather lists and face constants (bodies or bonds changed).
     pub fn invalidate(&mut self) {
         self.incidence_start.clear();
+        self.consts.clear();
     }
 
-    /// Per body, its faces (see [`Bonds::incidence`]).
-    fn build_incidence(&mut self, n_bodies: usize, bonds: &Bonds) {
-        let (start, list) = bonds.incidence(n_bodies);
+    /// Per body, its faces (see [`Bonds::incidence`]), and per face its constants.
+    fn build(&mut self, b: &Bodies, bonds: &Bonds, bm: &BondMaterial, zeta: f64) {
+        let (start, list) = bonds.incidence(b.len());
         self.incidence_start = start;
         self.incidence = list;
+        self.consts = (0..bonds.face_count())
+            .map(|f| {
+                let (i, j) = bonds.face_bodies[f];
+                let (area, length) = (bonds.face_node_area[f], bonds.face_length[f]);
+                FaceConst {
+                    kn: bm.k_n / length,
+                    kt: bm.k_t / length,
+                    slide_limit: 0.25 * bonds.face_area[f].sqrt(),
+                    damping: dashpot(b, i as usize, j as usize, bm.k_n * area / length, zeta),
+                }
+            })
+            .collect();
+        self.consts_key = [bm.k_n, bm.k_t, zeta];
     }
 
     /// Evaluate every face, add the forces and torques to `bodies`, update the faces' failure
@@ -93,9 +126,12 @@ impl BondStage {
     ) -> BondTotals {
         if self.incidence_start.len() != bodies.len() + 1
             || self.incidence.len() != 2 * bonds.face_count()
+            || self.consts.len() != bonds.face_count()
+            || self.consts_key != [bm.k_n, bm.k_t, p.damping_ratio]
         {
-            self.build_incidence(bodies.len(), bonds);
+            self.build(bodies, bonds, bm, p.damping_ratio);
         }
+        let consts = &self.consts;
         let mut out = std::mem::take(&mut self.out);
         {
             let b: &Bodies = bodies;
@@ -112,7 +148,6 @@ impl BondStage {
                 face_strength_n,
                 face_strength_t,
                 face_nodes,
-                face_area,
                 face_contact,
                 ..
             } = &mut *bonds;
@@ -144,16 +179,10 @@ impl BondStage {
                         area: face_node_area[f],
                         strength_n: face_strength_n[f],
                         strength_t: face_strength_t[f],
-                        slide_limit: 0.25 * face_area[f].sqrt(),
-                        damping: dashpot(
-                            b,
-                            i,
-                            j,
-                            bm.k_n * face_node_area[f] / face_length[f],
-                            p.damping_ratio,
-                        ),
-                        kn: bm.k_n / face_length[f],
-                        kt: bm.k_t / face_length[f],
+                        slide_limit: consts[f].slide_limit,
+                        damping: consts[f].damping,
+                        kn: consts[f].kn,
+                        kt: consts[f].kt,
                         rot_i: rot[i],
                         rot_j: rot[j],
                         dx: b.pos[j] - b.pos[i],
