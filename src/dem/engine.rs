@@ -156,7 +156,10 @@ pub struct Engine {
     settle: Vec<(usize, Partner, V3, ContactOutput)>,
     separations: Vec<(u64, V3, f64)>,
     pair_list: VerletList,
-    pair_faces: Vec<Option<u32>>,
+    /// The Verlet list's pairs not joined by a face, and those joined by one (with the face),
+    /// split when the list is rebuilt.
+    free_pairs: Vec<(u32, u32)>,
+    bonded_pairs: Vec<(u32, u32, u32)>,
     bond_stage: BondStage,
     bonded: HashMap<u64, u32>,
     dt: f64,
@@ -188,8 +191,14 @@ pub fn run_small<R: Send>(small: bool, f: impl FnOnce() -> R + Send) -> R {
         static POOL: Option<rayon::ThreadPool> =
             rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
     }
-    if !small || rayon::current_thread_index().is_some() {
+    if rayon::current_thread_index().is_some() {
         return f();
+    }
+    if !small {
+        // On a worker of the global pool, with this thread asleep until it is done: the
+        // step's parallel loops then start from inside the pool (no hand-over per loop),
+        // and the serial parts do not compete with the pool's spinning workers for a core.
+        return rayon::scope(|_| f());
     }
     POOL.with(|p| match p {
         Some(pool) => pool.install(f),
@@ -222,7 +231,8 @@ impl Clone for Engine {
             settle: self.settle.clone(),
             separations: self.separations.clone(),
             pair_list: self.pair_list.clone(),
-            pair_faces: self.pair_faces.clone(),
+            free_pairs: self.free_pairs.clone(),
+            bonded_pairs: self.bonded_pairs.clone(),
             bond_stage: self.bond_stage.clone(),
             bonded: self.bonded.clone(),
             dt: self.dt,
@@ -292,7 +302,8 @@ impl Engine {
             settle: Vec::new(),
             separations: Vec::new(),
             pair_list: VerletList::default(),
-            pair_faces: Vec::new(),
+            free_pairs: Vec::new(),
+            bonded_pairs: Vec::new(),
             bond_stage: BondStage::default(),
             bonded: HashMap::new(),
             dt: 0.0,
@@ -655,10 +666,12 @@ impl Engine {
 
     /// Take `n` steps.
     pub fn run_steps(&mut self, n: u64) -> Result<(), DemError> {
-        for _ in 0..n {
-            self.step()?;
-        }
-        Ok(())
+        run_small(self.bodies.len() < SERIAL_BELOW, || {
+            for _ in 0..n {
+                self.step()?;
+            }
+            Ok(())
+        })
     }
 
     /// Step until the simulated time reaches `t` (s).
@@ -666,10 +679,12 @@ impl Engine {
         if !self.ready {
             self.prepare()?;
         }
-        while self.time + 0.5 * self.dt < t {
-            self.step()?;
-        }
-        Ok(())
+        run_small(self.bodies.len() < SERIAL_BELOW, || {
+            while self.time + 0.5 * self.dt < t {
+                self.step()?;
+            }
+            Ok(())
+        })
     }
 
     fn guard(&self) -> Result<(), DemError> {
@@ -811,32 +826,42 @@ impl Engine {
             .collect();
         let skin = 0.1 * radius.iter().cloned().fold(0.0, f64::max);
         if self.pair_list.update(&b.pos, &radius, skin) {
-            self.pair_faces = self
-                .pair_list
-                .pairs()
-                .iter()
-                .map(|&(i, j)| self.bonded.get(&pair_key(i, j)).copied())
-                .collect();
+            self.free_pairs.clear();
+            self.bonded_pairs.clear();
+            for &(i, j) in self.pair_list.pairs() {
+                match self.bonded.get(&pair_key(i, j)) {
+                    Some(&f) => self.bonded_pairs.push((i, j, f)),
+                    None => self.free_pairs.push((i, j)),
+                }
+            }
         }
-        self.pair_list
-            .pairs()
+        let may_touch = |i: u32, j: u32| {
+            let (iu, ju) = (i as usize, j as usize);
+            if b.motion[iu] != Motion::Dynamic && b.motion[ju] != Motion::Dynamic {
+                return false;
+            }
+            let r = radius[iu] + radius[ju];
+            (b.pos[iu] - b.pos[ju]).norm_squared() <= r * r
+        };
+        let free = self
+            .free_pairs
             .iter()
-            .zip(&self.pair_faces)
-            .filter(|&(&(i, j), face)| {
-                let (iu, ju) = (i as usize, j as usize);
-                if b.motion[iu] != Motion::Dynamic && b.motion[ju] != Motion::Dynamic {
-                    return false;
-                }
-                if let Some(f) = face {
-                    if !self.bonds.face_contact[*f as usize] {
-                        return false;
-                    }
-                }
-                let r = radius[iu] + radius[ju];
-                (b.pos[iu] - b.pos[ju]).norm_squared() <= r * r
-            })
-            .map(|(&p, _)| p)
-            .collect()
+            .copied()
+            .filter(|&(i, j)| may_touch(i, j));
+        // A face that still acts as a bond or a closed crack keeps its pair out of contact.
+        let open: Vec<(u32, u32)> = self
+            .bonded_pairs
+            .iter()
+            .filter(|&&(i, j, f)| self.bonds.face_contact[f as usize] && may_touch(i, j))
+            .map(|&(i, j, _)| (i, j))
+            .collect();
+        if open.is_empty() {
+            return free.collect();
+        }
+        // Both lists are in the Verlet list's (sorted) order: merge them.
+        let mut out: Vec<(u32, u32)> = free.chain(open).collect();
+        out.sort_unstable();
+        out
     }
 
     /// Parameters of the pair (a, b); `b = None` for a wall. The normal stiffness is that of
@@ -904,9 +929,24 @@ impl Engine {
             scale: b.scale[i],
         };
         type Outcome = (Option<Hit>, Option<(u64, V3, f64)>);
+        // Where each candidate's last separation proof sits (both lists are sorted by key).
+        let mut proof_at = Vec::with_capacity(pairs.len());
+        let mut k = 0;
+        for &(i, j) in pairs {
+            let key = pair_key(i, j);
+            while k < seps.len() && seps[k].0 < key {
+                k += 1;
+            }
+            proof_at.push(if k < seps.len() && seps[k].0 == key {
+                k as u32
+            } else {
+                u32::MAX
+            });
+        }
         let outcomes: Vec<Outcome> = pairs
             .par_iter()
-            .map(|&(i, j)| {
+            .zip(&proof_at)
+            .map(|(&(i, j), &at)| {
                 let (iu, ju) = (i as usize, j as usize);
                 let key = pair_key(i, j);
                 // A pair proven apart keeps its proof while the gap outlasts how far any point
@@ -915,10 +955,7 @@ impl Engine {
                     * ((b.vel[ju] - b.vel[iu]).norm()
                         + b.angvel[iu].norm() * placed(iu).radius()
                         + b.angvel[ju].norm() * placed(ju).radius());
-                let last = seps
-                    .binary_search_by_key(&key, |c| c.0)
-                    .ok()
-                    .map(|k| seps[k]);
+                let last = (at != u32::MAX).then(|| seps[at as usize]);
                 if let Some((_, axis, gap)) = last {
                     if gap > reach {
                         return (None, Some((key, axis, gap - reach)));
