@@ -238,3 +238,34 @@ fn compression_raises_the_shear_strength_of_a_frictional_bond_by_tan_phi() {
         );
     }
 }
+
+#[test]
+fn a_body_made_fixed_mid_run_changes_its_bond_dashpot_at_once() {
+    // The bond stage forms each face's dashpot from the two masses once; a body whose motion
+    // changes must not keep the old one. Reference: the same run with the stage's caches
+    // dropped (removing no bodies rebuilds them) right after the change.
+    let m = Material {
+        bond_damping_ratio: 0.3,
+        ..Material::granite()
+    };
+    let run = |rebuild: bool| {
+        let (mut e, b) = bonded_cubes_of(m.clone(), "linear-softening", 1e12, 1e12);
+        e.bodies.motion[0] = Motion::Dynamic;
+        e.bodies.motion[b] = Motion::Dynamic;
+        e.bodies.vel[b] = V3::new(0.05, 0.02, 0.0);
+        e.prepare().unwrap();
+        e.run_steps(50).unwrap();
+        e.bodies.motion[0] = Motion::Fixed;
+        e.bodies.vel[0] = V3::zeros();
+        if rebuild {
+            e.remove_bodies(&[false, false]);
+        }
+        e.run_steps(50).unwrap();
+        (e.bodies.pos[b], e.bodies.vel[b], e.energy.damping_dissipated)
+    };
+    let (fresh, kept) = (run(true), run(false));
+    assert_eq!(fresh, kept);
+    // The dashpots work in this run (a fixed partner's, m_eff = m, is √2 a free one's, m/2):
+    // with a stale dashpot the two runs part at the 1e-3 level.
+    assert!(fresh.2 > 0.0);
+}

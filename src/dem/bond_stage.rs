@@ -10,7 +10,7 @@ use super::bondlaw::mixed::mohr_coulomb;
 use super::bondlaw::{BondInput, BondLaw, BondMaterial, BondOutput};
 use super::bonds::{Bonds, NodeState};
 use super::closure::{self, ClosureParams};
-use super::state::Bodies;
+use super::state::{Bodies, Motion};
 use crate::geom::{M3, V3};
 use rayon::prelude::*;
 
@@ -70,6 +70,9 @@ pub struct BondStage {
     consts: Vec<FaceConst>,
     /// The (k_n, k_t, damping ratio) the constants were formed with.
     consts_key: [f64; 3],
+    /// The bodies' motion kinds they were formed with (a body made fixed or kinematic
+    /// changes its faces' dashpots).
+    consts_motion: Vec<Motion>,
 }
 
 /// What a face's nodes share that depends only on the bodies' masses, the face and the
@@ -111,6 +114,7 @@ impl BondStage {
             })
             .collect();
         self.consts_key = [bm.k_n, bm.k_t, zeta];
+        self.consts_motion = b.motion.clone();
     }
 
     /// Evaluate every face, add the forces and torques to `bodies`, update the faces' failure
@@ -128,6 +132,7 @@ impl BondStage {
             || self.incidence.len() != 2 * bonds.face_count()
             || self.consts.len() != bonds.face_count()
             || self.consts_key != [bm.k_n, bm.k_t, p.damping_ratio]
+            || self.consts_motion != bodies.motion
         {
             self.build(bodies, bonds, bm, p.damping_ratio);
         }
