@@ -261,7 +261,11 @@ fn a_body_made_fixed_mid_run_changes_its_bond_dashpot_at_once() {
             e.remove_bodies(&[false, false]);
         }
         e.run_steps(50).unwrap();
-        (e.bodies.pos[b], e.bodies.vel[b], e.energy.damping_dissipated)
+        (
+            e.bodies.pos[b],
+            e.bodies.vel[b],
+            e.energy.damping_dissipated,
+        )
     };
     let (fresh, kept) = (run(true), run(false));
     assert_eq!(fresh, kept);

@@ -9,7 +9,10 @@
 //! sample allows: power and pressure within 30%, P80 within 25%, and the throughput within
 //! three of the largest product particles leaving in the window (a handful leave in it: one
 //! more or one fewer moves it by tens of per cent). The mass balance holds exactly on both.
-//! Measured (lavapipe, 2026-12-15, the feed entering at the CPU's step): power +19%, pressure
+//! Measured (lavapipe, 2026-12-15, after the hand-over fix of tests/gpu_handover.rs and the
+//! CPU's written-out rotation): CPU 1.529e-3 kW, device 2.135e-3 (+40%, 28% of the larger:
+//! close to the bound, the offset is open), pressure −0.8%, throughput −8% (within one
+//! particle), P80 +1.3%. Before those (the feed entering at the CPU's step): power +19%, pressure
 //! −10%, throughput 6.8e-3 t/h more (1.25 of the largest particle), P80 +5%; the CPU moved by
 //! 1 nm: power −12%, pressure −9%. (2026-12-14, the feed once per 1 ms batch: power +26%,
 //! pressure −10%, P80 +7%; the power offset is open, docs/gpu.md.) Started 1, 2,

@@ -47,7 +47,7 @@ const STAGES: [&str; 11] = [
     "gather",
     "walls_sum",
 ];
-const BODY_BYTES: usize = 288;
+const BODY_BYTES: usize = 320;
 const FACE_BYTES: usize = 96;
 const FACE_DYN_BYTES: usize = 96;
 const NODE_BYTES: usize = 24;
@@ -56,6 +56,30 @@ const PARAMS_BYTES: usize = 128;
 const MAX_PAIRS: usize = 12;
 /// Bytes of one cell-contact slot (spring and partner, force and volume, partner's torque).
 const SLOT_BYTES: usize = 48;
+
+/// A body's orientation from its device record `b` = (q0 as x y z w, the rotation since q0 by
+/// its vector part), 7 f32:
+/// `quat0` (the f64 orientation at upload) composed with the accumulated rotation, unless the
+/// device has folded the rotation into q0 (past a quarter turn), when its f32 q0 is the base.
+fn orientation(quat0: &UnitQuaternion<f64>, b: &[f32]) -> UnitQuaternion<f64> {
+    let c = quat0.coords;
+    let uploaded = [c.x as f32, c.y as f32, c.z as f32, c.w as f32];
+    let base = if b[..4] == uploaded {
+        *quat0
+    } else {
+        UnitQuaternion::from_quaternion(Quaternion::new(
+            b[3] as f64,
+            b[0] as f64,
+            b[1] as f64,
+            b[2] as f64,
+        ))
+    };
+    let v = V3::new(b[4] as f64, b[5] as f64, b[6] as f64);
+    // The scalar part from the unit norm (f32 keeps the vector part's digits, not those of
+    // 1 − |v|²/2; it is positive: the device folds a turn past a quarter into q0).
+    let w = (1.0 - v.norm_squared()).max(0.0).sqrt();
+    base * UnitQuaternion::from_quaternion(Quaternion::new(w, v.x, v.y, v.z))
+}
 
 /// Bodies as read back from the device (f32 widened to f64).
 #[derive(Clone, Debug, Default)]
@@ -132,6 +156,8 @@ struct Loaded {
     free_spin_wall: Option<usize>,
     /// Positions at upload (f64); the device adds its accumulated change.
     pos0: Vec<V3>,
+    /// Orientations at upload (f64); the device composes its accumulated rotation.
+    quat0: Vec<UnitQuaternion<f64>>,
     /// Relative energy gain that counts as an instability (the engine's).
     energy_tolerance: f64,
     /// The critical time step of the bodies uploaded, s (for the messages).
@@ -357,6 +383,9 @@ fn load(
         for _ in 0..6 {
             push4(&mut bb, [0.0; 4]);
         }
+        // The orientation at upload and the rotation since (none yet).
+        push4(&mut bb, [q.x as f32, q.y as f32, q.z as f32, q.w as f32]);
+        push4(&mut bb, [0.0; 4]);
     }
 
     let zeta = m.bond_damping_ratio;
@@ -493,6 +522,7 @@ fn load(
         n_walls: engine.walls.len(),
         free_spin_wall,
         pos0: engine.bodies.pos.clone(),
+        quat0: engine.bodies.quat.clone(),
         energy_tolerance: engine.config.energy_tolerance,
         dt_crit: engine.critical_time_step().0,
     })
@@ -794,17 +824,13 @@ impl DeviceEngine {
         let mut out = DeviceBodies::default();
         for (k, b) in raw.chunks_exact(BODY_BYTES / 4).enumerate() {
             let v = |o: usize| V3::new(b[o] as f64, b[o + 1] as f64, b[o + 2] as f64);
-            // The f64 position at upload plus the device's accumulated change.
-            out.pos.push(l.pos0[k] + v(4));
+            // The f64 position at upload plus the device's accumulated change (whole quanta
+            // and the rest below one).
+            let fine = V3::new(b[7] as f64, b[15] as f64, b[79] as f64);
+            out.pos.push(l.pos0[k] + (v(4) + fine));
             out.vel.push(v(8));
             out.angvel.push(v(12));
-            out.quat
-                .push(UnitQuaternion::from_quaternion(Quaternion::new(
-                    b[19] as f64,
-                    b[16] as f64,
-                    b[17] as f64,
-                    b[18] as f64,
-                )));
+            out.quat.push(orientation(&l.quat0[k], &b[72..79]));
             out.force.push(v(24));
             out.torque.push(v(28));
             out.overlap.push(b[27] as f64);

@@ -30,10 +30,14 @@
 // compositions of the step's own small increments (x_j − x_i gains (v_j − v_i) dt as the
 // CPU's x += v dt gives; each body's rotation increment is the product of its five splitting
 // rotations), so f32 keeps ~1e-7 of each small quantity, wherever the rock is in the machine
-// and however often it has turned. The bodies' positions (outputs) are a reference plus an
-// accumulated change for the same reason.
+// and however often it has turned. The bodies' positions and orientations, which the host
+// reads back at a hand-over and forms bond openings from, are kept the same way: a
+// reference at upload plus the change since, the displacement in whole quanta plus a rest
+// below one, the orientation as q0 times a near-identity rotation (see kick_drift).
 
 const LOADED: u32 = 4u;
+// 2⁻¹⁴ m ≈ 61 µm: the step of the coarse part of a body's displacement since upload.
+const POS_QUANTUM: f32 = 6.103515625e-5;
 const MAX_WALLS: u32 = 2u;
 
 // A wall: a plane (kind 0) or a surface of revolution about the wall frame's z axis (kind 1),
@@ -118,9 +122,9 @@ struct Params {
 
 struct Body {
     pos: vec4<f32>,      // xyz: position at upload (output only)
-    dpos: vec4<f32>,     // xyz: change since upload
+    dpos: vec4<f32>,     // xyz: change since upload, whole POS_QUANTUMs; w: fine part x (see moved)
     vel: vec4<f32>,      // xyz, w = 1/m (0: not dynamic)
-    w: vec4<f32>,        // angular velocity (world), xyz
+    w: vec4<f32>,        // angular velocity (world), xyz; w: fine part y of the change since upload
     q: vec4<f32>,        // orientation (body → world), x y z w
     inertia: vec4<f32>,  // principal moments, xyz; w = m
     force: vec4<f32>,
@@ -132,6 +136,10 @@ struct Body {
     ctorque: vec4<f32>,  // their torque about the centroid, N·m
     wf: array<vec4<f32>, 2>, // per wall: force of this body on it, N; w: power put in, W
     wt: array<vec4<f32>, 2>, // per wall: torque on it about its origin, N·m; w: overlap, m³
+    q0: vec4<f32>,       // orientation at upload (or at the last re-base), x y z w
+    qacc: vec4<f32>,     // xyz: vector part of the rotation since q0 (body frame; its scalar
+                         // part is positive, past a quarter turn it is folded into q0);
+                         // w: fine part z of the change since upload
 }
 
 struct Face {
@@ -199,6 +207,17 @@ const SLOT: u32 = 3u;
 const MAX_CANDIDATES: u32 = 48u;
 const MAX_POLY: u32 = 40u;
 
+// The part of a body's displacement since upload below a POS_QUANTUM, m (kept in three
+// otherwise unused scalars).
+fn fine_moved(b: Body) -> vec3<f32> {
+    return vec3<f32>(b.dpos.w, b.w.w, b.qacc.w);
+}
+
+// A body's displacement since upload (its whole quanta and the rest), m.
+fn moved(b: Body) -> vec3<f32> {
+    return b.dpos.xyz + fine_moved(b);
+}
+
 fn qrot(q: vec4<f32>, v: vec3<f32>) -> vec3<f32> {
     let u = q.xyz;
     let t = 2.0 * cross(u, v);
@@ -228,6 +247,14 @@ fn rot_minus_id(v: vec3<f32>, x: vec3<f32>) -> vec3<f32> {
     return w * t + cross(v, t);
 }
 
+// The unit quaternion with q's vector part and the scalar part of q's sign: a near-identity
+// rotation made unit without rescaling its vector part (normalizing would scale it by a
+// rounded 1/|q| every step, a bias that adds up).
+fn unit_by_w(q: vec4<f32>) -> vec4<f32> {
+    let w = sqrt(max(1.0 - dot(q.xyz, q.xyz), 0.0));
+    return vec4<f32>(q.xyz, select(-w, w, q.w >= 0.0));
+}
+
 fn axis(k: u32) -> vec3<f32> {
     var e = vec3<f32>(0.0, 0.0, 0.0);
     e[k] = 1.0;
@@ -245,7 +272,7 @@ fn half_kick(b: ptr<function, Body>, h: f32) {
     let inertia = (*b).inertia.xyz;
     var pi = qinv_rot(q, (*b).w.xyz) * inertia;
     pi += qinv_rot(q, (*b).torque.xyz) * h;
-    (*b).w = vec4<f32>(qrot(q, pi / inertia), 0.0);
+    (*b).w = vec4<f32>(qrot(q, pi / inertia), (*b).w.w);
 }
 
 @compute @workgroup_size(64)
@@ -260,7 +287,16 @@ fn kick_drift(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let dt = prm.gravity.w;
     half_kick(&b, 0.5 * dt);
-    b.dpos = vec4<f32>(b.dpos.xyz + b.vel.xyz * dt, 0.0);
+    // The change since upload in two parts: dpos holds whole multiples of POS_QUANTUM (exact
+    // in f32 up to 2²⁴ quanta, 1 km), fine_moved the rest (below a quantum, so f32 keeps it to
+    // ~1e-12 m). A single f32 sum growing to millimetres while a step adds micrometres
+    // would drop ~1e-10 m a step, which adds up to strain between bonded cells when the host
+    // reads the positions back. Each move of whole quanta is exact, so no compiler
+    // rewriting can lose it (a compensated sum's correction term can be folded away).
+    let fine = fine_moved(b) + b.vel.xyz * dt;
+    let whole = round(fine / POS_QUANTUM) * POS_QUANTUM;
+    let rest = fine - whole;
+    b.dpos = vec4<f32>(b.dpos.xyz + whole, rest.x);
     var q = b.q;
     let inertia = b.inertia.xyz;
     var pi = qinv_rot(q, b.w.xyz) * inertia;
@@ -268,6 +304,10 @@ fn kick_drift(@builtin(global_invocation_id) id: vec3<u32>) {
     let seq_axis = array<u32, 5>(0u, 1u, 2u, 1u, 0u);
     let seq_frac = array<f32, 5>(0.5, 0.5, 1.0, 0.5, 0.5);
     var inc = vec3<f32>(0.0);
+    // The step's rotation as a full quaternion as well (inc, its vector part with the scalar
+    // part taken positive, serves the faces; a cell spun past a half turn in a step needs the
+    // sign).
+    var turn = vec4<f32>(0.0, 0.0, 0.0, 1.0);
     for (var s = 0; s < 5; s++) {
         let a = seq_axis[s];
         let theta = seq_frac[s] * dt * pi[a] / inertia[a];
@@ -275,14 +315,26 @@ fn kick_drift(@builtin(global_invocation_id) id: vec3<u32>) {
             continue;
         }
         let r = vec4<f32>(axis(a) * sin(0.5 * theta), cos(0.5 * theta));
-        q = qmul(q, r);
         pi = qinv_rot(r, pi);
         inc = small_mul(inc, r.xyz);
+        turn = qmul(turn, r);
     }
     b.dq = vec4<f32>(inc, 0.0);
-    q = normalize(q);
+    // The orientation is q0 times the rotation since q0, accumulated from the steps' small
+    // increments: multiplying an O(1) quaternion by each step's ~1e-6 rad turn in f32 would
+    // lose a tenth of every turn to rounding (a drift of ~1e-7 rad a step, which the host
+    // would read back as strain between bonded cells); a near-identity quaternion's vector
+    // part keeps its digits. Past about a quarter turn the rotation is folded into q0.
+    let so_far = vec4<f32>(b.qacc.xyz, sqrt(max(1.0 - dot(b.qacc.xyz, b.qacc.xyz), 0.0)));
+    var acc = unit_by_w(qmul(so_far, unit_by_w(turn)));
+    if (acc.w < 0.7) {
+        b.q0 = normalize(qmul(b.q0, acc));
+        acc = vec4<f32>(0.0, 0.0, 0.0, 1.0);
+    }
+    b.qacc = vec4<f32>(acc.xyz, rest.z);
+    q = normalize(qmul(b.q0, acc));
     b.q = q;
-    b.w = vec4<f32>(qrot(q, pi / inertia), 0.0);
+    b.w = vec4<f32>(qrot(q, pi / inertia), rest.y);
     bodies[k] = b;
 }
 
@@ -688,7 +740,7 @@ fn wall_contact(b: ptr<function, Body>, w: u32, force: ptr<function, vec3<f32>>,
     // The centroid relative to the wall's origin (a plane's: its point), from the references
     // and the changes; for a wall of revolution, then relative to the tangent plane at the
     // profile's point nearest the centroid.
-    let rel_o = (((*b).pos.xyz - wall.point.xyz) + (*b).dpos.xyz) - wall.shift.xyz;
+    let rel_o = (((*b).pos.xyz - wall.point.xyz) + moved(*b)) - wall.shift.xyz;
     var center = rel_o;
     if (wall.point.w > 0.5) {
         let local = qinv_rot(wall.q, center);
@@ -870,7 +922,7 @@ fn m_buckets() -> u32 {
 
 // Position for the grid: the reference plus the change (f32 is ample for binning).
 fn grid_pos(b: Body) -> vec3<f32> {
-    return b.pos.xyz + b.dpos.xyz;
+    return b.pos.xyz + moved(b);
 }
 
 @compute @workgroup_size(64)
@@ -1096,7 +1148,7 @@ struct PairForce {
 fn body_center_rel(a: Body, b: Body) -> vec3<f32> {
     // Reference positions are subtracted first (exact for nearby cells in f32), then the
     // changes since upload.
-    return (b.pos.xyz - a.pos.xyz) + (b.dpos.xyz - a.dpos.xyz);
+    return (b.pos.xyz - a.pos.xyz) + ((b.dpos.xyz - a.dpos.xyz) + (fine_moved(b) - fine_moved(a)));
 }
 
 fn pair_force(ia: u32, ib: u32, ft_old: vec3<f32>) -> PairForce {
@@ -1418,7 +1470,7 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
     b.force = vec4<f32>(force, overlap);
     if (b.vel.w != 0.0 && prm.watch.w > 0.0) {
         // Conservative (margins for f32): flag what the discharge pass may take out.
-        let x = b.pos.xyz + b.dpos.xyz;
+        let x = b.pos.xyz + moved(b);
         let r = length(x.xy);
         let volume = 4.18879020 * b.contact.y * b.contact.y * b.contact.y;
         let margin = 1e-5;
@@ -1436,7 +1488,7 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
         let wb = qinv_rot(b.q, b.w.xyz);
         kinetic = 0.5 * b.inertia.w * dot(b.vel.xyz, b.vel.xyz)
             + 0.5 * dot(b.inertia.xyz * wb, wb);
-        potential = -b.inertia.w * dot(prm.gravity.xyz, b.dpos.xyz);
+        potential = -b.inertia.w * dot(prm.gravity.xyz, moved(b));
     }
     b.torque = vec4<f32>(torque, kinetic + potential + elastic);
     b.dq = vec4<f32>(b.dq.xyz, kinetic + abs(potential) + elastic);
