@@ -8,7 +8,7 @@ use super::machine::{Machine, Spin};
 use super::psd::{passing, percentile};
 use super::scene::Scene;
 use super::sensors::{Revolution, Sensors, WindowEnd};
-use crate::dem::engine::{run_small, SERIAL_BELOW};
+use crate::dem::engine::{run_in_pool, SERIAL_BELOW};
 use crate::dem::{Engine, EngineConfig, Motion};
 use crate::geom::V3;
 use crate::rng::Rng;
@@ -421,7 +421,7 @@ impl Crusher {
                 }
                 Ok(())
             };
-            run_small(small, run)?;
+            run_in_pool(small, run)?;
         }
         Ok(())
     }

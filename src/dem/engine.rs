@@ -182,11 +182,14 @@ fn unlinked_maker() -> LawMaker {
 /// Below this many bodies a step runs on one thread.
 pub const SERIAL_BELOW: usize = 400;
 
-/// Run `f` on the calling thread's own one-thread pool when `small` (and not already inside a
-/// pool), otherwise here. Each calling thread has its own pool, so engines stepped from
-/// different threads (tests, FMU instances) do not queue on one; without a thread to start,
-/// `f` runs here.
-pub fn run_small<R: Send>(small: bool, f: impl FnOnce() -> R + Send) -> R {
+/// Run `f` inside a thread pool (here, when already inside one): a `small` scene's on the
+/// calling thread's own one-thread pool, a large one's on a worker of the global pool, the
+/// caller asleep until it is done. Each calling thread has its own small pool, so small
+/// engines stepped from different threads (tests, FMU instances) do not queue on one; without
+/// a thread to start, `f` runs here. A loop of steps run this way starts each step's parallel
+/// loops from inside the pool (no hand-over per loop), and its serial parts do not share the
+/// cores with the pool's spinning workers.
+pub fn run_in_pool<R: Send>(small: bool, f: impl FnOnce() -> R + Send) -> R {
     thread_local! {
         static POOL: Option<rayon::ThreadPool> =
             rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
@@ -195,9 +198,6 @@ pub fn run_small<R: Send>(small: bool, f: impl FnOnce() -> R + Send) -> R {
         return f();
     }
     if !small {
-        // On a worker of the global pool, with this thread asleep until it is done: the
-        // step's parallel loops then start from inside the pool (no hand-over per loop),
-        // and the serial parts do not compete with the pool's spinning workers for a core.
         return rayon::scope(|_| f());
     }
     POOL.with(|p| match p {
@@ -616,12 +616,13 @@ impl Engine {
     }
 
     /// Advance by one time step. Scenes with fewer than [`SERIAL_BELOW`] bodies step on a
-    /// one-thread pool of the calling thread's own (see [`run_small`]): waking a pool of
-    /// several threads costs more than it saves there (results are the same either way).
-    /// Callers that take many small steps run their loop inside that pool, which saves the
-    /// hand-over per step.
+    /// one-thread pool of the calling thread's own (see [`run_in_pool`]): waking a pool of
+    /// several threads costs more than it saves there (results are the same either way);
+    /// larger ones on a worker of the global pool. Callers that take many steps run their
+    /// loop inside the pool ([`Engine::run_steps`], [`Engine::run_until`] do), which saves
+    /// the hand-over per step.
     pub fn step(&mut self) -> Result<(), DemError> {
-        run_small(self.bodies.len() < SERIAL_BELOW, || self.step_here())
+        run_in_pool(self.bodies.len() < SERIAL_BELOW, || self.step_here())
     }
 
     fn step_here(&mut self) -> Result<(), DemError> {
@@ -666,7 +667,7 @@ impl Engine {
 
     /// Take `n` steps.
     pub fn run_steps(&mut self, n: u64) -> Result<(), DemError> {
-        run_small(self.bodies.len() < SERIAL_BELOW, || {
+        run_in_pool(self.bodies.len() < SERIAL_BELOW, || {
             for _ in 0..n {
                 self.step()?;
             }
@@ -679,7 +680,7 @@ impl Engine {
         if !self.ready {
             self.prepare()?;
         }
-        run_small(self.bodies.len() < SERIAL_BELOW, || {
+        run_in_pool(self.bodies.len() < SERIAL_BELOW, || {
             while self.time + 0.5 * self.dt < t {
                 self.step()?;
             }
