@@ -57,10 +57,10 @@ const MAX_PAIRS: usize = 12;
 /// Bytes of one cell-contact slot (spring and partner, force and volume, partner's torque).
 const SLOT_BYTES: usize = 48;
 
-/// A body's orientation from its device record `b` = (q0 as x y z w, the rotation since q0 by
-/// its vector part), 7 f32:
-/// `quat0` (the f64 orientation at upload) composed with the accumulated rotation, unless the
-/// device has folded the rotation into q0 (past a quarter turn), when its f32 q0 is the base.
+/// A body's orientation from its device record `b` (7 f32: q0 as x y z w, then the vector
+/// part of the rotation since q0): `quat0`, the f64 orientation at upload, composed with that
+/// rotation; where the device has folded a rotation into q0 (past a quarter turn), its f32 q0
+/// is the base instead.
 fn orientation(quat0: &UnitQuaternion<f64>, b: &[f32]) -> UnitQuaternion<f64> {
     let c = quat0.coords;
     let uploaded = [c.x as f32, c.y as f32, c.z as f32, c.w as f32];

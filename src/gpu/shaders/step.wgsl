@@ -136,7 +136,7 @@ struct Body {
     ctorque: vec4<f32>,  // their torque about the centroid, N·m
     wf: array<vec4<f32>, 2>, // per wall: force of this body on it, N; w: power put in, W
     wt: array<vec4<f32>, 2>, // per wall: torque on it about its origin, N·m; w: overlap, m³
-    q0: vec4<f32>,       // orientation at upload (or at the last re-base), x y z w
+    q0: vec4<f32>,       // orientation at upload (or where qacc was last folded in), x y z w
     qacc: vec4<f32>,     // xyz: vector part of the rotation since q0 (body frame; its scalar
                          // part is positive, past a quarter turn it is folded into q0);
                          // w: fine part z of the change since upload
@@ -325,8 +325,7 @@ fn kick_drift(@builtin(global_invocation_id) id: vec3<u32>) {
     // lose a tenth of every turn to rounding (a drift of ~1e-7 rad a step, which the host
     // would read back as strain between bonded cells); a near-identity quaternion's vector
     // part keeps its digits. Past about a quarter turn the rotation is folded into q0.
-    let so_far = vec4<f32>(b.qacc.xyz, sqrt(max(1.0 - dot(b.qacc.xyz, b.qacc.xyz), 0.0)));
-    var acc = unit_by_w(qmul(so_far, unit_by_w(turn)));
+    var acc = unit_by_w(qmul(unit_by_w(vec4<f32>(b.qacc.xyz, 1.0)), unit_by_w(turn)));
     if (acc.w < 0.7) {
         b.q0 = normalize(qmul(b.q0, acc));
         acc = vec4<f32>(0.0, 0.0, 0.0, 1.0);
