@@ -47,7 +47,7 @@ const STAGES: [&str; 11] = [
     "gather",
     "walls_sum",
 ];
-const BODY_BYTES: usize = 320;
+const BODY_BYTES: usize = 336;
 const FACE_BYTES: usize = 96;
 const FACE_DYN_BYTES: usize = 96;
 const NODE_BYTES: usize = 24;
@@ -57,8 +57,9 @@ const MAX_PAIRS: usize = 12;
 /// Bytes of one cell-contact slot (spring and partner, force and volume, partner's torque).
 const SLOT_BYTES: usize = 48;
 
-/// A body's orientation from its device record `b` (7 f32: q0 as x y z w, then the vector
-/// part of the rotation since q0): `quat0`, the f64 orientation at upload, composed with that
+/// A body's orientation from its device record `b` (12 f32: q0 as x y z w; the vector part
+/// of the rotation since q0 in whole quanta, then an unrelated scalar; the rest of that vector
+/// part below a quantum, then an unused one): `quat0`, the f64 orientation at upload, composed with that
 /// rotation; where the device has folded a rotation into q0 (past a quarter turn), its f32 q0
 /// is the base instead.
 fn orientation(quat0: &UnitQuaternion<f64>, b: &[f32]) -> UnitQuaternion<f64> {
@@ -74,7 +75,9 @@ fn orientation(quat0: &UnitQuaternion<f64>, b: &[f32]) -> UnitQuaternion<f64> {
             b[2] as f64,
         ))
     };
-    let v = V3::new(b[4] as f64, b[5] as f64, b[6] as f64);
+    // The vector part: its whole quanta and the rest below one.
+    let v = V3::new(b[4] as f64, b[5] as f64, b[6] as f64)
+        + V3::new(b[8] as f64, b[9] as f64, b[10] as f64);
     // The scalar part from the unit norm (f32 keeps the vector part's digits, not those of
     // 1 − |v|²/2; it is positive: the device folds a turn past a quarter into q0).
     let w = (1.0 - v.norm_squared()).max(0.0).sqrt();
@@ -385,6 +388,7 @@ fn load(
         }
         // The orientation at upload and the rotation since (none yet).
         push4(&mut bb, [q.x as f32, q.y as f32, q.z as f32, q.w as f32]);
+        push4(&mut bb, [0.0; 4]);
         push4(&mut bb, [0.0; 4]);
     }
 
@@ -830,7 +834,7 @@ impl DeviceEngine {
             out.pos.push(l.pos0[k] + (v(4) + fine));
             out.vel.push(v(8));
             out.angvel.push(v(12));
-            out.quat.push(orientation(&l.quat0[k], &b[72..79]));
+            out.quat.push(orientation(&l.quat0[k], &b[72..84]));
             out.force.push(v(24));
             out.torque.push(v(28));
             out.overlap.push(b[27] as f64);

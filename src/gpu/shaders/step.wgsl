@@ -38,6 +38,9 @@
 const LOADED: u32 = 4u;
 // 2⁻¹⁴ m ≈ 61 µm: the step of the coarse part of a body's displacement since upload.
 const POS_QUANTUM: f32 = 6.103515625e-5;
+// 2⁻²² ≈ 2.4e-7: the step of the coarse part of the vector part of a body's rotation since
+// q0 (which stays below 0.72, far inside the 2²⁴ quanta f32 holds exactly).
+const ROT_QUANTUM: f32 = 2.384185791015625e-7;
 const MAX_WALLS: u32 = 2u;
 
 // A wall: a plane (kind 0) or a surface of revolution about the wall frame's z axis (kind 1),
@@ -138,8 +141,9 @@ struct Body {
     wt: array<vec4<f32>, 2>, // per wall: torque on it about its origin, N·m; w: overlap, m³
     q0: vec4<f32>,       // orientation at upload (or where qacc was last folded in), x y z w
     qacc: vec4<f32>,     // xyz: vector part of the rotation since q0 (body frame; its scalar
-                         // part is positive, past a quarter turn it is folded into q0);
-                         // w: fine part z of the change since upload
+                         // part is positive, past a quarter turn it is folded into q0), whole
+                         // ROT_QUANTUMs; w: fine part z of the change since upload
+    qfine: vec4<f32>,    // xyz: the rest of that vector part, below a ROT_QUANTUM; w: unused
 }
 
 struct Face {
@@ -247,12 +251,15 @@ fn rot_minus_id(v: vec3<f32>, x: vec3<f32>) -> vec3<f32> {
     return w * t + cross(v, t);
 }
 
-// The unit quaternion with q's vector part and the scalar part of q's sign: a near-identity
-// rotation made unit without rescaling its vector part (normalizing would scale it by a
-// rounded 1/|q| every step, a bias that adds up).
-fn unit_by_w(q: vec4<f32>) -> vec4<f32> {
-    let w = sqrt(max(1.0 - dot(q.xyz, q.xyz), 0.0));
-    return vec4<f32>(q.xyz, select(-w, w, q.w >= 0.0));
+// The change of the vector part v of a unit quaternion with positive scalar part when it is
+// multiplied by the near-identity rotation with vector part t (scalar part taken positive):
+// (v, w)(t, w_t) has vector part v + [w t + v × t + (w_t − 1) v], and the bracket is formed
+// without the 1 − |t|²/2 that f32 rounds to 1 (w_t − 1 = −|t|²/(1 + w_t)).
+fn turned_by(v: vec3<f32>, t: vec3<f32>) -> vec3<f32> {
+    let w = sqrt(max(1.0 - dot(v, v), 0.0));
+    let tt = dot(t, t);
+    let wt_minus_1 = -tt / (1.0 + sqrt(max(1.0 - tt, 0.0)));
+    return w * t + cross(v, t) + wt_minus_1 * v;
 }
 
 fn axis(k: u32) -> vec3<f32> {
@@ -323,14 +330,27 @@ fn kick_drift(@builtin(global_invocation_id) id: vec3<u32>) {
     // The orientation is q0 times the rotation since q0, accumulated from the steps' small
     // increments: multiplying an O(1) quaternion by each step's ~1e-6 rad turn in f32 would
     // lose a tenth of every turn to rounding (a drift of ~1e-7 rad a step, which the host
-    // would read back as strain between bonded cells); a near-identity quaternion's vector
-    // part keeps its digits. Past about a quarter turn the rotation is folded into q0.
-    var acc = unit_by_w(qmul(unit_by_w(vec4<f32>(b.qacc.xyz, 1.0)), unit_by_w(turn)));
+    // would read back as strain between bonded cells). The rotation since q0 is kept by its
+    // vector part, as the displacement is: whole ROT_QUANTUMs (each move exact) plus a rest
+    // below one, to which each step's change is added. (A single f32 sum growing to 1e-2
+    // while a step adds 1e-5 rounds the same way step after step: 2.6e-7 rad after 1000
+    // steps at 55 rad/s, growing as the square of the steps.) Past about a quarter turn the
+    // rotation is folded into q0.
+    let t = select(-turn.xyz, turn.xyz, turn.w >= 0.0);
+    let fine_q = b.qfine.xyz + turned_by(b.qacc.xyz + b.qfine.xyz, t);
+    let whole_q = round(fine_q / ROT_QUANTUM) * ROT_QUANTUM;
+    var coarse = b.qacc.xyz + whole_q;
+    var rest_q = fine_q - whole_q;
+    let v = coarse + rest_q;
+    var acc = vec4<f32>(v, sqrt(max(1.0 - dot(v, v), 0.0)));
     if (acc.w < 0.7) {
         b.q0 = normalize(qmul(b.q0, acc));
         acc = vec4<f32>(0.0, 0.0, 0.0, 1.0);
+        coarse = vec3<f32>(0.0);
+        rest_q = vec3<f32>(0.0);
     }
-    b.qacc = vec4<f32>(acc.xyz, rest.z);
+    b.qacc = vec4<f32>(coarse, rest.z);
+    b.qfine = vec4<f32>(rest_q, 0.0);
     q = normalize(qmul(b.q0, acc));
     b.q = q;
     b.w = vec4<f32>(qrot(q, pi / inertia), rest.y);
