@@ -49,7 +49,7 @@ const STAGES: [&str; 11] = [
 ];
 const BODY_BYTES: usize = 336;
 const FACE_BYTES: usize = 96;
-const FACE_DYN_BYTES: usize = 96;
+const FACE_DYN_BYTES: usize = 80;
 const NODE_BYTES: usize = 24;
 const STATE_BYTES: usize = 28;
 const PARAMS_BYTES: usize = 128;
@@ -425,15 +425,14 @@ fn load(
         );
         let dx = b.pos[j as usize] - b.pos[i as usize];
         push4(&mut fb, v4(&qi.inverse_transform_vector(&dx), 0.0));
-        push4(&mut db, [0.0; 4]);
-        push4(&mut db, [0.0; 4]);
+        // Δ and the intact count, δ and the contact flag, then forces and torques.
+        db.extend_from_slice(&f32_bytes(&[0.0; 3]));
+        push_u32(&mut db, &[bonds.face_intact[f]]);
+        db.extend_from_slice(&f32_bytes(&[0.0; 3]));
+        push_u32(&mut db, &[u32::from(bonds.face_contact[f])]);
         for _ in 0..3 {
             push4(&mut db, [0.0; 4]);
         }
-        push_u32(
-            &mut db,
-            &[bonds.face_intact[f], u32::from(bonds.face_contact[f]), 0, 0],
-        );
     }
 
     let mut nb = Vec::with_capacity(NODE_BYTES * n_nodes);
@@ -881,8 +880,8 @@ impl DeviceEngine {
             .gpu
             .download(&l.dyn_faces, (FACE_DYN_BYTES * l.n_faces) as u64)?;
         for (f, c) in raw.chunks_exact(FACE_DYN_BYTES).enumerate() {
-            e.bonds.face_intact[f] = u32::from_le_bytes([c[80], c[81], c[82], c[83]]);
-            e.bonds.face_contact[f] = c[84] != 0;
+            e.bonds.face_intact[f] = u32::from_le_bytes([c[12], c[13], c[14], c[15]]);
+            e.bonds.face_contact[f] = c[28..32] != [0; 4];
         }
         let contacts = self.springs()?;
         e.adopt_contacts(contacts, d.overlap);
@@ -972,7 +971,7 @@ impl DeviceEngine {
             .download(&l.dyn_faces, (FACE_DYN_BYTES * l.n_faces) as u64)?;
         Ok(raw
             .chunks_exact(FACE_DYN_BYTES)
-            .filter(|c| c[84] != 0)
+            .filter(|c| c[28..32] != [0; 4])
             .count())
     }
 

@@ -161,16 +161,15 @@ struct Face {
     dxb0: vec4<f32>,      // centroid separation at upload, in i's frame
 }
 
+// 80 B: each u32 sits in the padding after a vec3.
 struct FaceDyn {
-    delta: vec4<f32>,     // Δ: change of the centroid separation since upload, i's frame
-    rel: vec4<f32>,       // δ: vector part of the relative rotation's change since upload
+    delta: vec3<f32>,     // Δ: change of the centroid separation since upload, i's frame
+    intact: u32,          // nodes not yet broken
+    rel: vec3<f32>,       // δ: vector part of the relative rotation's change since upload
+    contact: u32,         // 1: every node failed and the crack opened (contact's business)
     f_i: vec4<f32>,       // force on i, xyz; w = elastic energy (J)
     t_i: vec4<f32>,       // torque on i, xyz; w = energy dissipated this step (J)
-    t_j: vec4<f32>,       // torque on j, xyz
-    intact: u32,          // nodes not yet broken
-    contact: u32,         // 1: every node failed and the crack opened (contact's business)
-    broke: u32,           // nodes that broke this step
-    pad: u32,
+    t_j: vec4<f32>,       // torque on j, xyz; w unused
 }
 
 // Scalars, not vec3s: 24 B a node instead of 32 (nodes are most of a rock's device memory).
@@ -396,14 +395,14 @@ fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
     // Relative rotation: δ ← dq_iᵀ δ (Q₀ dq_j Q₀ᵀ).
     let ej = qrot(face.qref, bj.dq.xyz);
     let rel = small_mul(-bi.dq.xyz, small_mul(d.rel.xyz, ej));
-    d.rel = vec4<f32>(rel, 0.0);
+    d.rel = rel;
     // Separation in i's frame: x_j − x_i gains (v_j − v_i) dt in the world; written in i's
     // new frame, dx_b ← ΔRᵀ (dx_b + R_i(t)ᵀ (v_j − v_i) dt), R_i(t)ᵀ = ΔR R_i(t+dt)ᵀ.
     let u = qrot(vec4<f32>(bi.dq.xyz, sqrt(max(1.0 - dot(bi.dq.xyz, bi.dq.xyz), 0.0))),
                  qinv_rot(bi.q, (bj.vel.xyz - bi.vel.xyz) * dt));
     let full = face.dxb0.xyz + d.delta.xyz + u;
     let delta = d.delta.xyz + u + rot_minus_id(-bi.dq.xyz, full);
-    d.delta = vec4<f32>(delta, 0.0);
+    d.delta = delta;
     let dx_world = qrot(bi.q, face.dxb0.xyz + delta);
     var acc: Acc;
     acc.f_i = vec3<f32>(0.0);
@@ -530,7 +529,6 @@ fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
     d.f_i = vec4<f32>(acc.f_i, acc.energy);
     d.t_i = vec4<f32>(acc.t_i, acc.dissipated);
     d.t_j = vec4<f32>(acc.t_j, 0.0);
-    d.broke = acc.broke;
     if (acc.broke > 0u) {
         d.intact = d.intact - min(acc.broke, d.intact);
     }
