@@ -9,19 +9,19 @@
 //! sample allows: power and pressure within 30%, P80 within 25%, and the throughput within
 //! three of the largest product particles leaving in the window (a handful leave in it: one
 //! more or one fewer moves it by tens of per cent). The mass balance holds exactly on both.
-//! Measured (lavapipe, 2026-12-15, after the hand-over fix of tests/gpu_handover.rs and the
-//! CPU's written-out rotation): CPU 1.529e-3 kW, device 2.135e-3 (+40%, 28% of the larger:
-//! close to the bound, the offset is open), pressure −0.8%, throughput −8% (within one
-//! particle), P80 +1.3%. Before those (the feed entering at the CPU's step): power +19%, pressure
-//! −10%, throughput 6.8e-3 t/h more (1.25 of the largest particle), P80 +5%; the CPU moved by
-//! 1 nm: power −12%, pressure −9%. (2026-12-14, the feed once per 1 ms batch: power +26%,
-//! pressure −10%, P80 +7%; the power offset is open, docs/gpu.md.) Started 1, 2,
-//! 3, 5 nm apart, seven device runs give power 1.9–2.4e-3 kW (mean 2.15e-3) and four CPU runs
-//! 1.50–1.73e-3 (mean 1.61e-3); with the wall's apex as before, four device runs 1.66–1.89e-3.
+//! Measured (lavapipe, 2026-12-15, with the rotation since upload kept in quanta and the
+//! step's turn taken from the faces' increment): CPU 1.529e-3 kW, device 1.239e-3 (−19%),
+//! pressure −0.7%, throughput −45% (9.4e-3 t/h, 1.7 of the largest particle), P80 −5.7%; the
+//! CPU moved by 1 nm: power −1.8%, throughput −26%. Device runs started 1, 2, 3, 5 nm apart
+//! (with the turn still a product of its own): 1.61, 1.56, 1.92, 1.20e-3 kW, and 1.37e-3 from
+//! the start itself: mean 1.53e-3 against the CPU runs' 1.50–1.69e-3. Until the rotation was
+//! kept in quanta the device sat above the CPU in every comparison (seven runs 1.9–2.4e-3 kW,
+//! +40% in this test): its f32 sum of the rotation since upload rounded the same way step
+//! after step, so the rocks read back at each hand-over (every feed) carried strain; with
+//! that fixed the offset is gone (docs/gpu.md).
 //! The nudged starts share their first revolution, so these spreads understate the runs'
 //! chaotic spread; the per-contact wall forces of the two backends at one state agree within
-//! 4.4% (tests/gpu_contact.rs). (Earlier builds: power +6% / −13% / +7%, pressure −2% / −4% /
-//! −9%, P80 +0.1% / +9% / +6%.)
+//! 4.4% (tests/gpu_contact.rs).
 
 use conecrusher::crusher::{Crusher, Outputs, Scene};
 use conecrusher::gpu::engine::DeviceEngine;

@@ -309,11 +309,9 @@ fn kick_drift(@builtin(global_invocation_id) id: vec3<u32>) {
     // Sequence 1, 2, 3, 2, 1 with half, half, full, half, half steps.
     let seq_axis = array<u32, 5>(0u, 1u, 2u, 1u, 0u);
     let seq_frac = array<f32, 5>(0.5, 0.5, 1.0, 0.5, 0.5);
+    // The step's rotation by its vector part (scalar part positive: under a half turn a step),
+    // for the faces and for the orientation alike.
     var inc = vec3<f32>(0.0);
-    // The step's rotation as a full quaternion as well (inc, its vector part with the scalar
-    // part taken positive, serves the faces; a cell spun past a half turn in a step needs the
-    // sign).
-    var turn = vec4<f32>(0.0, 0.0, 0.0, 1.0);
     for (var s = 0; s < 5; s++) {
         let a = seq_axis[s];
         let theta = seq_frac[s] * dt * pi[a] / inertia[a];
@@ -323,7 +321,6 @@ fn kick_drift(@builtin(global_invocation_id) id: vec3<u32>) {
         let r = vec4<f32>(axis(a) * sin(0.5 * theta), cos(0.5 * theta));
         pi = qinv_rot(r, pi);
         inc = small_mul(inc, r.xyz);
-        turn = qmul(turn, r);
     }
     b.dq = vec4<f32>(inc, 0.0);
     // The orientation is q0 times the rotation since q0, accumulated from the steps' small
@@ -335,8 +332,7 @@ fn kick_drift(@builtin(global_invocation_id) id: vec3<u32>) {
     // while a step adds 1e-5 rounds the same way step after step: 2.6e-7 rad after 1000
     // steps at 55 rad/s, growing as the square of the steps.) Past about a quarter turn the
     // rotation is folded into q0.
-    let t = select(-turn.xyz, turn.xyz, turn.w >= 0.0);
-    let fine_q = b.qfine.xyz + turned_by(b.qacc.xyz + b.qfine.xyz, t);
+    let fine_q = b.qfine.xyz + turned_by(b.qacc.xyz + b.qfine.xyz, inc);
     let whole_q = round(fine_q / ROT_QUANTUM) * ROT_QUANTUM;
     var coarse = b.qacc.xyz + whole_q;
     var rest_q = fine_q - whole_q;
