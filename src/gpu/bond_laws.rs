@@ -173,30 +173,30 @@ impl BondLawKernel {
         states: &[u8],
         outs_len: usize,
         path: &[u8],
-    ) -> Buffers {
+    ) -> Result<Buffers, String> {
         use wgpu::BufferUsages as U;
-        let material = gpu.upload("material", material, U::UNIFORM);
-        let inputs = gpu.upload("inputs", inputs, U::STORAGE);
-        let states = gpu.upload("states", states, U::STORAGE | U::COPY_SRC);
+        let material = gpu.upload("material", material, U::UNIFORM)?;
+        let inputs = gpu.upload("inputs", inputs, U::STORAGE)?;
+        let states = gpu.upload("states", states, U::STORAGE | U::COPY_SRC)?;
         let outs = gpu.upload(
             "outs",
             &vec![0u8; 4 * OUT_F32S * outs_len],
             U::STORAGE | U::COPY_SRC,
-        );
-        let path = gpu.upload("path", path, U::STORAGE);
+        )?;
+        let path = gpu.upload("path", path, U::STORAGE)?;
         let group = gpu.bind_group(
             "bond laws",
             &self.layout,
             &[&material, &inputs, &states, &outs, &path],
         );
-        Buffers {
+        Ok(Buffers {
             _material: material,
             inputs,
             states,
             outs,
             _path: path,
             group,
-        }
+        })
     }
 
     fn dispatch(
@@ -253,7 +253,7 @@ impl BondLawKernel {
             &sb,
             n * steps,
             &f32_bytes(&pb),
-        );
+        )?;
         self.dispatch(gpu, &self.curves, &b, n as u32, 1)?;
         let outs = outputs_from(&gpu.download(&b.outs, (4 * OUT_F32S * n * steps) as u64)?);
         let states = states_from(&gpu.download(&b.states, (4 * STATE_WORDS * n) as u64)?);
@@ -297,7 +297,7 @@ impl<'k> NodeBatch<'k> {
             &sb,
             n,
             &[0u8; 16],
-        );
+        )?;
         Ok(NodeBatch { kernel, buffers, n })
     }
 

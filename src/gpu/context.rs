@@ -211,9 +211,40 @@ impl Gpu {
         })
     }
 
-    /// A storage buffer holding `data`.
-    pub fn upload(&self, label: &str, data: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
+    /// A buffer holding `data`, or an error naming the adapter's limit where `data` is more
+    /// than one buffer (or, for storage, one binding) may hold.
+    pub fn upload(
+        &self,
+        label: &str,
+        data: &[u8],
+        usage: wgpu::BufferUsages,
+    ) -> Result<wgpu::Buffer, String> {
         let size = (data.len() as u64).max(16).next_multiple_of(4);
+        let limits = self.device.limits();
+        let (limit, name) = if usage.contains(wgpu::BufferUsages::STORAGE) {
+            (
+                limits
+                    .max_buffer_size
+                    .min(limits.max_storage_buffer_binding_size),
+                "max_storage_buffer_binding_size",
+            )
+        } else if usage.contains(wgpu::BufferUsages::UNIFORM) {
+            (
+                limits.max_uniform_buffer_binding_size,
+                "max_uniform_buffer_binding_size",
+            )
+        } else {
+            (limits.max_buffer_size, "max_buffer_size")
+        };
+        if size > limit {
+            return Err(format!(
+                "the scene needs {:.1} MiB of {label} on the device, and {} binds at most \
+                 {:.1} MiB ({name}); use fewer cells or the CPU backend",
+                size as f64 / 1048576.0,
+                self.info.name,
+                limit as f64 / 1048576.0
+            ));
+        }
         let buf = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
             size,
@@ -221,7 +252,7 @@ impl Gpu {
             mapped_at_creation: false,
         });
         self.queue.write_buffer(&buf, 0, data);
-        buf
+        Ok(buf)
     }
 
     /// Read `len` bytes of `buf` back (it needs COPY_SRC).

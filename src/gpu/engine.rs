@@ -458,8 +458,8 @@ fn load(
     push_u32(&mut ib, &geom);
 
     use wgpu::BufferUsages as U;
-    let p_buf = gpu.upload("params", &params, U::UNIFORM);
-    let bodies = gpu.upload("bodies", &bb, U::STORAGE | U::COPY_SRC);
+    let p_buf = gpu.upload("params", &params, U::UNIFORM)?;
+    let bodies = gpu.upload("bodies", &bb, U::STORAGE | U::COPY_SRC)?;
     // A scene without bonds still binds one (unused) element of each bond array.
     for (b, size) in [
         (&mut fb, FACE_BYTES),
@@ -471,24 +471,24 @@ fn load(
             b.resize(size, 0);
         }
     }
-    let faces = gpu.upload("faces", &fb, U::STORAGE);
-    let dyn_faces = gpu.upload("face state", &db, U::STORAGE | U::COPY_SRC);
-    let nodes = gpu.upload("nodes", &nb, U::STORAGE);
-    let states = gpu.upload("node states", &sb, U::STORAGE | U::COPY_SRC);
-    let incidence = gpu.upload("geometry integers", &ib, U::STORAGE);
-    let guard = gpu.upload("guard", &[0u8; 16], U::STORAGE | U::COPY_SRC);
-    let geom_verts = gpu.upload("cell vertices", &verts, U::STORAGE);
+    let faces = gpu.upload("faces", &fb, U::STORAGE)?;
+    let dyn_faces = gpu.upload("face state", &db, U::STORAGE | U::COPY_SRC)?;
+    let nodes = gpu.upload("nodes", &nb, U::STORAGE)?;
+    let states = gpu.upload("node states", &sb, U::STORAGE | U::COPY_SRC)?;
+    let incidence = gpu.upload("geometry integers", &ib, U::STORAGE)?;
+    let guard = gpu.upload("guard", &[0u8; 16], U::STORAGE | U::COPY_SRC)?;
+    let geom_verts = gpu.upload("cell vertices", &verts, U::STORAGE)?;
     let grid = gpu.upload(
         "grid",
         &vec![0u8; 4 * (3 * buckets + 1 + 2 * n_bodies)],
         U::STORAGE,
-    );
+    )?;
     let hist = gpu.upload(
         "contact springs",
         &pair_springs(engine.contact_history(), n_bodies),
         U::STORAGE | U::COPY_SRC,
-    );
-    let machine = gpu.upload("machine", &machine_bytes, U::STORAGE | U::COPY_SRC);
+    )?;
+    let machine = gpu.upload("machine", &machine_bytes, U::STORAGE | U::COPY_SRC)?;
 
     let group = gpu.bind_group(
         "step",
