@@ -18,7 +18,7 @@ const USAGE: &str = "usage:
   conecrusher run [SCENE.json] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--snapshots S] [--backend cpu|gpu|auto] [--cells-per-rock N] [--material-scale S] [--json]
   conecrusher pack [--lib target/release/libconecrusher.so] [--out fmu/ConeCrusher.fmu]
   conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--backend cpu|gpu|auto] [--json]
-  conecrusher bench gpu-step [--cells N] [--steps S] [--law L] [--seed N] [--json]
+  conecrusher bench gpu-step [--cells N] [--rocks K] [--steps S] [--law L] [--seed N] [--json]
   conecrusher bench gpu-bonds [--nodes N] [--steps S] [--law L] [--json]
   conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench brazilian|ucs [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
@@ -226,10 +226,13 @@ fn bench(args: &[String]) -> Result<(), String> {
             })
         }
         "gpu-step" => {
-            f.check_known(&["cells", "steps", "law", "seed"])?;
+            f.check_known(&["cells", "rocks", "steps", "law", "seed"])?;
             let mut o = conecrusher::bench::gpu_step::GpuStepOptions::default();
             if let Some(v) = f.get::<usize>("cells")? {
                 o.cells = v;
+            }
+            if let Some(v) = f.get::<usize>("rocks")? {
+                o.rocks = v;
             }
             if let Some(v) = f.get::<u64>("steps")? {
                 o.steps = v;
@@ -243,8 +246,8 @@ fn bench(args: &[String]) -> Result<(), String> {
             let r = conecrusher::bench::gpu_step::run_gpu_step(&o)?;
             emit(json, &r, || {
                 println!(
-                    "engine step ({}), {} cells / {} nodes × {} steps: CPU {:.3e} cell-steps/s, GPU {:.3e} cell-steps/s ({:.2}×) on {}, {:.0} device bytes per cell",
-                    r.law, r.cells, r.nodes, r.steps, r.cpu_cell_steps_per_s, r.gpu_cell_steps_per_s, r.speedup, r.adapter, r.device_bytes_per_cell
+                    "engine step ({}), {} rocks, {} cells / {} nodes × {} steps: CPU {:.3e} cell-steps/s, GPU {:.3e} cell-steps/s ({:.2}×) on {}, {:.0} device bytes per cell",
+                    r.law, r.rocks, r.cells, r.nodes, r.steps, r.cpu_cell_steps_per_s, r.gpu_cell_steps_per_s, r.speedup, r.adapter, r.device_bytes_per_cell
                 );
             })
         }

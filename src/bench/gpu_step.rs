@@ -1,13 +1,16 @@
-//! Bench of the engine step on both backends: one bonded granite rock of `cells` cells,
-//! spinning in free space, stepped `steps` times by the CPU engine (f64, all threads) and by
-//! the device (f32), both with their broad and narrow phases running, as cell-steps per
-//! second, with the device memory per cell.
+//! Bench of the engine step on both backends: `rocks` bonded granite rocks of `cells` cells
+//! each (one template, tessellated once, placed on a cubic lattice), spinning in free space,
+//! stepped `steps` times by the CPU engine (f64, all threads) and by the device (f32), both
+//! with their broad and narrow phases running, as cell-steps per second, with the device
+//! memory per cell. Many rocks give a GPU the hundreds of thousands of cells it needs to be
+//! busy without tessellating one huge rock.
 
-use crate::bench::specimen;
-use crate::dem::Material;
+use crate::bench::{dem_err, template};
+use crate::dem::{Engine, EngineConfig, Material};
 use crate::geom::V3;
 use crate::gpu::context::Gpu;
 use crate::gpu::engine::DeviceEngine;
+use crate::rng::Rng;
 use crate::rock::HullSpec;
 use nalgebra::UnitQuaternion;
 use serde::Serialize;
@@ -16,8 +19,10 @@ use std::time::Instant;
 /// Settings of the bench.
 #[derive(Clone, Debug)]
 pub struct GpuStepOptions {
-    /// Cells of the rock.
+    /// Cells of each rock.
     pub cells: usize,
+    /// Rocks (copies of one template).
+    pub rocks: usize,
     /// Steps on each backend.
     pub steps: u64,
     /// Bond law.
@@ -30,6 +35,7 @@ impl Default for GpuStepOptions {
     fn default() -> Self {
         GpuStepOptions {
             cells: 2000,
+            rocks: 1,
             steps: 200,
             law: "linear-softening".into(),
             seed: 1,
@@ -44,8 +50,10 @@ pub struct GpuStepReport {
     pub adapter: String,
     /// Bond law.
     pub law: String,
-    /// Cells.
+    /// Cells in all.
     pub cells: usize,
+    /// Rocks.
+    pub rocks: usize,
     /// Bond nodes.
     pub nodes: usize,
     /// Steps on each backend.
@@ -62,22 +70,41 @@ pub struct GpuStepReport {
 
 /// Run the bench on the first adapter.
 pub fn run_gpu_step(o: &GpuStepOptions) -> Result<GpuStepReport, String> {
-    if o.cells < 2 || o.steps == 0 {
-        return Err("cells must be at least 2 and steps positive".into());
+    if o.cells < 2 || o.steps == 0 || o.rocks == 0 {
+        return Err("cells must be at least 2, rocks and steps positive".into());
     }
-    let (mut cpu, _) = specimen(
-        &HullSpec::irregular(0.1),
-        o.cells,
-        o.seed,
-        &o.law,
-        0.5,
-        &Material::granite(),
-        UnitQuaternion::identity(),
-    )?;
+    let size = 0.1;
+    let t = template(&HullSpec::irregular(size), o.cells, o.seed)?;
+    let cfg = EngineConfig {
+        law: o.law.clone(),
+        safety: 0.5,
+        gravity: V3::zeros(),
+        ..EngineConfig::default()
+    };
+    let mut cpu = Engine::new(Material::granite(), cfg).map_err(dem_err)?;
+    let first = cpu.register_template(&t);
+    // A cubic lattice of rocks 2.5 sizes apart (they never touch while they spin).
+    let side = (o.rocks as f64).cbrt().ceil() as usize;
     let spin = V3::new(20.0, -10.0, 30.0);
-    for i in 0..cpu.bodies.len() {
-        cpu.bodies.vel[i] = spin.cross(&cpu.bodies.pos[i]);
-        cpu.bodies.angvel[i] = spin;
+    for k in 0..o.rocks {
+        let (a, b, c) = (k % side, (k / side) % side, k / (side * side));
+        let centre = V3::new(a as f64, b as f64, c as f64) * (2.5 * size);
+        let from = cpu.bodies.len();
+        cpu.spawn_rock(
+            &t,
+            first,
+            centre,
+            UnitQuaternion::identity(),
+            1.0,
+            V3::zeros(),
+            V3::zeros(),
+            &mut Rng::new(o.seed ^ 0x5bec ^ k as u64),
+        )
+        .map_err(dem_err)?;
+        for i in from..cpu.bodies.len() {
+            cpu.bodies.vel[i] = spin.cross(&(cpu.bodies.pos[i] - centre));
+            cpu.bodies.angvel[i] = spin;
+        }
     }
     cpu.prepare().map_err(|e| e.to_string())?;
     let mut dev = DeviceEngine::from_engine(&mut cpu.clone(), Gpu::open()?)?;
@@ -100,6 +127,7 @@ pub fn run_gpu_step(o: &GpuStepOptions) -> Result<GpuStepReport, String> {
         adapter: dev.adapter(),
         law: o.law.clone(),
         cells: n,
+        rocks: o.rocks,
         nodes: bonds.len(),
         steps: o.steps,
         cpu_cell_steps_per_s: cpu_rate,
