@@ -350,6 +350,15 @@ mod tests {
             .collect()
     }
 
+    /// Opened in mode I to `u_open` (m) in `k` steps, then slid at that opening to `u_slide`:
+    /// a path whose mode mix turns after onset (as many points as `path`'s).
+    fn turned(u_open: f64, u_slide: f64, k: usize) -> Vec<(f64, f64)> {
+        let open = (0..=k).map(|i| (u_open * i as f64 / k as f64, 0.0));
+        let n = 5 * k + 1;
+        let slide = (1..=n).map(|i| (u_open, u_slide * i as f64 / n as f64));
+        open.chain(slide).collect()
+    }
+
     #[test]
     fn every_bond_law_on_the_device_follows_the_cpu_curve_to_f32_accuracy() -> Result<(), String> {
         let gpu = match Gpu::open() {
@@ -370,14 +379,25 @@ mod tests {
         for law in DEVICE_LAWS {
             let cpu = law_by_name(law)?;
             // Lengths where the softening laws soften (and one too coarse for them), pure
-            // mode I and mixed mode.
-            let cases = [(0.005, 0.0), (0.001, 0.0), (0.005, 0.5), (0.2, 0.0)];
+            // mode I and mixed mode, and (shear < 0) a path opened in mode I past onset and
+            // then slid.
+            let cases = [
+                (0.005, 0.0),
+                (0.001, 0.0),
+                (0.005, 0.5),
+                (0.2, 0.0),
+                (0.005, -1.0),
+            ];
             let mut inputs = Vec::new();
             let mut paths = Vec::new();
             for &(l, shear) in &cases {
                 let u_f = 2.0 * m.g_i / sn;
                 inputs.push(mode_i(&m, l, sn, 0.0, 1e-7));
-                paths.push(path(0.7 * u_f, 200, shear));
+                paths.push(if shear < 0.0 {
+                    turned(0.3 * u_f, 6.0 * u_f, 200)
+                } else {
+                    path(0.7 * u_f, 200, shear)
+                });
             }
             let (dev, dev_states) = kernel.curves(&gpu, &m, law, &inputs, &paths)?;
             assert!(dev_states[0].broken, "{law}: the path runs past failure");
