@@ -20,7 +20,7 @@ const USAGE: &str = "usage:
   conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--backend cpu|gpu|auto] [--json]
   conecrusher bench gpu-step [--cells N] [--rocks K] [--steps S] [--law L] [--seed N] [--json]
   conecrusher bench gpu-bonds [--nodes N] [--steps S] [--law L] [--json]
-  conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
+  conecrusher bench tension [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--guided] [--json]
   conecrusher bench brazilian|ucs [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench dif [--rates R1,R2,..] [--cells N] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench drop-weight [--energies E1,E2,..] [--cells N] [--size MM] [--law L] [--material FILE] [--json]
@@ -157,8 +157,13 @@ fn bench(args: &[String]) -> Result<(), String> {
     let (kind, rest) = args
         .split_first()
         .ok_or("bench needs a name: impact or tension")?;
-    let f = Flags::parse(rest, &["json"])?;
+    let f = Flags::parse(rest, &["json", "guided"])?;
     let json = f.has("json");
+    if f.has("guided") && kind != "tension" {
+        return Err(format!(
+            "--guided belongs to bench tension, not bench {kind}"
+        ));
+    }
     match kind.as_str() {
         "impact" => {
             f.check_known(&[
@@ -282,6 +287,7 @@ fn bench(args: &[String]) -> Result<(), String> {
                 o.rate = positive("rate", v)?;
             }
             o.csv = f.get::<String>("csv")?.map(PathBuf::from);
+            o.guided = f.has("guided");
             let r = run_tension(&o)?;
             emit(json, &r, || {
                 println!(

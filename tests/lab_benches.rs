@@ -282,7 +282,8 @@ fn drop_weight_t10_grows_with_energy_and_saturates() {
 /// owes G_I whatever its mode) dissipates G_I on the crack's faces at both resolutions: within
 /// 10% of G_I and within 5% of each other (measured 53.6 and 54.7 J/m²). The damage spread
 /// beside the crack (20% and 34% of the total) is reported, not asserted: this granite's
-/// process zone E G / σ̄² ≈ 21 mm is as wide as the 20 mm specimen.
+/// process zone E G / σ̄² ≈ 21 mm is as wide as the 20 mm specimen (the guided test below
+/// takes it away).
 #[test]
 fn crack_faces_dissipate_g_at_any_resolution_and_the_brittle_law_does_not() {
     let per_crack = |law: &str, cells: usize, m: Material| {
@@ -317,4 +318,61 @@ fn crack_faces_dissipate_g_at_any_resolution_and_the_brittle_law_does_not() {
         );
     }
     assert!((s200 - s50).abs() < 0.05 * s50, "{s50} → {s200} J/m²");
+}
+
+/// Mesh objectivity of the whole dissipation, crack guided to the mid-plane (`--guided`: the
+/// bulk's bonds 10× stronger, so it stays elastic and only the crack dissipates), for every
+/// regularized law at 50, 200 and 800 cells. The material's mode does not matter (G_II = G_I,
+/// τ̄ = σ̄), so every node owes G_I: the energy dissipated per crack area is G_I within 5% at
+/// each resolution and within 2% across them. Measured: linear softening 51.7 / 51.9 / 51.6
+/// J/m², sda-linear 51.7 / 51.9 / 51.7, sda-exponential 51.4 / 51.5 / 51.3, viscoplastic with
+/// a tenth of the granite's crack viscosity 51.9 / 52.1 / 51.9 (at the full s_d = 1.5e6 Pa·s/m
+/// the viscous overstress adds 6–8% at this 1/s, a rate effect: 52.9 / 53.6 / 53.8). The
+/// material is mode-blind because the laws' mixed-mode envelope follows each step's mode mix:
+/// with the granite's τ̄ = 3σ̄ a node opened and then slid owes more or less than G_c
+/// (VALIDATION.md).
+#[test]
+fn guided_cracks_dissipate_g_i_per_crack_area_at_every_resolution_with_every_regularized_law() {
+    let g = Material::granite();
+    let even = Material {
+        fracture_energy_ii: Some(g.fracture_energy_i),
+        shear_strength: g.tensile_strength,
+        viscosity: 0.1 * g.viscosity,
+        ..g.clone()
+    };
+    let gi = g.fracture_energy_i;
+    for law in [
+        "linear-softening",
+        "sda-linear",
+        "sda-exponential",
+        "viscoplastic",
+    ] {
+        let per: Vec<f64> = [50, 200, 800]
+            .iter()
+            .map(|&cells| {
+                let r = run_tension(&TensionOptions {
+                    cells,
+                    law: law.into(),
+                    material: even.clone(),
+                    guided: true,
+                    ..TensionOptions::default()
+                })
+                .unwrap();
+                assert!(r.separated && r.guided, "{law} {cells}");
+                assert!(
+                    r.diffuse_dissipated_j < 1e-3 * r.dissipated_j,
+                    "{law} {cells}: the guided bulk damaged"
+                );
+                r.dissipated_j / r.crack_area_m2
+            })
+            .collect();
+        eprintln!("{law}: {per:?} J/m² per crack area");
+        for &s in &per {
+            assert!((s - gi).abs() < 0.05 * gi, "{law}: {s} J/m² vs G_I {gi}");
+        }
+        let (lo, hi) = per
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &s| (a.min(s), b.max(s)));
+        assert!(hi - lo < 0.02 * lo, "{law}: {per:?}");
+    }
 }

@@ -6,6 +6,13 @@
 //! between the grips' mean cell centroids); the fracture energy is the energy the bonds
 //! dissipated divided by the cross-section. The run ends when no chain of intact bonds joins
 //! the two grips (the fragments ring on afterwards, so a force threshold would not do).
+//!
+//! `guided`: the faces that do not cross the mid-plane z = 0 get [`GUIDE_STRENGTH_FACTOR`]
+//! times the bond strengths, so the crack runs through the faces that do and the bulk stays
+//! elastic: the dissipation is then the crack's alone, as a notch makes it in a laboratory
+//! fracture-energy test (without cutting cells). Unguided, damage also spreads over faces
+//! beside the crack that never fail (the process zone, E G_I / σ̄² ≈ 21 mm for the granite, as
+//! wide as the specimen), and that share grows as the cells get finer.
 
 use super::{dem_err, specimen};
 use crate::dem::state::Motion;
@@ -36,7 +43,12 @@ pub struct TensionOptions {
     pub safety: f64,
     /// Where to write the force–displacement curve, if anywhere.
     pub csv: Option<PathBuf>,
+    /// Guide the crack to the mid-plane (see the module doc).
+    pub guided: bool,
 }
+
+/// How many times stronger the bonds off the mid-plane are in a guided test.
+pub const GUIDE_STRENGTH_FACTOR: f64 = 10.0;
 
 impl Default for TensionOptions {
     fn default() -> Self {
@@ -49,6 +61,7 @@ impl Default for TensionOptions {
             material: Material::granite(),
             safety: 0.5,
             csv: None,
+            guided: false,
         }
     }
 }
@@ -60,6 +73,8 @@ pub struct TensionReport {
     pub cells: usize,
     /// Bond law.
     pub law: String,
+    /// Whether the crack was guided to the mid-plane.
+    pub guided: bool,
     /// Peak nominal stress, Pa.
     pub peak_stress_pa: f64,
     /// Apparent Young's modulus, Pa.
@@ -130,6 +145,9 @@ pub fn run_tension(o: &TensionOptions) -> Result<TensionReport, String> {
     }
     if top.is_empty() || bottom.is_empty() {
         return Err("specimen too coarse: no separate grip cells at both ends".into());
+    }
+    if o.guided {
+        guide_to_mid_plane(&mut e);
     }
     for &k in &bottom {
         e.bodies.motion[k] = Motion::Fixed;
@@ -216,6 +234,7 @@ pub fn run_tension(o: &TensionOptions) -> Result<TensionReport, String> {
     Ok(TensionReport {
         cells: e.bodies.len(),
         law: e.law_name().to_string(),
+        guided: o.guided,
         peak_stress_pa: peak / area,
         youngs_modulus_pa: youngs,
         dissipated_j: dissipated,
@@ -237,6 +256,19 @@ pub fn run_tension(o: &TensionOptions) -> Result<TensionReport, String> {
         wall_s,
         volume_error_rel: t.volume_error_rel,
     })
+}
+
+/// Make the bonds of every face whose cells lie on one side of z = 0 stronger by
+/// [`GUIDE_STRENGTH_FACTOR`].
+fn guide_to_mid_plane(e: &mut Engine) {
+    for f in 0..e.bonds.face_count() {
+        let (i, j) = e.bonds.face_bodies[f];
+        let (zi, zj) = (e.bodies.pos[i as usize].z, e.bodies.pos[j as usize].z);
+        if (zi > 0.0) == (zj > 0.0) {
+            e.bonds.face_strength_n[f] *= GUIDE_STRENGTH_FACTOR;
+            e.bonds.face_strength_t[f] *= GUIDE_STRENGTH_FACTOR;
+        }
+    }
 }
 
 /// True when no fragment holds cells of both grips.
