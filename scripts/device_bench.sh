@@ -34,7 +34,10 @@ if [ "${1:-}" = "--prepare" ]; then
 fi
 
 bin=.devbin/conecrusher
-[ -x "$bin" ] || { echo "no $bin: run 'bash scripts/device_bench.sh --prepare' here first" >&2; exit 2; }
+if [ ! -x "$bin" ]; then
+    echo "no $bin: run 'bash scripts/device_bench.sh --prepare' here first" >&2
+    exit 2
+fi
 out=${OUT:-out/device}
 mkdir -p "$out"
 # The loader only where the machine has none (unpacked over / it would replace one).
@@ -65,6 +68,10 @@ for backend in gpu cpu; do
     echo "== lab crusher, ${LAB_S:-0.6} s, --backend $backend"
     "$bin" run resources/lab-crusher.json --time "${LAB_S:-0.6}" --backend "$backend" --json \
         --out "/tmp/lab_$backend" >"$out/lab_$backend.json"
-    python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print({k: d.get(k) for k in ('backend', 'adapter', 'wall_s', 'cell_steps_per_s', 'cells_max', 'power_kw')})" \
-        "$out/lab_$backend.json"
+    python3 - "$out/lab_$backend.json" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+keys = ("backend", "adapter", "wall_s", "cell_steps_per_s", "cells_max", "power_kw")
+print({k: d.get(k) for k in keys})
+PY
 done

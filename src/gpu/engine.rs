@@ -58,10 +58,10 @@ const MAX_PAIRS: usize = 12;
 const SLOT_BYTES: usize = 48;
 
 /// A body's orientation from its device record `b` (12 f32: q0 as x y z w; the vector part
-/// of the rotation since q0 in whole quanta, then an unrelated scalar; the rest of that vector
-/// part below a quantum, then an unused one): `quat0`, the f64 orientation at upload, composed with that
-/// rotation; where the device has folded a rotation into q0 (past a quarter turn), its f32 q0
-/// is the base instead.
+/// of the rotation since q0 in whole quanta, then the fine displacement z; the rest of that
+/// vector part below a quantum, then an unused scalar): `quat0`, the f64 orientation at
+/// upload, composed with that rotation; where the device has folded a rotation into q0 (past
+/// a quarter turn), its f32 q0 is the base instead.
 fn orientation(quat0: &UnitQuaternion<f64>, b: &[f32]) -> UnitQuaternion<f64> {
     let c = quat0.coords;
     let uploaded = [c.x as f32, c.y as f32, c.z as f32, c.w as f32];
