@@ -5,8 +5,8 @@
 //! memory per cell. Many rocks give a GPU the hundreds of thousands of cells it needs to be
 //! busy without tessellating one huge rock.
 
-use crate::bench::{dem_err, template};
-use crate::dem::{Engine, EngineConfig, Material};
+use crate::bench::{bench_engine, dem_err, template};
+use crate::dem::Material;
 use crate::geom::V3;
 use crate::gpu::context::Gpu;
 use crate::gpu::engine::DeviceEngine;
@@ -75,13 +75,7 @@ pub fn run_gpu_step(o: &GpuStepOptions) -> Result<GpuStepReport, String> {
     }
     let size = 0.1;
     let t = template(&HullSpec::irregular(size), o.cells, o.seed)?;
-    let cfg = EngineConfig {
-        law: o.law.clone(),
-        safety: 0.5,
-        gravity: V3::zeros(),
-        ..EngineConfig::default()
-    };
-    let mut cpu = Engine::new(Material::granite(), cfg).map_err(dem_err)?;
+    let mut cpu = bench_engine(&o.law, 0.5, &Material::granite())?;
     let first = cpu.register_template(&t);
     // A cubic lattice of rocks 2.5 sizes apart (they never touch while they spin).
     let side = (o.rocks as f64).cbrt().ceil() as usize;

@@ -36,13 +36,7 @@ pub fn specimen(
     orient: nalgebra::UnitQuaternion<f64>,
 ) -> Result<(Engine, RockTemplate), String> {
     let t = template(spec, cells, seed)?;
-    let cfg = crate::dem::EngineConfig {
-        law: law.to_string(),
-        safety,
-        gravity: crate::geom::V3::zeros(),
-        ..crate::dem::EngineConfig::default()
-    };
-    let mut e = Engine::new(material.clone(), cfg).map_err(dem_err)?;
+    let mut e = bench_engine(law, safety, material)?;
     let first = e.register_template(&t);
     let zero = crate::geom::V3::zeros();
     e.spawn_rock(
@@ -57,6 +51,21 @@ pub fn specimen(
     )
     .map_err(dem_err)?;
     Ok((e, t))
+}
+
+/// An empty engine for the benches: bond law `law`, time-step safety `safety`, no gravity.
+pub fn bench_engine(
+    law: &str,
+    safety: f64,
+    material: &crate::dem::Material,
+) -> Result<Engine, String> {
+    let cfg = crate::dem::EngineConfig {
+        law: law.to_string(),
+        safety,
+        gravity: crate::geom::V3::zeros(),
+        ..crate::dem::EngineConfig::default()
+    };
+    Engine::new(material.clone(), cfg).map_err(dem_err)
 }
 
 /// Cell-steps per wall second of a finished run.
