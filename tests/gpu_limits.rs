@@ -1,6 +1,6 @@
 //! A scene larger than the device can bind is refused with a message that names the limit,
 //! before any buffer is bound (wgpu's own validation would panic at the bind group). On
-//! lavapipe a storage binding holds at most 128 MiB: 200 copies of a 2000-cell rock need 155
+//! lavapipe a storage binding holds at most 128 MiB: 100 copies of a 2000-cell rock need 155
 //! MiB of bond nodes alone (`bench gpu-step --rocks 100` panicked there before this check).
 //! The test uploads 16 bytes more than the adapter's storage binding limit and expects the
 //! error; where the limit is beyond 1 GiB (real GPUs) it skips, since it would need that much
