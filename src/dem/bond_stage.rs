@@ -48,6 +48,8 @@ struct FaceForce {
     broke: u32,
     /// Some broken node holds the crack shut (compressed, not slid far).
     closed: bool,
+    /// Some node is torn (see [`Bonds::face_torn`]).
+    torn: bool,
 }
 
 /// Energies the stage reports.
@@ -136,6 +138,8 @@ impl BondStage {
         {
             self.build(bodies, bonds, bm, p.damping_ratio);
         }
+        // (A state from before faces could tear has no flags: none of its faces is torn.)
+        bonds.face_torn.resize(bonds.face_count(), false);
         let consts = &self.consts;
         let mut out = std::mem::take(&mut self.out);
         {
@@ -154,6 +158,7 @@ impl BondStage {
                 face_strength_t,
                 face_nodes,
                 face_contact,
+                face_torn,
                 ..
             } = &mut *bonds;
             let states = split_by_ranges(state, face_nodes);
@@ -171,9 +176,10 @@ impl BondStage {
                     let (ni, nj) = (rot[i] * face_normal_i[f], rot[j] * face_normal_j[f]);
                     // The face's two halves have turned apart by more than 60°: the mean
                     // normal means nothing any more (it vanishes at 180°), so the face tears.
-                    let torn = -ni.dot(&nj) < 0.5;
+                    let turned = -ni.dot(&nj) < 0.5;
+                    let torn = turned || face_torn[f];
                     let face = FaceData {
-                        normal: if torn {
+                        normal: if turned {
                             ni
                         } else {
                             let nn = ni - nj;
@@ -232,8 +238,13 @@ impl BondStage {
             if o.broke > 0 {
                 bonds.face_intact[f] = bonds.face_intact[f].saturating_sub(o.broke);
             }
-            // A failed face hands over to contact once no node holds the crack shut.
-            if bonds.face_intact[f] == 0 && !bonds.face_contact[f] && !o.closed {
+            if o.torn {
+                bonds.face_torn[f] = true;
+            }
+            // A failed face hands over to contact once no node holds the crack shut, or as
+            // soon as one of its nodes is torn: the torn nodes carry nothing, and the cells
+            // must not sink into each other there while the rest still hold the crack.
+            if bonds.face_intact[f] == 0 && !bonds.face_contact[f] && (!o.closed || o.torn) {
                 bonds.face_contact[f] = true;
             }
         }
@@ -361,7 +372,10 @@ fn node(
         // kinematics mean nothing (the cells have moved past each other; deep compression
         // stays with the closure spring, which resists it): an intact node there is
         // broken outright, its stored energy released as dissipated, and a broken one no
-        // longer closes (contact takes over once the whole face is broken).
+        // longer closes. The face is torn from then on (every node torn, so contact takes
+        // over): a node that slid back under the limit would otherwise bring back a spring
+        // at whatever depth the cells had sunk to meanwhile, and the torn nodes, carrying
+        // nothing, would let them sink while the rest of the face still held.
         let torn = f.torn || u_n.max(u_t) > f.slide_limit;
         let r = if was_broken {
             BondOutput::default()
@@ -390,6 +404,7 @@ fn node(
                 friction: p.friction,
             };
             if torn {
+                acc.torn = true;
                 t = V3::zeros();
                 energy = 0.0;
             } else {

@@ -66,6 +66,12 @@ pub struct Bonds {
     /// For each face: every node has failed and the crack has opened or slid, so contact (not
     /// crack closure) now acts between the two cells.
     pub face_contact: Vec<bool>,
+    /// For each face: torn, for good. A node of it opened or slid past a quarter of the
+    /// face's size (or the face's halves turned apart): the small-displacement kinematics of
+    /// its nodes mean nothing any more, so none of them carries anything again, and contact
+    /// takes over.
+    #[serde(default)]
+    pub face_torn: Vec<bool>,
 }
 
 /// The data needed to add one face bond.
@@ -159,6 +165,7 @@ impl Bonds {
         self.face_intact.push(f.nodes.len() as u32);
         self.face_area.push(f.area);
         self.face_contact.push(false);
+        self.face_torn.push(false);
     }
 
     /// Keep the faces whose two bodies both survive a removal, renumbering their bodies by
@@ -193,6 +200,8 @@ impl Bonds {
             self.face_intact.push(old.face_intact[f]);
             self.face_area.push(old.face_area[f]);
             self.face_contact.push(old.face_contact[f]);
+            self.face_torn
+                .push(old.face_torn.get(f).copied().unwrap_or(false));
         }
     }
 

@@ -50,7 +50,6 @@ pub fn respond(p: &ClosureParams, u_n: f64, d_t: &V3, rot_i: &M3, slip: &mut [f6
     let mut e = d_t - s;
     let sigma = p.kn * u_n;
     let limit = p.friction * sigma.abs();
-    let trial = 0.5 * p.kt * e.norm_squared();
     let mut dissipated = 0.0;
     if p.kt * e.norm() > limit {
         let scale = if e.norm() > 0.0 {
@@ -58,8 +57,13 @@ pub fn respond(p: &ClosureParams, u_n: f64, d_t: &V3, rot_i: &M3, slip: &mut [f6
         } else {
             0.0
         };
+        let trial = e;
         e *= scale;
-        dissipated = trial - 0.5 * p.kt * e.norm_squared();
+        // The friction's work on this step's slip, τ·Δs with τ the returned traction
+        // (backward Euler, as the step's force is). The drop of the trial spring's energy,
+        // ½K_t(|e_trial|² − |e|²), would add ½K_t|Δs|² a step: an O(Δt) excess that makes a
+        // steadily sliding crack seem to gain energy.
+        dissipated = (e * p.kt).dot(&(trial - e));
         *slip = slip_at_break(&(d_t - e), rot_i);
     }
     Closure {
@@ -90,7 +94,10 @@ mod tests {
         // Slide: the traction saturates at μ|σ| and the rest is dissipated.
         let b = respond(&p, u_n, &V3::new(1e-5, 0.0, 0.0), &r, &mut slip);
         assert!((b.tau.norm() - 0.6 * 1e7).abs() < 1e-3);
-        assert!(b.dissipated > 0.0);
+        // What friction dissipates is its traction times the slip: the anchor moved from 0
+        // to 1e-5 − μ|σ|/K_t = 7e-6 m, so 0.6e7 × 7e-6 = 42 J/m² (the drop of the trial
+        // spring's energy, ½K_t(1e-10 − 9e-12) = 91 J/m², would count the slip twice over).
+        assert!((b.dissipated - 42.0).abs() < 1e-9, "{}", b.dissipated);
         // Unloading back a little is elastic from the new anchor.
         let c = respond(&p, u_n, &V3::new(1e-5 - 1e-7, 0.0, 0.0), &r, &mut slip);
         assert!((c.tau.x - (0.6e7 - 2e5)).abs() < 1e-3);

@@ -429,7 +429,12 @@ fn load(
         db.extend_from_slice(&f32_bytes(&[0.0; 3]));
         push_u32(&mut db, &[bonds.face_intact[f]]);
         db.extend_from_slice(&f32_bytes(&[0.0; 3]));
-        push_u32(&mut db, &[u32::from(bonds.face_contact[f])]);
+        // The contact word: bit 0 contact, bit 1 torn (step.wgsl's FACE_CONTACT, FACE_TORN).
+        let torn = bonds.face_torn.get(f).copied().unwrap_or(false);
+        push_u32(
+            &mut db,
+            &[u32::from(bonds.face_contact[f]) | (u32::from(torn) << 1)],
+        );
         for _ in 0..3 {
             push4(&mut db, [0.0; 4]);
         }
@@ -881,7 +886,11 @@ impl DeviceEngine {
             .download(&l.dyn_faces, (FACE_DYN_BYTES * l.n_faces) as u64)?;
         for (f, c) in raw.chunks_exact(FACE_DYN_BYTES).enumerate() {
             e.bonds.face_intact[f] = u32::from_le_bytes([c[12], c[13], c[14], c[15]]);
-            e.bonds.face_contact[f] = c[28..32] != [0; 4];
+            let word = u32::from_le_bytes([c[28], c[29], c[30], c[31]]);
+            e.bonds.face_contact[f] = word & 1 != 0;
+            if let Some(t) = e.bonds.face_torn.get_mut(f) {
+                *t = word & 2 != 0;
+            }
         }
         let contacts = self.springs()?;
         e.adopt_contacts(contacts, d.overlap);
@@ -971,7 +980,7 @@ impl DeviceEngine {
             .download(&l.dyn_faces, (FACE_DYN_BYTES * l.n_faces) as u64)?;
         Ok(raw
             .chunks_exact(FACE_DYN_BYTES)
-            .filter(|c| c[28..32] != [0; 4])
+            .filter(|c| c[28] & 1 != 0)
             .count())
     }
 

@@ -36,6 +36,10 @@
 // below one, the orientation as q0 times a near-identity rotation (see kick_drift).
 
 const LOADED: u32 = 4u;
+// A face's `contact` word: bit 0, contact has taken over; bit 1, the face is torn for good
+// (the CPU's Bonds::face_contact and face_torn).
+const FACE_CONTACT: u32 = 1u;
+const FACE_TORN: u32 = 2u;
 // 2⁻¹⁴ m ≈ 61 µm: the step of the coarse part of a body's displacement since upload.
 const POS_QUANTUM: f32 = 6.103515625e-5;
 // 2⁻²² ≈ 2.4e-7: the step of the coarse part of the vector part of a body's rotation since
@@ -166,7 +170,7 @@ struct FaceDyn {
     delta: vec3<f32>,     // Δ: change of the centroid separation since upload, i's frame
     intact: u32,          // nodes not yet broken
     rel: vec3<f32>,       // δ: vector part of the relative rotation's change since upload
-    contact: u32,         // 1: every node failed and the crack opened (contact's business)
+    contact: u32,         // bit 0: contact's business (every node failed); bit 1: torn
     f_i: vec4<f32>,       // force on i, xyz; w = elastic energy (J)
     t_i: vec4<f32>,       // torque on i, xyz; w = energy dissipated this step (J)
     t_j: vec4<f32>,       // torque on j, xyz; w unused
@@ -360,6 +364,7 @@ struct Acc {
     dissipated: f32,
     broke: u32,
     closed: bool,
+    torn: bool,
 }
 
 fn apply(acc: ptr<function, Acc>, area: f32, damping: f32, arm_i: vec3<f32>, arm_j: vec3<f32>,
@@ -408,12 +413,14 @@ fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
     acc.dissipated = 0.0;
     acc.broke = 0u;
     acc.closed = false;
-    if (d.contact == 0u) {
+    acc.torn = false;
+    if ((d.contact & FACE_CONTACT) == 0u) {
         let ni = qrot(bi.q, face.normal_i.xyz);
         let nj = qrot(bj.q, face.normal_j.xyz);
-        let torn_face = -dot(ni, nj) < 0.5;
+        let turned = -dot(ni, nj) < 0.5;
+        let torn_face = turned || (d.contact & FACE_TORN) != 0u;
         var n = ni;
-        if (!torn_face) {
+        if (!turned) {
             n = normalize(ni - nj);
         }
         let l = face.normal_i.w;
@@ -480,6 +487,7 @@ fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
                     acc.broke += 1u;
                 }
                 if (torn) {
+                    acc.torn = true;
                     t = vec3<f32>(0.0);
                     energy = 0.0;
                 } else if (u_n >= 0.0) {
@@ -496,7 +504,6 @@ fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
                     var e = d_t - s;
                     let sigma = kn * u_n;
                     let limit = prm.friction * abs(sigma);
-                    let trial = 0.5 * kt * dot(e, e);
                     var slid = 0.0;
                     let en = length(e);
                     if (kt * en > limit) {
@@ -504,8 +511,10 @@ fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
                         if (en > 0.0) {
                             scale = limit / (kt * en);
                         }
+                        let trial = e;
                         e *= scale;
-                        slid = trial - 0.5 * kt * dot(e, e);
+                        // Friction's work τ·Δs on the step's slip (the CPU's closure::respond).
+                        slid = kt * dot(e, trial - e);
                         let s1 = qinv_rot(bi.q, d_t - e);
                         st.a0 = s1.x;
                         st.a1 = s1.y;
@@ -528,8 +537,12 @@ fn faces_stage(@builtin(global_invocation_id) id: vec3<u32>) {
     if (acc.broke > 0u) {
         d.intact = d.intact - min(acc.broke, d.intact);
     }
-    if (d.intact == 0u && d.contact == 0u && !acc.closed) {
-        d.contact = 1u;
+    if (acc.torn) {
+        d.contact |= FACE_TORN;
+    }
+    // Contact takes over once nothing holds the crack shut, or as soon as a node is torn.
+    if (d.intact == 0u && (d.contact & FACE_CONTACT) == 0u && (!acc.closed || acc.torn)) {
+        d.contact |= FACE_CONTACT;
     }
     dyn[f] = d;
 }
@@ -1262,7 +1275,7 @@ fn bonded_intact(k: u32, j: u32) -> bool {
         let face = faces[entry >> 1u];
         let other = select(face.i, face.j, (entry & 1u) == 0u);
         if (other == j) {
-            return dyn[entry >> 1u].contact == 0u;
+            return (dyn[entry >> 1u].contact & FACE_CONTACT) == 0u;
         }
     }
     return false;
@@ -1450,7 +1463,7 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
         let entry = geom_u32[base + e];
         let o = dyn[entry >> 1u];
         elastic += 0.5 * o.f_i.w;
-        if (o.contact == 0u) {
+        if ((o.contact & FACE_CONTACT) == 0u) {
             let fc = faces[entry >> 1u];
             let closer = fc.normal_i.w - length(fc.dxb0.xyz + o.delta.xyz);
             squeeze += 0.5 * fc.normal_j.w * f32(fc.node_count) * max(closer, 0.0);
