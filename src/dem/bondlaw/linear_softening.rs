@@ -4,7 +4,11 @@
 //! cell size. Damage D = δ_f (δ_max − δ_0) / (δ_max (δ_f − δ_0)) (eq. 12) is irreversible:
 //! unloading goes back to the origin along the secant (1 − D) K. The stored energy is
 //! (1 − D) ψ₀ with ψ₀ = ½K_n δ², so damage dissipates ψ₀ dD; ∫ψ₀ dD from δ_0 to δ_f is exactly
-//! ½T_0 δ_f = G_c, and the bookkeeping stays exact when the mode mixity changes mid-way.
+//! ½T_0 δ_f = G_c. δ_0 and G_c are those of the mode mix at onset, kept for the rest of the
+//! node's life: taken afresh each step, they made D jump when the mix turned during softening
+//! (a node opened half-way in mode I and then slid to rupture dissipated 12% less than G_c).
+//! Compression after onset still strengthens the node in shear as Mohr–Coulomb says, through
+//! the shear part of the opening that drives D (see `respond`).
 //!
 //! When the cell is so large that δ_f < δ_0 (snap-back, l > 2 G_c k_n / σ̄²) the law cannot
 //! dissipate G_c; it then fails at δ_0 like the brittle law, and the node's `coarse` flag is
@@ -33,21 +37,56 @@ impl BondLaw for LinearSoftening {
             }
         }
         let e = effective(m, input);
-        let d0 = e.delta_0;
-        let mut df = 2.0 * e.g_c / (e.kn * d0);
+        let un = input.u_n.max(0.0);
+        let tension_part = 0.5 * e.kn * un * un + 0.5 * e.kt * input.u_t * input.u_t;
+        // The envelope (δ_0, G_c) is that of the mode mix of the step the node first reaches
+        // onset (κ = 0 until then), kept in aux[0..2] with the shear strength τ̄_0 of that
+        // step. D then follows the history of one opening alone, so the area under the path
+        // stays G_c when the mix turns during softening. Mohr–Coulomb is kept through the
+        // opening that drives D, δ_D = √(⟨u_n⟩² + (K_t/K_n)(w u_t)²) with w = τ̄_0/τ̄(σ): a
+        // node compressed after onset must slide further (by τ̄(σ)/τ̄_0) to damage further,
+        // and δ_D = δ_0 on the onset surface in pure shear at any σ.
+        let (d0, g_c, w) = if st.kappa > 0.0 {
+            let w = if input.strength_t > 0.0 {
+                st.aux[2] / input.strength_t
+            } else {
+                1.0
+            };
+            (st.aux[0], st.aux[1], w)
+        } else {
+            (e.delta_0, e.g_c, 1.0)
+        };
+        let delta = if w == 1.0 {
+            e.delta
+        } else {
+            let ut = w * input.u_t;
+            (un * un + (e.kt / e.kn) * ut * ut).sqrt()
+        };
+        // The energy the stiffness loss releases per unit of D, tension_part, over the
+        // ½K_n δ_D² the envelope integrates to G_c (1 but for a compressed shearing node,
+        // which then dissipates more than G_c: its extra slip is friction's work).
+        let psi_ratio = if delta > 0.0 {
+            tension_part / (0.5 * e.kn * delta * delta)
+        } else {
+            1.0
+        };
+        let mut df = 2.0 * g_c / (e.kn * d0);
         if df <= d0 {
             df = d0;
-            if e.delta >= d0 {
+            if delta >= d0 {
                 st.coarse = true;
             }
         }
-        if e.delta > st.kappa {
+        if delta > st.kappa {
             let kappa_prev = st.kappa;
-            st.kappa = e.delta;
+            if kappa_prev == 0.0 {
+                st.aux = [d0, g_c, input.strength_t];
+            }
+            st.kappa = delta;
             if st.kappa >= df {
                 // Full rupture: what the damaged spring still stores in tension and shear is
                 // released. (A closing part stays in the engine's crack-closure spring.)
-                st.dissipated += (1.0 - st.damage) * 0.5 * e.kn * e.delta * e.delta;
+                st.dissipated += (1.0 - st.damage) * tension_part;
                 st.damage = 1.0;
                 st.broken = true;
                 return BondOutput::default();
@@ -57,7 +96,10 @@ impl BondLaw for LinearSoftening {
                 if d > st.damage {
                     // With stored energy (1 − D) ψ₀(δ), ψ₀ = ½K_n δ², damage dissipates ψ₀ dD;
                     // ψ₀ is taken at the mean of this step's two openings (κ grows with δ).
-                    let psi0 = 0.25 * e.kn * (kappa_prev.max(d0).powi(2) + st.kappa * st.kappa);
+                    let psi0 = 0.25
+                        * e.kn
+                        * (kappa_prev.max(d0).powi(2) + st.kappa * st.kappa)
+                        * psi_ratio;
                     st.dissipated += psi0 * (d - st.damage);
                     st.damage = d;
                 }
@@ -71,8 +113,6 @@ impl BondLaw for LinearSoftening {
         };
         let tau = keep * e.kt * input.u_t;
         let full = elastic_energy(&e, input);
-        let tension_part =
-            0.5 * e.kn * input.u_n.max(0.0).powi(2) + 0.5 * e.kt * input.u_t * input.u_t;
         BondOutput {
             sigma,
             tau,
@@ -84,6 +124,7 @@ impl BondLaw for LinearSoftening {
 #[cfg(test)]
 mod tests {
     use super::super::test_support::*;
+    use super::super::BondInput;
     use super::*;
 
     #[test]
@@ -103,6 +144,43 @@ mod tests {
                 st.dissipated
             );
         }
+    }
+
+    #[test]
+    fn a_node_opened_then_slid_to_rupture_dissipates_the_energy_of_its_onset_mix() {
+        // Opened in mode I half-way down the branch, then slid at that opening until it
+        // ruptures: the mix turns from mode I to mostly mode II, but the envelope is the
+        // one of the onset (G_I), and the area under the path is G_I. (Taken afresh each
+        // step, δ_0 and G_c made D jump at the turn: 70.0 J/m² here, for G_I = 50.)
+        let m = material();
+        let (sn, l) = (10e6, 0.005);
+        let (kn, kt) = (m.k_n / l, m.k_t / l);
+        let u0 = sn / kn;
+        let uf = 2.0 * m.g_i / sn;
+        let un = u0 + 0.5 * (uf - u0);
+        let mut st = NodeState::default();
+        let n = 20000;
+        for k in 0..=n {
+            let inp = mode_i(&m, l, sn, un * k as f64 / n as f64, 1e-7);
+            LinearSoftening.respond(&m, &inp, &mut st);
+        }
+        let mut k = 0;
+        while !st.broken {
+            k += 1;
+            let ut = 1e-8 * k as f64;
+            let inp = BondInput {
+                u_t: ut,
+                ..mode_i(&m, l, sn, un, 1e-7)
+            };
+            LinearSoftening.respond(&m, &inp, &mut st);
+            assert!(k < 10_000_000 && (kt * ut) < 1e3 * sn);
+        }
+        assert!(
+            (st.dissipated - m.g_i).abs() < 0.01 * m.g_i,
+            "dissipated {} J/m² for G_I {}",
+            st.dissipated,
+            m.g_i
+        );
     }
 
     #[test]

@@ -117,19 +117,42 @@ fn linear_softening(p: LawParams, inp: Input, st: ptr<function, State>) -> Out {
         return elastic(inp);
     }
     let e = effective(p, inp);
-    let d0 = e.delta_0;
-    var df = 2.0 * e.g_c / (e.kn * d0);
+    let un = max(inp.u_n, 0.0);
+    let tension_part = 0.5 * e.kn * un * un + 0.5 * e.kt * inp.u_t * inp.u_t;
+    // The envelope of the mode mix at onset (a0 = δ_0, a1 = G_c, a2 = τ̄_0), and the opening
+    // that drives D with its shear part scaled by w = τ̄_0/τ̄(σ) (the CPU's linear_softening).
+    var d0 = e.delta_0;
+    var g_c = e.g_c;
+    var delta = e.delta;
+    if ((*st).kappa > 0.0) {
+        d0 = (*st).a0;
+        g_c = (*st).a1;
+        if (inp.strength_t > 0.0 && (*st).a2 != inp.strength_t) {
+            let ut = (*st).a2 / inp.strength_t * inp.u_t;
+            delta = sqrt(un * un + (e.kt / e.kn) * ut * ut);
+        }
+    }
+    var psi_ratio = 1.0;
+    if (delta > 0.0) {
+        psi_ratio = tension_part / (0.5 * e.kn * delta * delta);
+    }
+    var df = 2.0 * g_c / (e.kn * d0);
     if (df <= d0) {
         df = d0;
-        if (e.delta >= d0) {
+        if (delta >= d0) {
             (*st).flags |= COARSE;
         }
     }
-    if (e.delta > (*st).kappa) {
+    if (delta > (*st).kappa) {
         let kappa_prev = (*st).kappa;
-        (*st).kappa = e.delta;
+        if (kappa_prev == 0.0) {
+            (*st).a0 = d0;
+            (*st).a1 = g_c;
+            (*st).a2 = inp.strength_t;
+        }
+        (*st).kappa = delta;
         if ((*st).kappa >= df) {
-            (*st).dissipated += (1.0 - (*st).damage) * 0.5 * e.kn * e.delta * e.delta;
+            (*st).dissipated += (1.0 - (*st).damage) * tension_part;
             (*st).damage = 1.0;
             (*st).flags |= BROKEN;
             return none();
@@ -139,7 +162,7 @@ fn linear_softening(p: LawParams, inp: Input, st: ptr<function, State>) -> Out {
             let d = clamp(df * (k - d0) / (k * (df - d0)), 0.0, 1.0);
             if (d > (*st).damage) {
                 let kp = max(kappa_prev, d0);
-                let psi0 = 0.25 * e.kn * (kp * kp + k * k);
+                let psi0 = 0.25 * e.kn * (kp * kp + k * k) * psi_ratio;
                 (*st).dissipated += psi0 * (d - (*st).damage);
                 (*st).damage = d;
             }
@@ -149,8 +172,6 @@ fn linear_softening(p: LawParams, inp: Input, st: ptr<function, State>) -> Out {
     let sigma = select(e.kn * inp.u_n, keep * e.kn * inp.u_n, inp.u_n > 0.0);
     let tau = keep * e.kt * inp.u_t;
     let full = 0.5 * e.kn * inp.u_n * inp.u_n + 0.5 * e.kt * inp.u_t * inp.u_t;
-    let un = max(inp.u_n, 0.0);
-    let tension_part = 0.5 * e.kn * un * un + 0.5 * e.kt * inp.u_t * inp.u_t;
     return Out(sigma, tau, full - (*st).damage * tension_part);
 }
 
