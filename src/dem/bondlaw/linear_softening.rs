@@ -6,7 +6,8 @@
 //! (1 − D) ψ₀ with ψ₀ = ½K_n δ², so damage dissipates ψ₀ dD; ∫ψ₀ dD from δ_0 to δ_f is exactly
 //! ½T_0 δ_f = G_c. δ_0 and G_c are those of the mode mix at onset, kept for the rest of the
 //! node's life: taken afresh each step, they made D jump when the mix turned during softening
-//! (a node opened half-way in mode I and then slid to rupture dissipated 12% less than G_c).
+//! (a node opened half-way in mode I and then slid to rupture dissipated 70 J/m² for
+//! G_I = 50: the slide's mix moved G_c towards G_II mid-branch).
 //! Compression after onset still strengthens the node in shear as Mohr–Coulomb says, through
 //! the shear part of the opening that drives D (see `respond`).
 //!

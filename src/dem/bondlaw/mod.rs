@@ -6,9 +6,10 @@
 //! opening δ = √(⟨u_n⟩² + (K_t/K_n) u_t²) makes ½K_n δ² the elastic energy, onset follows the
 //! quadratic criterion (σ/σ̄)² + (τ/τ̄)² = 1, and the fracture energy interpolates between G_I
 //! and G_II by the energy mode mixity (at onset, kept after it, for linear softening; at each
-//! step for the strong-discontinuity laws). Closing (u_n < 0) is always elastic and undamaged, and
-//! after a node breaks the engine keeps it as a frictional crack-closure spring
-//! ([`crate::dem::closure`]) until the whole face has failed and opened; then contact takes over.
+//! step for the strong-discontinuity laws). Closing (u_n < 0) is always elastic and
+//! undamaged, and after a node breaks the engine keeps it as a frictional crack-closure spring
+//! ([`crate::dem::closure`]) until the whole face has failed and opened, or has torn; then
+//! contact takes over.
 
 pub mod brittle;
 pub mod linear_softening;
