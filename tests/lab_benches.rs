@@ -324,11 +324,11 @@ fn crack_faces_dissipate_g_at_any_resolution_and_the_brittle_law_does_not() {
 /// bulk's bonds 10× stronger, so it stays elastic and only the crack dissipates), for every
 /// regularized law at 50, 200 and 800 cells. The material's mode does not matter (G_II = G_I,
 /// τ̄ = σ̄), so every node owes G_I: the energy dissipated per crack area is G_I within 5% at
-/// each resolution and within 2% across them (linear softening, whose envelope is fixed at
-/// onset, within 0.5%). Measured: linear softening 50.00 / 50.03 / 50.01 J/m², sda-linear
-/// 51.7 / 51.9 / 51.7, sda-exponential 51.4 / 51.5 / 51.3, viscoplastic with a tenth of the
-/// granite's crack viscosity 51.9 / 52.1 / 51.9 (at the full s_d = 1.5e6 Pa·s/m the viscous
-/// overstress adds 6–8% at this 1/s, a rate effect: 52.9 / 53.6 / 53.8). The material is
+/// each resolution and within 2% across them (and, the envelope fixed at onset, within 1%).
+/// Measured: linear softening 50.00 / 50.03 / 50.01 J/m², sda-linear 50.00 / 50.02 / 50.00,
+/// sda-exponential 49.94 / 49.91 / 49.99, viscoplastic with a tenth of the granite's crack
+/// viscosity 50.15 / 50.24 / 50.29 (at the full s_d = 1.5e6 Pa·s/m the viscous overstress
+/// adds 3–5% at this 1/s, a rate effect: 51.4 / 52.0 / 52.7). The material is
 /// mode-blind because with the granite's G_II = 5 G_I the crack's inclined faces owe a mixed
 /// G_c between the two, which G_I cannot check (VALIDATION.md).
 #[test]
@@ -369,12 +369,10 @@ fn guided_cracks_dissipate_g_i_per_crack_area_at_every_resolution_with_every_reg
         eprintln!("{law}: {per:?} J/m² per crack area");
         for &s in &per {
             assert!((s - gi).abs() < 0.05 * gi, "{law}: {s} J/m² vs G_I {gi}");
-            // Linear softening keeps its onset's envelope, so each node's path encloses G_c
-            // however its mix turns after onset: 50.00 / 50.03 / 50.01 (51.73 / 51.87 / 51.65
-            // when the envelope followed each step's mix).
-            if law == "linear-softening" {
-                assert!((s - gi).abs() < 0.005 * gi, "{law}: {s} J/m² vs G_I {gi}");
-            }
+            // Every law keeps its onset's envelope, so each node's path encloses G_c however
+            // its mix turns after onset: within 0.6% (within 3.5% when the envelope followed
+            // each step's mix).
+            assert!((s - gi).abs() < 0.01 * gi, "{law}: {s} J/m² vs G_I {gi}");
         }
         let (lo, hi) = per
             .iter()

@@ -23,6 +23,8 @@ pub struct Effective {
     pub delta_0: f64,
     /// Mixed-mode fracture energy, J/m².
     pub g_c: f64,
+    /// Shear share β of the elastic energy, K_t u_t² / (K_n ⟨u_n⟩² + K_t u_t²) (0 unloaded).
+    pub share: f64,
 }
 
 /// The effective quantities for `input`. Onset: the scale λ at which the elastic tractions of
@@ -51,7 +53,20 @@ pub fn effective(m: &BondMaterial, input: &BondInput) -> Effective {
         delta,
         delta_0,
         g_c,
+        share: beta,
     }
+}
+
+/// Peak traction T_0 (Pa) and fracture energy G_c (J/m²) of a loading direction with shear
+/// share `share` (β, see [`Effective::share`]), at this step's strengths: the direction's
+/// onset under (σ/σ̄)² + (τ/τ̄)² = 1 gives T_0 = 1/√((1−β)/σ̄² + (K_t/K_n) β/τ̄²), and
+/// 1/G_c = (1−β)/G_I + β/G_II. For β of this step's own openings these are K_n δ_0 and the
+/// `g_c` of [`effective`].
+pub fn envelope_of_share(m: &BondMaterial, input: &BondInput, share: f64) -> (f64, f64) {
+    let (sn, st) = (input.strength_n, input.strength_t);
+    let t0 = 1.0 / ((1.0 - share) / (sn * sn) + (input.kt / input.kn) * share / (st * st)).sqrt();
+    let g_c = 1.0 / ((1.0 - share) / m.g_i + share / m.g_ii);
+    (t0, g_c)
 }
 
 /// Elastic energy per area of the undamaged spring at these openings, J/m².

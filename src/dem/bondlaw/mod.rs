@@ -5,8 +5,8 @@
 //! Mixed mode (section 3.1.2) works through effective quantities, see [`mixed`]: the effective
 //! opening δ = √(⟨u_n⟩² + (K_t/K_n) u_t²) makes ½K_n δ² the elastic energy, onset follows the
 //! quadratic criterion (σ/σ̄)² + (τ/τ̄)² = 1, and the fracture energy interpolates between G_I
-//! and G_II by the energy mode mixity (at onset, kept after it, for linear softening; at each
-//! step for the strong-discontinuity laws). Closing (u_n < 0) is always elastic and
+//! and G_II by the energy mode mixity of the node's onset, kept for the rest of its life.
+//! Closing (u_n < 0) is always elastic and
 //! undamaged, and after a node breaks the engine keeps it as a frictional crack-closure spring
 //! ([`crate::dem::closure`]) until the whole face has failed and opened, or has torn; then
 //! contact takes over.

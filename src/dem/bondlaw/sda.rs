@@ -10,7 +10,7 @@
 //! ½K(δ − α)² and the crack dissipates ∫T dα. Unloading is elastic about the permanent jump α:
 //! the crack closes back along the bulk's own slope, never through the origin.
 
-use super::mixed::{effective, Effective};
+use super::mixed::{effective, envelope_of_share, Effective};
 use super::{BondInput, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -36,12 +36,26 @@ pub struct Linear {
     pub g: f64,
 }
 
+impl Linear {
+    /// The softening modulus k_s = −T_0²/(2G), Pa/m.
+    fn k_s(&self) -> f64 {
+        -self.t0 * self.t0 / (2.0 * self.g)
+    }
+}
+
 impl Softening for Linear {
     fn traction(&self, beta: f64) -> f64 {
-        (self.t0 + self.slope(beta) * beta).max(0.0)
+        (self.t0 + self.k_s() * beta).max(0.0)
     }
-    fn slope(&self, _beta: f64) -> f64 {
-        -self.t0 * self.t0 / (2.0 * self.g)
+    fn slope(&self, beta: f64) -> f64 {
+        // Zero where the traction is spent, as the clamp above makes it: with k_s there, the
+        // return mapping's Newton steps went back and forth across β_end for a node loaded
+        // far past it, ending where they began, and the node neither opened nor failed.
+        if beta < self.beta_end() {
+            self.k_s()
+        } else {
+            0.0
+        }
     }
     fn traction_dg(&self, beta: f64) -> f64 {
         if self.traction(beta) > 0.0 {
@@ -89,9 +103,13 @@ impl Softening for Exponential {
 }
 
 /// The common entry of the strong-discontinuity laws: nothing for a broken node, otherwise the
-/// return-mapping update with the crack traction `soft(T_0, G)` of this step's loading
-/// direction, the crack viscosity `viscosity` (s_d, Pa·s/m) and the fracture viscosity
-/// `fracture_viscosity` (s_d*, Pa·s/m; see [`Toughness`]).
+/// return-mapping update with the crack traction `soft(T_0, G)`, the crack viscosity
+/// `viscosity` (s_d, Pa·s/m) and the fracture viscosity `fracture_viscosity` (s_d*, Pa·s/m;
+/// see [`Toughness`]). T_0 and G_c are those of the loading direction at onset: the node's
+/// `kappa` keeps 1 + its shear share β from the first step it meets the onset criterion (0
+/// before), and [`envelope_of_share`] forms them from it at each step's strengths. Taken from
+/// each step's own direction instead, they moved when the mix turned while the crack opened,
+/// and the crack's work was no longer G_c.
 pub fn respond_with<S: Softening>(
     m: &BondMaterial,
     input: &BondInput,
@@ -104,14 +122,19 @@ pub fn respond_with<S: Softening>(
         return BondOutput::default();
     }
     let e = effective(m, input);
-    // Unloaded nodes (δ = 0) have no onset; any T_0 will do since nothing can yield.
-    let t0 = if e.delta_0.is_finite() {
-        e.kn * e.delta_0
+    if st.kappa == 0.0 && e.delta_0.is_finite() && e.delta >= e.delta_0 {
+        st.kappa = 1.0 + e.share;
+    }
+    let (t0, g_c) = if st.kappa > 0.0 {
+        envelope_of_share(m, input, st.kappa - 1.0)
+    } else if e.delta_0.is_finite() {
+        (e.kn * e.delta_0, e.g_c)
     } else {
-        input.strength_n
+        // Unloaded nodes (δ = 0) have no onset; any T_0 will do since nothing can yield.
+        (input.strength_n, e.g_c)
     };
     let tough = Toughness {
-        g_c: e.g_c,
+        g_c,
         s_star: fracture_viscosity,
         t0,
         rate_max: st.aux[2],

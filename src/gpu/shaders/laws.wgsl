@@ -60,6 +60,7 @@ struct Effective {
     delta_0: f32,
     has_onset: bool,
     g_c: f32,
+    share: f32, // shear share β of the elastic energy
 }
 
 fn effective(p: LawParams, inp: Input) -> Effective {
@@ -80,6 +81,7 @@ fn effective(p: LawParams, inp: Input) -> Effective {
     let et = e.kt * ut * ut;
     let beta = select(0.0, et / (en + et), en + et > 0.0);
     e.g_c = 1.0 / ((1.0 - beta) / p.g_i + beta / p.g_ii);
+    e.share = beta;
     return e;
 }
 
@@ -187,7 +189,8 @@ fn s_slope(expo: bool, t0: f32, g: f32, beta: f32) -> f32 {
     if (expo) {
         return -t0 / g * s_traction(true, t0, g, beta);
     }
-    return -t0 * t0 / (2.0 * g);
+    // Zero where the linear traction is spent (sda.rs `Linear::slope`).
+    return select(0.0, -t0 * t0 / (2.0 * g), beta < 2.0 * g / t0);
 }
 
 // ∂s/∂G at fixed β (sda.rs `traction_dg`).
@@ -241,9 +244,22 @@ fn sda_fail(e: Effective, st: ptr<function, State>, alpha: f32) -> Out {
 fn sda(p: LawParams, inp: Input, st: ptr<function, State>, expo: bool, viscosity: f32,
        s_star: f32) -> Out {
     let e = effective(p, inp);
-    let t0 = select(inp.strength_n, e.kn * e.delta_0, e.has_onset);
+    // The onset direction's envelope: kappa = 1 + its shear share (the CPU's respond_with and
+    // envelope_of_share).
+    if ((*st).kappa == 0.0 && e.has_onset && e.delta >= e.delta_0) {
+        (*st).kappa = 1.0 + e.share;
+    }
+    var t0 = select(inp.strength_n, e.kn * e.delta_0, e.has_onset);
+    var g_c = e.g_c;
+    if ((*st).kappa > 0.0) {
+        let b = (*st).kappa - 1.0;
+        let sn = inp.strength_n;
+        let stt = inp.strength_t;
+        t0 = 1.0 / sqrt((1.0 - b) / (sn * sn) + (e.kt / e.kn) * b / (stt * stt));
+        g_c = 1.0 / ((1.0 - b) / p.g_i + b / p.g_ii);
+    }
     let rate_max = (*st).a2;
-    var g = toughness(e.g_c, s_star, t0, rate_max, inp.dt, 0.0).x;
+    var g = toughness(g_c, s_star, t0, rate_max, inp.dt, 0.0).x;
     let k = e.kn;
     let alpha0 = (*st).a0;
     let beta0 = (*st).a1;
@@ -257,7 +273,7 @@ fn sda(p: LawParams, inp: Input, st: ptr<function, State>, expo: bool, viscosity
         }
         for (var it = 0; it < 50; it++) {
             let b = beta0 + d_beta;
-            let gt = toughness(e.g_c, s_star, t0, rate_max, inp.dt, d_beta);
+            let gt = toughness(g_c, s_star, t0, rate_max, inp.dt, d_beta);
             g = gt.x;
             let r = trial - k * d_beta - s_traction(expo, t0, g, b) - eta * d_beta;
             let dr = -k - s_slope(expo, t0, g, b) - s_traction_dg(expo, t0, g, b) * gt.y - eta;
@@ -267,7 +283,7 @@ fn sda(p: LawParams, inp: Input, st: ptr<function, State>, expo: bool, viscosity
                 break;
             }
         }
-        g = toughness(e.g_c, s_star, t0, rate_max, inp.dt, d_beta).x;
+        g = toughness(g_c, s_star, t0, rate_max, inp.dt, d_beta).x;
         (*st).dissipated += s_work(expo, t0, g, beta0, beta0 + d_beta) + eta * d_beta * d_beta;
         (*st).a0 = alpha0 + d_beta;
         (*st).a1 = beta0 + d_beta;
