@@ -50,7 +50,8 @@ impl Softening for Linear {
     fn slope(&self, beta: f64) -> f64 {
         // Zero where the traction is spent, as the clamp above makes it: with k_s there, the
         // return mapping's Newton steps went back and forth across β_end for a node loaded
-        // far past it, ending where they began, and the node neither opened nor failed.
+        // far past it and ended where they began, so the jump did not open and the node kept
+        // its bulk's strain (staying intact, or failing with that strain booked as dissipated).
         if beta < self.beta_end() {
             self.k_s()
         } else {
