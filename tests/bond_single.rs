@@ -1,7 +1,8 @@
 //! One face bond between two rigid cubes pulled apart in pure mode I: the engine's
 //! force–opening curve must follow the law, and its area must be the law's fracture energy.
 
-use conecrusher::dem::bonds::FaceBond;
+mod common;
+
 use conecrusher::dem::shapes::Shape;
 use conecrusher::dem::{Engine, EngineConfig, Material, Motion};
 use conecrusher::geom::{Polyhedron, V3};
@@ -48,21 +49,7 @@ fn bonded_cubes_of(m: Material, law: &str, strength_n: f64, strength_t: f64) -> 
         1.0,
         Motion::Kinematic,
     );
-    let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
-    e.add_face_bond(&FaceBond {
-        i: a as u32,
-        j: b as u32,
-        area: 4.0 * H * H,
-        length: 2.0 * H,
-        normal_i: V3::x(),
-        normal_j: -V3::x(),
-        nodes: corners
-            .iter()
-            .map(|&(y, z)| (V3::new(H, y * H, z * H), V3::new(-H, y * H, z * H)))
-            .collect(),
-        strength_n,
-        strength_t,
-    });
+    e.add_face_bond(&common::cube_face_bond(a, b, H, strength_n, strength_t));
     (e, b)
 }
 

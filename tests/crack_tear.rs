@@ -5,7 +5,8 @@
 //! on one side tear while the others still hold, pressed deeper, then slid back; the energy
 //! balance (work of the driving cube against everything stored and dissipated) must hold.
 
-use conecrusher::dem::bonds::FaceBond;
+mod common;
+
 use conecrusher::dem::shapes::Shape;
 use conecrusher::dem::{Engine, EngineConfig, Material, Motion};
 use conecrusher::geom::{Polyhedron, V3};
@@ -41,21 +42,7 @@ fn cubes() -> (Engine, usize) {
     e.bodies.mass[a] *= 1e9;
     e.bodies.inertia[a] *= 1e9;
     let b = e.add_body(s, V3::new(H, 0.0, 0.0), id, 1.0, Motion::Kinematic);
-    let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
-    e.add_face_bond(&FaceBond {
-        i: a as u32,
-        j: b as u32,
-        area: 4.0 * H * H,
-        length: 2.0 * H,
-        normal_i: V3::x(),
-        normal_j: -V3::x(),
-        nodes: corners
-            .iter()
-            .map(|&(y, z)| (V3::new(H, y * H, z * H), V3::new(-H, y * H, z * H)))
-            .collect(),
-        strength_n: sn,
-        strength_t: st,
-    });
+    e.add_face_bond(&common::cube_face_bond(a, b, H, sn, st));
     (e, b)
 }
 

@@ -79,3 +79,30 @@ pub fn lower_to_clearance(
         p.z -= lo;
     }
 }
+
+/// The four-node face bond between two cubes of half-size `h` (m), body `a` centred at
+/// (−h, 0, 0) and `b` at (+h, 0, 0), across their shared face x = 0, with tensile and shear
+/// strengths `strength_n`, `strength_t` (Pa).
+pub fn cube_face_bond(
+    a: usize,
+    b: usize,
+    h: f64,
+    strength_n: f64,
+    strength_t: f64,
+) -> conecrusher::dem::bonds::FaceBond {
+    let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
+    conecrusher::dem::bonds::FaceBond {
+        i: a as u32,
+        j: b as u32,
+        area: 4.0 * h * h,
+        length: 2.0 * h,
+        normal_i: V3::x(),
+        normal_j: -V3::x(),
+        nodes: corners
+            .iter()
+            .map(|&(y, z)| (V3::new(h, y * h, z * h), V3::new(-h, y * h, z * h)))
+            .collect(),
+        strength_n,
+        strength_t,
+    }
+}

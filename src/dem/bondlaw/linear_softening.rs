@@ -125,7 +125,6 @@ impl BondLaw for LinearSoftening {
 #[cfg(test)]
 mod tests {
     use super::super::test_support::*;
-    use super::super::BondInput;
     use super::*;
 
     #[test]
@@ -155,27 +154,9 @@ mod tests {
         // step, δ_0 and G_c made D jump at the turn: 70.0 J/m² here, for G_I = 50.)
         let m = material();
         let (sn, l) = (10e6, 0.005);
-        let (kn, kt) = (m.k_n / l, m.k_t / l);
-        let u0 = sn / kn;
+        let u0 = sn / (m.k_n / l);
         let uf = 2.0 * m.g_i / sn;
-        let un = u0 + 0.5 * (uf - u0);
-        let mut st = NodeState::default();
-        let n = 20000;
-        for k in 0..=n {
-            let inp = mode_i(&m, l, sn, un * k as f64 / n as f64, 1e-7);
-            LinearSoftening.respond(&m, &inp, &mut st);
-        }
-        let mut k = 0;
-        while !st.broken {
-            k += 1;
-            let ut = 1e-8 * k as f64;
-            let inp = BondInput {
-                u_t: ut,
-                ..mode_i(&m, l, sn, un, 1e-7)
-            };
-            LinearSoftening.respond(&m, &inp, &mut st);
-            assert!(k < 10_000_000 && (kt * ut) < 1e3 * sn);
-        }
+        let st = open_then_slide(&LinearSoftening, &m, l, sn, u0 + 0.5 * (uf - u0));
         assert!(
             (st.dissipated - m.g_i).abs() < 0.01 * m.g_i,
             "dissipated {} J/m² for G_I {}",

@@ -147,6 +147,37 @@ pub(crate) mod test_support {
         (out, st)
     }
 
+    /// Open one node in mode I from zero to `u_n` (m) in 20,000 steps, then slide it at that
+    /// opening in steps of 10 nm until it breaks; returns the final state.
+    pub fn open_then_slide(
+        law: &dyn BondLaw,
+        m: &BondMaterial,
+        l: f64,
+        sn: f64,
+        u_n: f64,
+    ) -> NodeState {
+        let mut st = NodeState::default();
+        let n = 20000;
+        for k in 0..=n {
+            law.respond(
+                m,
+                &mode_i(m, l, sn, u_n * k as f64 / n as f64, 1e-7),
+                &mut st,
+            );
+        }
+        let mut k = 0;
+        while !st.broken {
+            k += 1;
+            let inp = BondInput {
+                u_t: 1e-8 * k as f64,
+                ..mode_i(m, l, sn, u_n, 1e-7)
+            };
+            law.respond(m, &inp, &mut st);
+            assert!(k < 10_000_000, "{} never broke", law.name());
+        }
+        st
+    }
+
     /// A pure mode I opening `u` (m) of a node of length `l` (m), tensile strength `sn` (Pa,
     /// shear strength 3 sn) and time step `dt` (s).
     pub fn mode_i(m: &BondMaterial, l: f64, sn: f64, u: f64, dt: f64) -> BondInput {

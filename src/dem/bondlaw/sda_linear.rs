@@ -70,24 +70,8 @@ mod tests {
         // path dissipated 67.9 J/m² for G_I = 50.)
         let m = material();
         let (sn, l) = (10e6, 0.005);
-        let kn = m.k_n / l;
-        let un = sn / kn + 0.5 * 2.0 * m.g_i / sn;
-        let mut st = NodeState::default();
-        let n = 20000;
-        for k in 0..=n {
-            let inp = mode_i(&m, l, sn, un * k as f64 / n as f64, 1e-7);
-            SdaLinear.respond(&m, &inp, &mut st);
-        }
-        let mut k = 0;
-        while !st.broken {
-            k += 1;
-            let inp = BondInput {
-                u_t: 1e-8 * k as f64,
-                ..mode_i(&m, l, sn, un, 1e-7)
-            };
-            SdaLinear.respond(&m, &inp, &mut st);
-            assert!(k < 10_000_000);
-        }
+        let un = sn / (m.k_n / l) + 0.5 * 2.0 * m.g_i / sn;
+        let st = open_then_slide(&SdaLinear, &m, l, sn, un);
         assert!(
             (st.dissipated - m.g_i).abs() < 0.01 * m.g_i,
             "dissipated {} J/m² for G_I {}",
