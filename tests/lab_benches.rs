@@ -380,3 +380,62 @@ fn guided_cracks_dissipate_g_i_per_crack_area_at_every_resolution_with_every_reg
         assert!(hi - lo < 0.02 * lo, "{law}: {per:?}");
     }
 }
+
+/// The default granite (G_II = 5 G_I, τ̄ = 3σ̄): the crack's inclined faces fail in mixed mode,
+/// so what a crack dissipates per area depends on the mix of its faces, and that mix changes
+/// with the cells (VALIDATION.md). Each node must still spend the G_c of its own onset mix:
+/// for every regularized law, guided and unguided, at 50 and 200 cells, what the law
+/// dissipated on the nodes it broke is Σ G_c(onset mix) × node area within 0.1% (measured:
+/// 1 + 2e-6 … 1.7e-5 for linear softening, 1 ± 1e-15 for sda-linear, 1 − 1e-4 for
+/// sda-exponential, whose last 1e-4 of G_c is its tail; with the envelope taken from each
+/// step's mix the mode-blind granite's crack owed 3.5% over G_I). The viscoplastic law spends
+/// its viscous work on top: 1.0–1.1% at 1 /s, between 1 and 1.05 asserted. The brittle law
+/// owes nothing and counts no node.
+#[test]
+fn every_regularized_law_spends_the_fracture_energy_of_its_nodes_onset_mix() {
+    let run = |law: &str, cells: usize, guided: bool| {
+        let r = run_tension(&TensionOptions {
+            cells,
+            law: law.into(),
+            guided,
+            ..TensionOptions::default()
+        })
+        .unwrap();
+        assert!(r.separated, "{law} {cells} guided {guided}");
+        r
+    };
+    for (law, cases) in [
+        ("linear-softening", &[(50, false), (200, true)][..]),
+        ("sda-linear", &[(50, false), (200, true)][..]),
+        ("sda-exponential", &[(50, false), (50, true)][..]),
+        ("viscoplastic", &[(50, false), (50, true)][..]),
+    ] {
+        for &(cells, guided) in cases {
+            let r = run(law, cells, guided);
+            let ratio = r.fracture_spent_j / r.fracture_owed_j;
+            eprintln!(
+                "{law} {cells} guided {guided}: {} nodes, spent / owed {ratio}, {} J/m² per crack area",
+                r.fracture_nodes, r.dissipated_per_crack_area_j_per_m2
+            );
+            // The crack's nodes are counted: almost all that was dissipated on its faces.
+            assert!(
+                r.fracture_nodes > 50,
+                "{law} {cells}: {} nodes",
+                r.fracture_nodes
+            );
+            assert!(
+                r.fracture_spent_j > 0.95 * r.crack_faces_dissipated_j,
+                "{law} {cells}: {} of {} J counted",
+                r.fracture_spent_j,
+                r.crack_faces_dissipated_j
+            );
+            if law == "viscoplastic" {
+                assert!((1.0..1.05).contains(&ratio), "{law} {cells}: {ratio}");
+            } else {
+                assert!((ratio - 1.0).abs() < 1e-3, "{law} {cells}: {ratio}");
+            }
+        }
+    }
+    let b = run("brittle", 50, false);
+    assert_eq!((b.fracture_nodes, b.fracture_owed_j), (0, 0.0));
+}

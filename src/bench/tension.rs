@@ -96,6 +96,16 @@ pub struct TensionReport {
     pub diffuse_dissipated_j: f64,
     /// Friction of closed crack faces (the rest of `dissipated_j`), J.
     pub closure_friction_j: f64,
+    /// Σ G_c of the onset mix × node area over the nodes the law broke, J (see
+    /// [`crate::dem::energy::FractureAccount`]; 0 for the brittle law, which owes none).
+    pub fracture_owed_j: f64,
+    /// What the law dissipated on those same nodes, J.
+    pub fracture_spent_j: f64,
+    /// `fracture_spent_j / fracture_owed_j`: 1 when the law spends its own fracture energy,
+    /// whatever the cell size and the mix of the crack's faces (NaN, written null, for brittle).
+    pub fracture_spent_over_owed: f64,
+    /// Nodes the law broke and the two sums count.
+    pub fracture_nodes: u64,
     /// Grip displacement at the peak, m.
     pub displacement_at_peak_m: f64,
     /// Steps taken.
@@ -249,6 +259,10 @@ pub fn run_tension(o: &TensionOptions) -> Result<TensionReport, String> {
         crack_faces_dissipated_j: on_crack,
         diffuse_dissipated_j: diffuse,
         closure_friction_j: dissipated - on_crack - diffuse,
+        fracture_owed_j: e.fracture.owed_j,
+        fracture_spent_j: e.fracture.spent_j,
+        fracture_spent_over_owed: e.fracture.ratio(),
+        fracture_nodes: e.fracture.nodes,
         displacement_at_peak_m: u_at_peak,
         steps: e.steps,
         dt_s: e.dt(),

@@ -10,6 +10,7 @@ use super::bondlaw::mixed::mohr_coulomb;
 use super::bondlaw::{BondInput, BondLaw, BondMaterial, BondOutput};
 use super::bonds::{Bonds, NodeState};
 use super::closure::{self, ClosureParams};
+use super::energy::FractureAccount;
 use super::state::{Bodies, Motion};
 use crate::geom::{M3, V3};
 use rayon::prelude::*;
@@ -50,6 +51,8 @@ struct FaceForce {
     closed: bool,
     /// Some node is torn (see [`Bonds::face_torn`]).
     torn: bool,
+    /// The fracture energy owed and spent by the nodes the law broke this step.
+    fracture: FractureAccount,
 }
 
 /// Energies the stage reports.
@@ -59,6 +62,8 @@ pub struct BondTotals {
     pub elastic: f64,
     /// Energy dissipated this step by laws and crack friction, J.
     pub dissipated: f64,
+    /// The fracture energy owed and spent by the nodes the laws broke this step, J.
+    pub fracture: FractureAccount,
 }
 
 /// Buffers of the bond stage, kept between steps.
@@ -235,6 +240,7 @@ impl BondStage {
         for (f, o) in out.iter().enumerate() {
             totals.elastic += o.energy;
             totals.dissipated += o.dissipated;
+            totals.fracture.add(&o.fracture);
             if o.broke > 0 {
                 bonds.face_intact[f] = bonds.face_intact[f].saturating_sub(o.broke);
             }
@@ -385,6 +391,15 @@ fn node(
         let mut t = n * r.sigma + tangential(&d_t, u_t, r.tau);
         let mut energy = r.energy;
         let mut dissipated = st.dissipated - before;
+        if st.broken && !was_broken && !torn && !st.coarse {
+            // The law broke the node: book what it owed for its onset mix and what it spent
+            // (read now, before the closure takes the history slots).
+            if let Some(g_c) = law.fracture_energy(bm, st) {
+                acc.fracture.owed_j += g_c * f.area;
+                acc.fracture.spent_j += st.dissipated * f.area;
+                acc.fracture.nodes += 1;
+            }
+        }
         if torn && !st.broken {
             st.broken = true;
             st.damage = 1.0;

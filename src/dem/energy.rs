@@ -65,3 +65,38 @@ impl EnergyLedger {
         self.scale = self.scale.max(s);
     }
 }
+
+/// The fracture energy the bond laws owed, against what they spent, on the nodes they broke,
+/// J (CPU engine; the device does not keep it). For each node its law broke (a node torn by
+/// the slide limit and one too coarse for its law are left out), `owed_j` adds G_c of the
+/// node's onset mix ([`crate::dem::bondlaw::BondLaw::fracture_energy`]) × the node's area
+/// and `spent_j` what the law dissipated on the node. spent / owed is 1 for a law that keeps
+/// its energy at any cell size, whatever the mix of the crack's faces; the viscoplastic law
+/// spends more by its viscous work.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FractureAccount {
+    /// Σ G_c(onset mix) × node area over the nodes the law broke, J.
+    pub owed_j: f64,
+    /// Σ what the law dissipated × node area over the same nodes, J.
+    pub spent_j: f64,
+    /// How many nodes are counted.
+    pub nodes: u64,
+}
+
+impl FractureAccount {
+    /// Add another account's sums.
+    pub fn add(&mut self, o: &FractureAccount) {
+        self.owed_j += o.owed_j;
+        self.spent_j += o.spent_j;
+        self.nodes += o.nodes;
+    }
+
+    /// spent / owed (NaN when no node is counted).
+    pub fn ratio(&self) -> f64 {
+        if self.owed_j > 0.0 {
+            self.spent_j / self.owed_j
+        } else {
+            f64::NAN
+        }
+    }
+}

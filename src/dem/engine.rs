@@ -11,7 +11,7 @@ use super::contact::narrow::{separating_axis, Placed};
 use super::contact::{
     contact_force, narrow, restitution, ContactGeometry, ContactOutput, ContactParams, WorldPoly,
 };
-use super::energy::EnergyLedger;
+use super::energy::{EnergyLedger, FractureAccount};
 use super::error::DemError;
 use super::integrate;
 use super::material::Material;
@@ -136,6 +136,9 @@ pub struct Engine {
     pub config: EngineConfig,
     /// Energies of the run.
     pub energy: EnergyLedger,
+    /// Fracture energy owed and spent by the nodes the laws broke (CPU steps only).
+    #[serde(default)]
+    pub fracture: FractureAccount,
     /// Stage timers.
     pub times: StageTimes,
     /// Simulated time, s.
@@ -218,6 +221,7 @@ impl Clone for Engine {
             material: self.material.clone(),
             config: self.config.clone(),
             energy: self.energy,
+            fracture: self.fracture,
             times: self.times,
             time: self.time,
             steps: self.steps,
@@ -289,6 +293,7 @@ impl Engine {
             material,
             config,
             energy: EnergyLedger::default(),
+            fracture: FractureAccount::default(),
             times: StageTimes::default(),
             time: 0.0,
             steps: 0,
@@ -806,6 +811,7 @@ impl Engine {
         );
         self.energy.bond_elastic = t.elastic;
         self.energy.bond_dissipated += t.dissipated;
+        self.fracture.add(&t.fracture);
     }
 
     /// Book the energy the bond dashpots dissipated this step, with full-step velocities.

@@ -120,6 +120,11 @@ impl BondLaw for LinearSoftening {
             energy: full - st.damage * tension_part,
         }
     }
+
+    fn fracture_energy(&self, _m: &BondMaterial, st: &NodeState) -> Option<f64> {
+        // G_c of the onset mix, kept in aux[1] from the step the node reached onset.
+        (st.kappa > 0.0).then_some(st.aux[1])
+    }
 }
 
 #[cfg(test)]

@@ -46,7 +46,7 @@ pub fn effective(m: &BondMaterial, input: &BondInput) -> Effective {
     let en = kn * un * un;
     let et = kt * ut * ut;
     let beta = if en + et > 0.0 { et / (en + et) } else { 0.0 };
-    let g_c = 1.0 / ((1.0 - beta) / m.g_i + beta / m.g_ii);
+    let g_c = g_c_of_share(m, beta);
     Effective {
         kn,
         kt,
@@ -65,8 +65,13 @@ pub fn effective(m: &BondMaterial, input: &BondInput) -> Effective {
 pub fn envelope_of_share(m: &BondMaterial, input: &BondInput, share: f64) -> (f64, f64) {
     let (sn, st) = (input.strength_n, input.strength_t);
     let t0 = 1.0 / ((1.0 - share) / (sn * sn) + (input.kt / input.kn) * share / (st * st)).sqrt();
-    let g_c = 1.0 / ((1.0 - share) / m.g_i + share / m.g_ii);
-    (t0, g_c)
+    (t0, g_c_of_share(m, share))
+}
+
+/// Mixed-mode fracture energy G_c (J/m²) of a loading direction with shear share `share`
+/// (β): 1/G_c = (1−β)/G_I + β/G_II.
+pub fn g_c_of_share(m: &BondMaterial, share: f64) -> f64 {
+    1.0 / ((1.0 - share) / m.g_i + share / m.g_ii)
 }
 
 /// Elastic energy per area of the undamaged spring at these openings, J/m².

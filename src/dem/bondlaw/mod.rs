@@ -89,6 +89,14 @@ pub trait BondLaw: Send + Sync {
     fn name(&self) -> &'static str;
     /// Tractions for this step's openings; updates the history.
     fn respond(&self, m: &BondMaterial, input: &BondInput, state: &mut NodeState) -> BondOutput;
+    /// The fracture energy (J/m²) the node's history commits the law to dissipate between
+    /// onset and rupture: the G_c of its mode mix at onset. The engine reads it in the step
+    /// the law breaks the node, before the crack closure takes over the history slots (see
+    /// [`crate::dem::energy::FractureAccount`]). `None` for a law that owes none (brittle) and
+    /// for a node never loaded past onset.
+    fn fracture_energy(&self, _m: &BondMaterial, _state: &NodeState) -> Option<f64> {
+        None
+    }
 }
 
 /// Makes a law.

@@ -10,7 +10,7 @@
 //! ½K(δ − α)² and the crack dissipates ∫T dα. Unloading is elastic about the permanent jump α:
 //! the crack closes back along the bulk's own slope, never through the origin.
 
-use super::mixed::{effective, envelope_of_share, Effective};
+use super::mixed::{effective, envelope_of_share, g_c_of_share, Effective};
 use super::{BondInput, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -142,6 +142,13 @@ pub fn respond_with<S: Softening>(
         dt: input.dt,
     };
     update(&e, input, st, |g| soft(t0, g), &tough, viscosity)
+}
+
+/// The quasi-static fracture energy G_c (J/m²) a strong-discontinuity node owes: that of the
+/// shear share its `kappa` keeps from onset (`None` before onset). The rate-dependent part
+/// (s_d*) and the viscous work (s_d) come on top of it.
+pub fn onset_fracture_energy(m: &BondMaterial, st: &NodeState) -> Option<f64> {
+    (st.kappa > 0.0).then(|| g_c_of_share(m, st.kappa - 1.0))
 }
 
 /// The crack's fracture energy in one step: G = G_c (1 + s_d* β̇ / T_0)² (σ̄ → σ̄ + s_d* β̇ in

@@ -2,7 +2,7 @@
 //! whose area is G_c. The return mapping needs the nested Newton iteration for β. The node is
 //! declared broken when the tail still to come is below 1e-4 G_c.
 
-use super::sda::{respond_with, Exponential};
+use super::sda::{onset_fracture_energy, respond_with, Exponential};
 use super::{BondInput, BondLaw, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -16,6 +16,10 @@ impl BondLaw for SdaExponential {
 
     fn respond(&self, m: &BondMaterial, input: &BondInput, st: &mut NodeState) -> BondOutput {
         respond_with(m, input, st, 0.0, 0.0, |t0, g| Exponential { t0, g })
+    }
+
+    fn fracture_energy(&self, m: &BondMaterial, st: &NodeState) -> Option<f64> {
+        onset_fracture_energy(m, st)
     }
 }
 

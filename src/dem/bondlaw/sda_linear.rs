@@ -2,7 +2,7 @@
 //! as T_0 + k_s β with k_s = −T_0²/(2G_c), so the area under the traction–jump curve is G_c
 //! (eq. 22) at any cell size, and irreversibility lives in the jump α.
 
-use super::sda::{respond_with, Linear};
+use super::sda::{onset_fracture_energy, respond_with, Linear};
 use super::{BondInput, BondLaw, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -16,6 +16,10 @@ impl BondLaw for SdaLinear {
 
     fn respond(&self, m: &BondMaterial, input: &BondInput, st: &mut NodeState) -> BondOutput {
         respond_with(m, input, st, 0.0, 0.0, |t0, g| Linear { t0, g })
+    }
+
+    fn fracture_energy(&self, m: &BondMaterial, st: &NodeState) -> Option<f64> {
+        onset_fracture_energy(m, st)
     }
 }
 

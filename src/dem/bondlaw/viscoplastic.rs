@@ -8,7 +8,7 @@
 //! (`fracture_viscosity` s_d*, Pa·s/m; 0 turns it off). β̇ is the fastest crack opening the
 //! node has reached, this step's solved implicitly with the jump ([`super::sda::Toughness`]).
 
-use super::sda::{respond_with, Linear};
+use super::sda::{onset_fracture_energy, respond_with, Linear};
 use super::{BondInput, BondLaw, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -24,6 +24,10 @@ impl BondLaw for Viscoplastic {
         respond_with(m, input, st, m.viscosity, m.fracture_viscosity, |t0, g| {
             Linear { t0, g }
         })
+    }
+
+    fn fracture_energy(&self, m: &BondMaterial, st: &NodeState) -> Option<f64> {
+        onset_fracture_energy(m, st)
     }
 }
 
