@@ -52,6 +52,7 @@ struct FaceForce {
     /// Some node is torn (see [`Bonds::face_torn`]).
     torn: bool,
     /// The fracture energy owed and spent by the nodes the law broke this step.
+    #[serde(default)]
     fracture: FractureAccount,
 }
 
@@ -63,6 +64,7 @@ pub struct BondTotals {
     /// Energy dissipated this step by laws and crack friction, J.
     pub dissipated: f64,
     /// The fracture energy owed and spent by the nodes the laws broke this step, J.
+    #[serde(default)]
     pub fracture: FractureAccount,
 }
 
