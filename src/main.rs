@@ -302,6 +302,12 @@ fn bench(args: &[String]) -> Result<(), String> {
                     r.steps,
                     r.wall_s
                 );
+                if r.fracture_nodes > 0 {
+                    println!(
+                        "  broken nodes spent {:.6} of the G_c of their onset mix ({} nodes)",
+                        r.fracture_spent_over_owed, r.fracture_nodes
+                    );
+                }
             })
         }
         "brazilian" | "ucs" => {

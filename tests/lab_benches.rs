@@ -412,7 +412,8 @@ fn every_regularized_law_spends_the_fracture_energy_of_its_nodes_onset_mix() {
     ] {
         for &(cells, guided) in cases {
             let r = run(law, cells, guided);
-            let ratio = r.fracture_spent_j / r.fracture_owed_j;
+            let ratio = r.fracture_spent_over_owed;
+            assert_eq!(ratio, r.fracture_spent_j / r.fracture_owed_j);
             eprintln!(
                 "{law} {cells} guided {guided}: {} nodes, spent / owed {ratio}, {} J/m² per crack area",
                 r.fracture_nodes, r.dissipated_per_crack_area_j_per_m2
