@@ -393,15 +393,6 @@ fn node(
         let mut t = n * r.sigma + tangential(&d_t, u_t, r.tau);
         let mut energy = r.energy;
         let mut dissipated = st.dissipated - before;
-        if st.broken && !was_broken && !torn && !st.coarse {
-            // The law broke the node: book what it owed for its onset mix and what it spent
-            // (read now, before the closure takes the history slots).
-            if let Some(g_c) = law.fracture_energy(bm, st) {
-                acc.fracture.owed_j += g_c * f.area;
-                acc.fracture.spent_j += st.dissipated * f.area;
-                acc.fracture.nodes += 1;
-            }
-        }
         if torn && !st.broken {
             st.broken = true;
             st.damage = 1.0;
@@ -412,6 +403,15 @@ fn node(
         }
         if st.broken {
             if !was_broken {
+                if !torn && !st.coarse {
+                    // The law broke the node: book what it owed for its onset mix and what it
+                    // spent (read now, before the closure takes the history slots).
+                    if let Some(g_c) = law.fracture_energy(bm, st) {
+                        acc.fracture.owed_j += g_c * f.area;
+                        acc.fracture.spent_j += st.dissipated * f.area;
+                        acc.fracture.nodes += 1;
+                    }
+                }
                 st.aux = closure::slip_at_break(&d_t, &f.rot_i);
                 acc.broke += 1;
             }
