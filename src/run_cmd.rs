@@ -100,6 +100,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let mut progress = Progress::new(time, start);
     let mut next_snap = 0.0;
     let mut snap_k = 0;
+    let mut written = 0;
     // Advance in slices so that progress and snapshots come out as the run goes.
     let slice = if snap > 0.0 { snap.min(0.01) } else { 0.01 };
     while c.time() + 0.5 * c.engine.dt() < time {
@@ -115,6 +116,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
             None => c.advance_to(t, 0, &mut |_| {})?,
         }
         progress.show(&c);
+        // Each finished revolution is on disk at once, so a long run that is stopped (or
+        // fails) keeps what it measured.
+        if c.sensors.revolutions.len() > written {
+            written = c.sensors.revolutions.len();
+            c.write_timeseries(&out)?;
+            c.write_product(&out)?;
+        }
     }
     progress.finish();
     let wall = start.elapsed().as_secs_f64();

@@ -322,6 +322,55 @@ fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
     }
 }
 
+/// A run that is stopped keeps the revolutions it finished: `timeseries.csv` is on disk,
+/// whole, while the run goes on. The run is killed after its third revolution; every row it
+/// left has the header's columns and spans one eccentric period (60 / 600 rpm = 0.1 s, to
+/// within a step).
+#[test]
+fn a_stopped_run_keeps_the_revolutions_it_finished() {
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+    let exe = env!("CARGO_BIN_EXE_conecrusher");
+    let dir = std::env::temp_dir().join(format!("conecrusher-stop-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut child = Command::new(exe)
+        .args([
+            "run", "--time", "1000", "--feed", "0", "--speed", "600", "--out",
+        ])
+        .arg(&dir)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let path = dir.join("timeseries.csv");
+    let rows = |text: &str| text.lines().count().saturating_sub(1);
+    let begun = Instant::now();
+    let text = loop {
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        if rows(&text) >= 3 || begun.elapsed() > Duration::from_secs(120) {
+            break text;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let still_running = child.try_wait().unwrap().is_none();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(still_running, "the run ended by itself");
+    assert!(rows(&text) >= 3, "no revolutions on disk after 120 s");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (k, t0, t1) = (col("revolution"), col("t_start_s"), col("t_end_s"));
+    for (i, line) in lines.enumerate() {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        assert_eq!(v.len(), header.len(), "row {i} is cut short");
+        assert_eq!(v[k], i as f64);
+        // A revolution closes at the first step past its period (dt = 2.7e-6 s here).
+        assert!((v[t1] - v[t0] - 0.1).abs() < 1e-5, "row {i}: {line}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn a_copy_of_the_crusher_steps_on_bit_identically() {
     let mut a = short_run(Scene::lab(), 0.3);
