@@ -9,6 +9,11 @@ bash scripts/setup.sh
 
 cargo fmt --check
 cargo clippy --release --all-targets -- -D warnings
-bash scripts/pack.sh
+# One build for the library, the CLI and every test: with --all-targets the features that the
+# dev-dependencies ask of shared crates are unified into it, so `cargo test` below reuses it.
+# (scripts/pack.sh builds without them, and cargo test would then build wgpu and the rest a
+# second time: 6 min 15 s for this build against 3 min 44 s + 4 min 13 s, BENCHMARKS.md.)
+cargo build --release --all-targets
+./target/release/conecrusher pack
 cargo test --release
 .venv/bin/python -m pytest -q tests/python
