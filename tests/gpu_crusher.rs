@@ -2,29 +2,26 @@
 //! run at 0.5 s (the chamber filled, product leaving), for three revolutions at 600 rpm.
 //!
 //! What sets the tolerance: the device steps in f32, and the first crack or contact that opens
-//! a step apart sends the two runs' rock fragments on different paths (chaotic divergence;
-//! the CPU run started from a state moved by 1 nm, f32's rounding of a position here, differs
-//! from itself as much). The machine-level averages over three revolutions are then sums over
-//! a few dozen cells and a few product particles, so they agree only to what such a small
+//! a step apart sends the two runs' rock fragments on different paths (chaotic divergence).
+//! The machine-level averages over three revolutions are then sums over a few dozen cells,
+//! a handful of pinches and a few product particles, so they agree only to what such a small
 //! sample allows: power, pressure and crushing force within 30%, P80 within 25%, and the
 //! throughput within three of the largest product particles leaving in the window (a handful
-//! leave in it: one more or one fewer moves it by tens of per cent). The mass balance holds exactly on both.
-//! Measured (lavapipe, 2026-12-15, with the rotation since upload kept in quanta and the
-//! step's turn taken from the faces' increment): CPU 1.529e-3 kW, device 1.239e-3 (−19%),
-//! pressure −0.7%, throughput −45% (9.4e-3 t/h, 1.7 of the largest particle), P80 −5.7%; the
-//! CPU moved by 1 nm: power −1.8%, throughput −26%. Device runs started 1, 2, 3, 5 nm apart
-//! (with the turn still a product of its own): 1.61, 1.56, 1.92, 1.20e-3 kW, and 1.37e-3 from
-//! the start itself: mean 1.53e-3 against the CPU runs' 1.50–1.69e-3. Until the rotation was
+//! leave in it: one more or one fewer moves it by tens of per cent). The mass balance holds
+//! exactly on both. At the same state the two agree within 1% (the next test), so what the
+//! averages differ by is the trajectories', not a bias of the device's sums.
+//! Measured (lavapipe, 2026-12-15): CPU 1.529e-3 kW, device 1.239e-3 (−19%), pressure
+//! −0.7%, throughput −45% (9.4e-3 t/h, 1.7 of the largest particle), P80 −5.7%. Device runs
+//! started 1, 2, 3, 5 nm apart: 1.61, 1.56, 1.92, 1.20e-3 kW, and 1.37e-3 from the start
+//! itself: mean 1.53e-3 against the CPU's 1.50–1.69e-3. Until the rotation since upload was
 //! kept in quanta the device sat above the CPU in every comparison (seven runs 1.9–2.4e-3 kW,
-//! +40% in this test): its f32 sum of the rotation since upload rounded the same way step
-//! after step, so the rocks read back at each hand-over (every feed) carried strain; with
-//! that fixed the offset is gone (docs/gpu.md).
-//! The crushing force (2026-12-17, lavapipe): CPU 1.790e-2 kN, device 2.262e-2 (+26%), with
-//! power −5.6% and pressure +3.8% in the same runs: a sum over the few cells pinched at the
-//! moment, as chaotic as the power.
-//! The nudged starts share their first revolution, so these spreads understate the runs'
-//! chaotic spread; the per-contact wall forces of the two backends at one state agree within
-//! 4.4% (tests/gpu_contact.rs).
+//! +40% in this test): its f32 sum of the rotation rounded the same way step after step, so
+//! the rocks read back at each hand-over (every feed) carried strain (docs/gpu.md).
+//! 2026-12-17, lavapipe: CPU 1.834e-3 kW, 1.790e-2 kN; device 1.731e-3 kW (−5.6%), 2.262e-2
+//! kN (+26%), pressure +3.8%. The CPU from the same state shifted by 1, 2, 3 nm (every body
+//! alike) moved by at most 0.3% in power and 0.6% in crushing force (throughput once −10%):
+//! one rounding at the start grows less in 0.3 s than the device's f32 rounding at every
+//! step, so the CPU's own spread understates the device's.
 
 use conecrusher::crusher::{Crusher, Outputs, Scene};
 use conecrusher::gpu::engine::DeviceEngine;
@@ -50,9 +47,10 @@ fn the_lab_crusher_averages_agree_on_cpu_and_device() -> Result<(), String> {
     let mut dev = DeviceEngine::new(gpu)?;
     let mut on_device = start.clone();
     on_device.advance_on_device(end, &mut dev)?;
-    // The CPU from a state moved by 1 nm: its own chaotic spread.
+    // The CPU from the state shifted by 1 nm, every body alike (no bond strained): its own
+    // chaotic spread from one such error, where the device makes f32's every step.
     let mut nudged = start.clone();
-    if let Some(p) = nudged.engine.bodies.pos.first_mut() {
+    for p in nudged.engine.bodies.pos.iter_mut() {
         p.x += 1e-9;
     }
     nudged.advance_to(end, 0, &mut |_| {})?;
@@ -101,6 +99,71 @@ fn the_lab_crusher_averages_agree_on_cpu_and_device() -> Result<(), String> {
         "throughput"
     );
     assert!(near(a.p80_mm, b.p80_mm, 0.25), "P80");
+    Ok(())
+}
+
+/// The averages above differ by what chaos makes of a few pinches; at the same state the two
+/// backends must agree closely. From 30 states of the CPU run, 0.01 s apart from 0.5 s, each
+/// backend takes one step, and the mantle's crushing force (Σ F·n), power (Σ F·v) and
+/// vertical force are compared: every state where the mantle presses with over 10 N within
+/// 1%, and the sums over all states within 1% (measured, lavapipe 2026-12-17: worst state
+/// 0.49%, sums −0.03%, −0.06%, −0.05%).
+#[test]
+fn at_the_same_state_the_mantle_forces_agree_on_cpu_and_device() -> Result<(), String> {
+    let gpu = common::gpu()?;
+    let mut dev = DeviceEngine::new(gpu)?;
+    let mut c = Crusher::new(Scene::lab())?;
+    c.advance_to(0.5, 0, &mut |_| {})?;
+    let dt = c.engine.dt();
+    let (mut cpu, mut device) = ([0.0; 3], [0.0; 3]);
+    let (mut pressed, mut worst) = (0, 0.0f64);
+    for _ in 0..30 {
+        let t = c.time();
+        let mut a = c.clone();
+        a.advance_to(t + 1.5 * dt, 0, &mut |_| {})?;
+        let mut b = c.clone();
+        b.advance_on_device(t + 1.5 * dt, &mut dev)?;
+        let (wa, wb) = (a.mantle_wall(), b.mantle_wall());
+        let (x, y) = (
+            [wa.normal_force, wa.power, wa.force.z],
+            [wb.normal_force, wb.power, wb.force.z],
+        );
+        if x[0] > 10.0 {
+            pressed += 1;
+            let rel = (y[0] - x[0]).abs() / x[0];
+            worst = worst.max(rel);
+            assert!(
+                rel < 0.01,
+                "at t = {t:.3} s: crushing force {} N on the CPU, {} N on the device",
+                x[0],
+                y[0]
+            );
+        }
+        for k in 0..3 {
+            cpu[k] += x[k];
+            device[k] += y[k];
+        }
+        c.advance_to(t + 0.01, 0, &mut |_| {})?;
+    }
+    eprintln!(
+        "{pressed} states pressed over 10 N, worst {worst:.2e}; sums (crushing N, power W, \
+         vertical N) cpu {cpu:?}, device {device:?}"
+    );
+    assert!(
+        pressed >= 5,
+        "only {pressed} states with the mantle pressing"
+    );
+    for (k, what) in ["crushing force", "power", "vertical force"]
+        .iter()
+        .enumerate()
+    {
+        assert!(
+            (device[k] - cpu[k]).abs() <= 0.01 * cpu[k].abs(),
+            "{what}: {} on the CPU, {} on the device",
+            cpu[k],
+            device[k]
+        );
+    }
     Ok(())
 }
 
