@@ -1,12 +1,13 @@
 //! `conecrusher run [SCENE.json] [flags]`: simulate a crusher scene and write its responses.
 
 use crate::{emit, positive, Flags};
+use conecrusher::crusher::report::Summary;
 use conecrusher::crusher::{Crusher, Scene};
 use conecrusher::gpu::context::Gpu;
 use conecrusher::gpu::engine::DeviceEngine;
 use conecrusher::gpu::select::{select, BackendChoice, Selection};
 use std::io::{IsTerminal, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Flags of `run`.
@@ -25,14 +26,37 @@ pub const RUN_FLAGS: &[&str] = &[
 
 /// Run the command.
 pub fn run(args: &[String]) -> Result<(), String> {
-    let (scene_path, rest) = match args.first() {
-        Some(a) if !a.starts_with("--") => (Some(PathBuf::from(a)), &args[1..]),
-        _ => (None, args),
-    };
+    let (scene_path, rest) = split_scene(args);
     let f = Flags::parse(rest, &["json"])?;
     f.check_known(RUN_FLAGS)?;
     let json = f.has("json");
-    let mut scene = match &scene_path {
+    let mut scene = scene_with_overrides(scene_path.as_deref(), &f)?;
+    // Fidelity overrides (the scene's checks refuse what is out of range).
+    if let Some(v) = f.get::<usize>("cells-per-rock")? {
+        scene.fidelity.cells_per_rock = v;
+    }
+    if let Some(v) = f.get::<f64>("material-scale")? {
+        scene.fidelity.material_scale = material_scale(v)?;
+    }
+    let time = positive("time", f.get::<f64>("time")?.unwrap_or(1.0))?;
+    let out = PathBuf::from(f.get::<String>("out")?.unwrap_or_else(|| "out/run".into()));
+    let s = simulate(scene, time, backend(&f)?, &out)?;
+    emit(json, &s, || print_summary(&s, &out))
+}
+
+/// The scene file named first in `args` (when it is not a flag) and the flags after it.
+pub fn split_scene(args: &[String]) -> (Option<PathBuf>, &[String]) {
+    match args.first() {
+        Some(a) if !a.starts_with("--") => (Some(PathBuf::from(a)), &args[1..]),
+        _ => (None, args),
+    }
+}
+
+/// The scene at `path` (the lab scene without one), with the machine flags of `run` applied:
+/// `--css` (mm), `--speed` (rpm), `--feed` (t/h), `--seed` and `--snapshots` (s). Values out of
+/// range are refused here or by the scene's own checks when the crusher is built.
+pub fn scene_with_overrides(path: Option<&Path>, f: &Flags) -> Result<Scene, String> {
+    let mut scene = match path {
         Some(p) => Scene::from_file(p)?,
         None => Scene::lab(),
     };
@@ -60,23 +84,35 @@ pub fn run(args: &[String]) -> Result<(), String> {
         }
         scene.output.snapshot_interval_s = v;
     }
-    // Fidelity overrides (the scene's checks below refuse what is out of range).
-    if let Some(v) = f.get::<usize>("cells-per-rock")? {
-        scene.fidelity.cells_per_rock = v;
+    Ok(scene)
+}
+
+/// A softened-rock factor from the command line: in (0, 1].
+pub fn material_scale(v: f64) -> Result<f64, String> {
+    if v.is_finite() && v > 0.0 && v <= 1.0 {
+        Ok(v)
+    } else {
+        Err(format!("--material-scale must be in (0, 1], got {v}"))
     }
-    if let Some(v) = f.get::<f64>("material-scale")? {
-        if !(v.is_finite() && v > 0.0 && v <= 1.0) {
-            return Err(format!("--material-scale must be in (0, 1], got {v}"));
-        }
-        scene.fidelity.material_scale = v;
-    }
-    let time = positive("time", f.get::<f64>("time")?.unwrap_or(1.0))?;
-    let out = PathBuf::from(f.get::<String>("out")?.unwrap_or_else(|| "out/run".into()));
-    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let choice: BackendChoice = f
-        .get::<String>("backend")?
+}
+
+/// The `--backend` flag (default auto).
+pub fn backend(f: &Flags) -> Result<BackendChoice, String> {
+    f.get::<String>("backend")?
         .unwrap_or_else(|| "auto".into())
-        .parse()?;
+        .parse()
+}
+
+/// Simulate `scene` for `time` s on the backend `choice` picks, writing into `out` (created)
+/// the time series and product after every revolution, snapshots at the scene's interval,
+/// then `summary.json` and the chart. Returns the summary.
+pub fn simulate(
+    scene: Scene,
+    time: f64,
+    choice: BackendChoice,
+    out: &Path,
+) -> Result<Summary, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let start = Instant::now();
     let mut c = Crusher::new(scene)?;
     let (mut selection, gpu) = select(choice, &c.engine, c.cells_when_full(), Gpu::open);
@@ -120,14 +156,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
         // fails) keeps what it measured.
         if c.sensors.revolutions.len() > written {
             written = c.sensors.revolutions.len();
-            c.write_timeseries(&out)?;
-            c.write_product(&out)?;
+            c.write_timeseries(out)?;
+            c.write_product(out)?;
         }
     }
     progress.finish();
     let wall = start.elapsed().as_secs_f64();
-    c.write_timeseries(&out)?;
-    c.write_product(&out)?;
+    c.write_timeseries(out)?;
+    c.write_product(out)?;
     let mut s = c.summary(wall);
     s.backend = selection.backend.to_string();
     s.adapter = selection.adapter.clone();
@@ -138,33 +174,36 @@ pub fn run(args: &[String]) -> Result<(), String> {
     if let Err(e) = conecrusher::crusher::chart::write_chart(&c, &out.join("responses.png")) {
         eprintln!("warning: no chart written: {e}");
     }
-    emit(json, &s, || {
-        println!(
-            "{}: {:.3} s simulated in {:.1} s ({} revolutions, {:.3e} cell-steps/s)\n\
-             power {:.4} kW (motor {:.4} kW), pressure {:.4} MPa (crushing force {:.4} kN), \
-             throughput {:.4} t/h, P80 {:.2} mm\n\
-             fed {:.4} kg = product {:.4} + hold-up {:.4} + lost {:.4} (error {:.1e} kg){}\n\
-             outputs in {}",
-            s.scene,
-            s.sim_s,
-            s.wall_s,
-            s.revolutions,
-            s.cell_steps_per_s,
-            s.power_kw,
-            s.motor_power_kw,
-            s.pressure_mpa,
-            s.crushing_force_kn,
-            s.throughput_tph,
-            s.p80_mm,
-            s.fed_kg,
-            s.product_kg,
-            s.holdup_kg,
-            s.lost_kg,
-            s.mass_balance_error_kg,
-            if s.choked { "; feed CHOKED" } else { "" },
-            out.display()
-        )
-    })
+    Ok(s)
+}
+
+/// The summary for a person.
+fn print_summary(s: &Summary, out: &Path) {
+    println!(
+        "{}: {:.3} s simulated in {:.1} s ({} revolutions, {:.3e} cell-steps/s)\n\
+         power {:.4} kW (motor {:.4} kW), pressure {:.4} MPa (crushing force {:.4} kN), \
+         throughput {:.4} t/h, P80 {:.2} mm\n\
+         fed {:.4} kg = product {:.4} + hold-up {:.4} + lost {:.4} (error {:.1e} kg){}\n\
+         outputs in {}",
+        s.scene,
+        s.sim_s,
+        s.wall_s,
+        s.revolutions,
+        s.cell_steps_per_s,
+        s.power_kw,
+        s.motor_power_kw,
+        s.pressure_mpa,
+        s.crushing_force_kn,
+        s.throughput_tph,
+        s.p80_mm,
+        s.fed_kg,
+        s.product_kg,
+        s.holdup_kg,
+        s.lost_kg,
+        s.mass_balance_error_kg,
+        if s.choked { "; feed CHOKED" } else { "" },
+        out.display()
+    )
 }
 
 /// A progress line on stderr: simulated time, ETA, live cells and the current power.

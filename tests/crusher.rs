@@ -322,6 +322,107 @@ fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
     }
 }
 
+/// `conecrusher sweep` runs each point as `conecrusher run` would: its 8-cells-per-rock point
+/// must give that run's responses, time step and mass to the last digit (only the wall time
+/// may differ), its table must hold the same numbers as its JSON, its chart must be a PNG, and
+/// a bad point must be refused before anything runs.
+#[test]
+fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
+    use std::process::Command;
+    let exe = env!("CARGO_BIN_EXE_conecrusher");
+    let dir = std::env::temp_dir().join(format!("conecrusher-sweep-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |args: &[&str], out: &std::path::Path| {
+        let o = Command::new(exe)
+            .args(args)
+            .args(["--time", "0.5", "--json", "--out"])
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let sweep = run(&["sweep", "--cells-per-rock", "4,8"], &dir.join("sweep"));
+    let single = run(&["run", "--cells-per-rock", "8"], &dir.join("run"));
+    let points = sweep.as_array().unwrap();
+    assert_eq!(points.len(), 2);
+    assert_eq!(points[0]["cells_per_rock"], 4);
+    assert_eq!(points[1]["cells_per_rock"], 8);
+    for k in [
+        "power_kw",
+        "pressure_mpa",
+        "crushing_force_kn",
+        "throughput_tph",
+        "p80_mm",
+        "psd",
+        "fed_kg",
+        "product_kg",
+        "holdup_kg",
+        "lost_kg",
+        "dt_s",
+        "cells_max",
+        "revolutions",
+        "material_scale",
+    ] {
+        assert_eq!(points[1][k], single[k], "{k}");
+    }
+    assert!(
+        single["product_kg"].as_f64().unwrap() > 0.0,
+        "nothing left by 0.5 s"
+    );
+    for p in points {
+        assert!(p["mass_balance_error_kg"].as_f64().unwrap().abs() < 1e-12);
+    }
+    // The table is the JSON's numbers.
+    let table = std::fs::read_to_string(dir.join("sweep/sweep.csv")).unwrap();
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    for (line, p) in lines.zip(points) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        for key in [
+            "cells_per_rock",
+            "dt_s",
+            "power_kw",
+            "throughput_tph",
+            "p80_mm",
+        ] {
+            let i = header.iter().position(|h| *h == key).unwrap();
+            let want = p[key].as_f64().unwrap();
+            assert!((v[i] - want).abs() <= 1e-8 * want.abs(), "{key}: {}", v[i]);
+        }
+    }
+    let png = std::fs::read(dir.join("sweep/sweep.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    for sub in ["cells-4_scale-0.001", "cells-8_scale-0.001"] {
+        assert!(
+            dir.join("sweep").join(sub).join("summary.json").exists(),
+            "{sub}"
+        );
+    }
+    // A bad point anywhere in the lists is refused before the first run.
+    for bad in [
+        vec!["sweep", "--cells-per-rock", "8,0"],
+        vec!["sweep", "--cells-per-rock", "8,x"],
+        vec!["sweep", "--material-scale", "0.001,2"],
+        vec!["sweep", "--snapshots", "0.1"],
+    ] {
+        let out = dir.join("bad");
+        let o = Command::new(exe)
+            .args(&bad)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{bad:?}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).starts_with("error: "),
+            "{bad:?}"
+        );
+        assert!(!out.exists(), "{bad:?} ran before refusing");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A run that is stopped keeps the revolutions it finished: `timeseries.csv` is on disk,
 /// whole, while the run goes on. The run is killed after its third revolution; every row it
 /// left has the header's columns and spans one eccentric period (60 / 600 rpm = 0.1 s, to

@@ -16,7 +16,7 @@ const FONTS: &[&str] = &[
 ];
 
 /// Register a system font under "sans-serif" once per process.
-fn font() -> Result<(), String> {
+pub(super) fn font() -> Result<(), String> {
     static DONE: OnceLock<Result<(), String>> = OnceLock::new();
     DONE.get_or_init(|| {
         for p in FONTS {
@@ -34,7 +34,8 @@ fn font() -> Result<(), String> {
     .clone()
 }
 
-fn err<E: std::fmt::Debug>(e: E) -> String {
+/// A plotters error as the chart's error text.
+pub(super) fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("chart: {e:?}")
 }
 

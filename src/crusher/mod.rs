@@ -13,6 +13,7 @@ pub mod report;
 pub mod scene;
 pub mod sensors;
 pub mod sim;
+pub mod sweep_chart;
 
 pub use machine::Machine;
 pub use scene::Scene;

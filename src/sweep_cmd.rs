@@ -1,0 +1,196 @@
+//! `conecrusher sweep [SCENE.json] [flags]`: the fidelity trade-off. The scene is run once per
+//! cells-per-rock count and softened-rock factor asked for, each exactly as `conecrusher run`
+//! would run it, and the machine's responses are tabulated and charted against what each run
+//! cost.
+
+use crate::run_cmd::{backend, material_scale, scene_with_overrides, simulate, split_scene};
+use crate::{emit, positive, Flags};
+use conecrusher::crusher::report::Summary;
+use std::path::{Path, PathBuf};
+
+/// Flags of `sweep`.
+pub const SWEEP_FLAGS: &[&str] = &[
+    "time",
+    "css",
+    "speed",
+    "feed",
+    "seed",
+    "out",
+    "backend",
+    "cells-per-rock",
+    "material-scale",
+];
+
+/// Columns of `sweep.csv`, in the order of [`row`].
+const COLUMNS: &[&str] = &[
+    "cells_per_rock",
+    "material_scale",
+    "dt_s",
+    "sim_s",
+    "wall_s",
+    "wall_s_per_sim_s",
+    "cells_max",
+    "cell_steps_per_s",
+    "power_kw",
+    "pressure_mpa",
+    "crushing_force_kn",
+    "throughput_tph",
+    "p80_mm",
+    "fines_fraction",
+    "holdup_kg",
+    "lost_kg",
+    "mass_balance_error_kg",
+    "revolutions_averaged",
+];
+
+/// One run's line of `sweep.csv`.
+fn row(s: &Summary) -> Vec<f64> {
+    let fines = if s.product_kg > 0.0 {
+        s.fines_kg / s.product_kg
+    } else {
+        0.0
+    };
+    vec![
+        s.cells_per_rock as f64,
+        s.material_scale,
+        s.dt_s,
+        s.sim_s,
+        s.wall_s,
+        s.wall_s / s.sim_s.max(1e-12),
+        s.cells_max as f64,
+        s.cell_steps_per_s,
+        s.power_kw,
+        s.pressure_mpa,
+        s.crushing_force_kn,
+        s.throughput_tph,
+        s.p80_mm,
+        fines,
+        s.holdup_kg,
+        s.lost_kg,
+        s.mass_balance_error_kg,
+        s.revolutions_averaged as f64,
+    ]
+}
+
+/// A comma-separated list from flag `name`, each entry read by `read`; `None` without the flag.
+fn list<T>(
+    f: &Flags,
+    name: &str,
+    read: impl Fn(&str) -> Result<T, String>,
+) -> Result<Option<Vec<T>>, String> {
+    let Some(text) = f.get::<String>(name)? else {
+        return Ok(None);
+    };
+    let v: Vec<T> = text
+        .split(',')
+        .map(|x| read(x.trim()))
+        .collect::<Result<_, _>>()?;
+    if v.is_empty() {
+        return Err(format!("--{name} needs at least one value"));
+    }
+    Ok(Some(v))
+}
+
+/// The folder of one run inside the sweep's `out`.
+fn point_dir(out: &Path, cells: usize, scale: f64) -> PathBuf {
+    out.join(format!("cells-{cells}_scale-{scale}"))
+}
+
+/// Write the table, the JSON list and the chart of the runs so far.
+fn write_all(out: &Path, runs: &[Summary]) -> Result<(), String> {
+    let rows: Vec<Vec<f64>> = runs.iter().map(row).collect();
+    conecrusher::io::csv::write_csv(&out.join("sweep.csv"), COLUMNS, &rows)?;
+    let text = serde_json::to_string_pretty(runs).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("sweep.json"), text + "\n")
+        .map_err(|e| format!("cannot write sweep.json: {e}"))?;
+    if let Err(e) =
+        conecrusher::crusher::sweep_chart::write_sweep_chart(runs, &out.join("sweep.png"))
+    {
+        eprintln!("warning: no sweep chart written: {e}");
+    }
+    Ok(())
+}
+
+/// Run the command.
+pub fn run(args: &[String]) -> Result<(), String> {
+    let (scene_path, rest) = split_scene(args);
+    let f = Flags::parse(rest, &["json"])?;
+    f.check_known(SWEEP_FLAGS)?;
+    let json = f.has("json");
+    let base = scene_with_overrides(scene_path.as_deref(), &f)?;
+    let cells = list(&f, "cells-per-rock", |x| {
+        x.parse::<usize>()
+            .map_err(|_| format!("--cells-per-rock: cannot read '{x}'"))
+    })?
+    .unwrap_or_else(|| vec![base.fidelity.cells_per_rock]);
+    let scales = list(&f, "material-scale", |x| {
+        x.parse::<f64>()
+            .map_err(|_| format!("--material-scale: cannot read '{x}'"))
+            .and_then(material_scale)
+    })?
+    .unwrap_or_else(|| vec![base.fidelity.material_scale]);
+    let time = positive("time", f.get::<f64>("time")?.unwrap_or(1.0))?;
+    let out = PathBuf::from(
+        f.get::<String>("out")?
+            .unwrap_or_else(|| "out/sweep".into()),
+    );
+    let choice = backend(&f)?;
+    // Every point's scene is checked before the first one runs, so a bad count fails at once
+    // rather than hours into a sweep.
+    let mut scenes = Vec::new();
+    for &s in &scales {
+        for &n in &cells {
+            let mut scene = base.clone();
+            scene.fidelity.cells_per_rock = n;
+            scene.fidelity.material_scale = s;
+            scene.output.snapshot_interval_s = 0.0;
+            scene
+                .validate()
+                .map_err(|e| format!("{n} cells per rock, material scale {s}: {e}"))?;
+            scenes.push((n, s, scene));
+        }
+    }
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let total = scenes.len();
+    let mut runs: Vec<Summary> = Vec::new();
+    for (k, (n, s, scene)) in scenes.into_iter().enumerate() {
+        eprintln!(
+            "sweep {}/{total}: {n} cells per rock, material scale {s}",
+            k + 1
+        );
+        let summary = simulate(scene, time, choice, &point_dir(&out, n, s))
+            .map_err(|e| format!("{n} cells per rock, material scale {s}: {e}"))?;
+        runs.push(summary);
+        // The table grows as the runs end, so a long sweep that is stopped keeps its points.
+        write_all(&out, &runs)?;
+    }
+    emit(json, &runs, || {
+        println!(
+            "{:>6} {:>9} {:>10} {:>12} {:>10} {:>10} {:>11} {:>10} {:>8}",
+            "cells",
+            "scale",
+            "dt s",
+            "wall s/sim s",
+            "power kW",
+            "MPa",
+            "crushing kN",
+            "t/h",
+            "P80 mm"
+        );
+        for r in &runs {
+            println!(
+                "{:>6} {:>9} {:>10.3e} {:>12.1} {:>10.4} {:>10.4} {:>11.4} {:>10.4} {:>8.2}",
+                r.cells_per_rock,
+                r.material_scale,
+                r.dt_s,
+                r.wall_s / r.sim_s.max(1e-12),
+                r.power_kw,
+                r.pressure_mpa,
+                r.crushing_force_kn,
+                r.throughput_tph,
+                r.p80_mm
+            );
+        }
+        println!("table, chart and each run's outputs in {}", out.display());
+    })
+}
