@@ -27,6 +27,7 @@
     <Unit name="kW"><BaseUnit kg="1" m="2" s="-3" factor="1000"/></Unit>
     <Unit name="MPa"><BaseUnit kg="1" m="-1" s="-2" factor="1000000"/></Unit>
     <Unit name="kg"><BaseUnit kg="1"/></Unit>
+    <Unit name="kN"><BaseUnit kg="1" m="1" s="-2" factor="1000"/></Unit>
   </UnitDefinitions>
 
   <TypeDefinitions>
@@ -37,6 +38,7 @@
     <Float64Type name="Power" quantity="Power" unit="kW"/>
     <Float64Type name="Pressure" quantity="Pressure" unit="MPa"/>
     <Float64Type name="Mass" quantity="Mass" unit="kg"/>
+    <Float64Type name="Force" quantity="Force" unit="kN"/>
   </TypeDefinitions>
 
   <LogCategories>
@@ -64,6 +66,8 @@
       <Dimension start="10"/>
     </Float64>
     <Boolean name="choked" valueReference="16" causality="output" variability="discrete" description="The feed found no room for longer than the scene's choke time"/>
+    <Float64 name="mantlePower" valueReference="17" causality="output" variability="continuous" declaredType="Power" description="Power the mantle puts into the rock, the sum of F.v over its contacts (power less the drive's losses and the no-load power)"/>
+    <Float64 name="crushingForce" valueReference="18" causality="output" variability="continuous" declaredType="Force" description="Crushing force: the mantle's contact forces along its surface normal, summed"/>
 
     <Float64 name="sieveSizes" valueReference="20" causality="parameter" variability="fixed" declaredType="Length" start="1 1.4 2 2.8 4 5.6 8 11.2 16 22.4" min="0" description="Sieve apertures of psd, increasing">
       <Dimension start="10"/>
@@ -90,6 +94,8 @@
     <Output valueReference="14"/>
     <Output valueReference="15"/>
     <Output valueReference="16"/>
+    <Output valueReference="17"/>
+    <Output valueReference="18"/>
     <InitialUnknown valueReference="10"/>
     <InitialUnknown valueReference="11"/>
     <InitialUnknown valueReference="12"/>
@@ -97,5 +103,7 @@
     <InitialUnknown valueReference="14"/>
     <InitialUnknown valueReference="15"/>
     <InitialUnknown valueReference="16"/>
+    <InitialUnknown valueReference="17"/>
+    <InitialUnknown valueReference="18"/>
   </ModelStructure>
 </fmiModelDescription>

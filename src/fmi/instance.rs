@@ -139,8 +139,12 @@ pub struct Core {
     pub time: f64,
     /// Start time of the run, s (the simulation's own clock starts at 0 there).
     pub start_time: f64,
-    /// Outputs of the last step.
+    /// Outputs of the last step (`power_kw` the motor's).
     pub outputs: Outputs,
+    /// Power the mantle put into the rock over the last whole revolution, kW (the motor's
+    /// power less the drive's losses and the no-load power).
+    #[serde(default)]
+    pub mantle_power_kw: f64,
     /// A failed step: the simulation cannot go on until the state is restored or reset.
     pub broken: Option<String>,
 }
@@ -203,25 +207,28 @@ fn fresh_core(resources: &Path) -> Result<Core, String> {
         time: 0.0,
         start_time: 0.0,
         outputs: zero_outputs(n),
+        mantle_power_kw: 0.0,
         broken: None,
     })
 }
 
 /// The outputs of modelDescription.xml: the crusher's, averaged over the last whole
 /// revolution, with the power drawn by the motor (mantle power over the drive efficiency plus
-/// the no-load power).
-fn fmu_outputs(sim: &Crusher) -> Outputs {
+/// the no-load power); and the power at the mantle, kW.
+fn fmu_outputs(sim: &Crusher) -> (Outputs, f64) {
     let mut o = sim.outputs();
     // `+ 0.0` turns the −0.0 of an empty sum into +0.0.
+    let mantle = o.power_kw + 0.0;
     o.power_kw = sim.motor_power_kw(o.power_kw) + 0.0;
     o.pressure_mpa += 0.0;
+    o.crushing_force_kn += 0.0;
     o.throughput_tph += 0.0;
     o.p80_mm += 0.0;
     o.holdup_kg += 0.0;
     for p in &mut o.passing {
         *p += 0.0;
     }
-    o
+    (o, mantle)
 }
 
 fn check_speed(rpm: f64) -> Result<(), String> {
@@ -360,7 +367,7 @@ impl Instance {
                 }
             }
         }
-        self.core.outputs = fmu_outputs(&sim);
+        (self.core.outputs, self.core.mantle_power_kw) = fmu_outputs(&sim);
         self.core.sim = Some(sim);
         self.core.broken = None;
         self.core.mode = Mode::Step;
@@ -417,10 +424,12 @@ impl Instance {
             self.core.broken = Some(e.clone());
             return Err(Failure::error(format!("step to {} s failed: {e}", t + h)));
         }
-        let out = fmu_outputs(sim);
+        let (out, mantle) = fmu_outputs(sim);
         let finite = [
             out.power_kw,
+            mantle,
             out.pressure_mpa,
+            out.crushing_force_kn,
             out.throughput_tph,
             out.p80_mm,
             out.holdup_kg,
@@ -435,6 +444,7 @@ impl Instance {
         }
         let choked_now = sim.choked() && !was_choked;
         self.core.outputs = out;
+        self.core.mantle_power_kw = mantle;
         self.core.time = t + h;
         if choked_now {
             return Err(Failure {
@@ -522,6 +532,8 @@ impl Instance {
                 var::VR_ECCENTRIC_SPEED => vec![self.speed_rpm()],
                 var::VR_FEED_RATE => vec![self.feed_tph()],
                 var::VR_POWER => vec![c.outputs.power_kw],
+                var::VR_MANTLE_POWER => vec![c.mantle_power_kw],
+                var::VR_CRUSHING_FORCE => vec![c.outputs.crushing_force_kn],
                 var::VR_PRESSURE => vec![c.outputs.pressure_mpa],
                 var::VR_THROUGHPUT => vec![c.outputs.throughput_tph],
                 var::VR_P80 => vec![c.outputs.p80_mm],

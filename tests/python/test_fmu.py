@@ -175,6 +175,34 @@ def test_direct_lifecycle_reads_the_psd_array(md, unzipped, vr):
     s.freeInstance()
 
 
+def test_motor_power_is_the_mantle_power_over_the_drive_plus_no_load(md, unzipped, vr):
+    """power (the motor's) = mantlePower / drive efficiency + no-load power, with the two
+    figures of the scene file the FMU carries, at every step; the mantle presses the rock
+    (crushingForce > 0, mantlePower > 0) once rock reaches the gap, and the force is never
+    negative."""
+    import json
+
+    scene = json.loads((Path(unzipped) / "resources" / "lab-crusher.json").read_text())
+    eff = scene["machine"]["drive_efficiency"]
+    no_load = scene["machine"]["no_load_power_kw"]
+    v = {x.name: x for x in md.modelVariables}
+    assert v["mantlePower"].declaredType.unit == "kW"
+    assert v["crushingForce"].declaredType.unit == "kN"
+    s = started(md, unzipped, setup=lambda s: s.setString([vr["backend"]], ["cpu"]))
+    t, h = 0.0, 0.1
+    seen = []
+    for _ in range(5):
+        s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        t += h
+        motor, mantle, force = s.getFloat64([vr["power"], vr["mantlePower"], vr["crushingForce"]])
+        assert motor == pytest.approx(mantle / eff + no_load, rel=1e-12, abs=1e-15)
+        assert force >= 0.0
+        seen.append((mantle, force))
+    assert any(m > 0.0 and f > 0.0 for m, f in seen), seen
+    s.terminate()
+    s.freeInstance()
+
+
 def test_bad_inputs_and_wrong_states_are_errors_and_the_instance_goes_on(md, unzipped, vr):
     log = Log()
     s = make(md, unzipped, log=log)
