@@ -487,13 +487,16 @@ fn a_copy_of_the_crusher_steps_on_bit_identically() {
     assert_eq!(a.css_mm(), 7.0);
 }
 
-/// `crumble_stress_mpa`: the squeeze fraction at which a cell crumbles is the one at which the
-/// engine's own wall contact puts the crushing stress on it. A 10 mm cube pressed into a plane
-/// by exactly that fraction of its volume carries F with F / (π r_eq²) = σ_c √s (the softened
-/// rock's strength), measured from the contact force; without the option, or with a strength
-/// beyond what the overlap limit allows, the scene's `crumble_overlap` stands.
+/// `crumble_stress_mpa`: a cell crumbles where the force through it puts the crushing stress
+/// on it. A 10 mm cube held between two plates, each overlapping it by the rule's
+/// through-squeeze fraction of its volume, carries F with F / (π r_eq²) = σ_c √s (the softened
+/// rock's strength), measured from the contact force on each plate; it crumbles just past
+/// that squeeze and not just short of it. The same cube pushed into one plate by 1.5 times
+/// that squeeze is not held (nothing on its other side) and does not crumble by stress.
+/// Without the option only the scene's `crumble_overlap` stands.
 #[test]
-fn a_cell_crumbles_where_its_squeeze_carries_the_crushing_stress() {
+fn a_cell_crumbles_where_the_force_through_it_carries_the_crushing_stress() {
+    use conecrusher::crusher::discharge::{crumble, Crumbling};
     use conecrusher::dem::shapes::Shape;
     use conecrusher::dem::walls::Wall;
     use conecrusher::dem::{Engine, EngineConfig, Motion};
@@ -501,53 +504,74 @@ fn a_cell_crumbles_where_its_squeeze_carries_the_crushing_stress() {
     use nalgebra::UnitQuaternion;
     let plain = Crusher::new(Scene::lab()).unwrap();
     assert_eq!(
-        plain.crumble_fraction(),
-        Scene::lab().fidelity.crumble_overlap
+        plain.crumbling(),
+        Crumbling {
+            overlap: Scene::lab().fidelity.crumble_overlap,
+            stress: None
+        }
     );
     let mut s = Scene::lab();
     s.fidelity.crumble_stress_mpa = Some(13.0);
-    let c = Crusher::new(s.clone()).unwrap();
-    let f = c.crumble_fraction();
-    assert!(f > 0.0 && f < s.fidelity.crumble_overlap, "{f}");
+    let rule = Crusher::new(s.clone()).unwrap().crumbling();
+    let f = rule.stress.unwrap();
+    assert!(f > 0.0 && 1.5 * f < rule.overlap, "{f}");
 
     let h = 0.005;
-    let cfg = EngineConfig {
-        gravity: V3::zeros(),
-        dt: Some(1e-8),
-        ..EngineConfig::default()
-    };
-    let mut e = Engine::new(s.material().unwrap(), cfg).unwrap();
-    let shape = e.shapes.add(Shape::new(Polyhedron::cuboid(
-        -V3::repeat(h),
-        V3::repeat(h),
-        0,
-    )));
     let volume = 8.0 * h * h * h;
-    let depth = f * volume / (4.0 * h * h);
-    e.add_body(
-        shape,
-        V3::new(0.0, 0.0, h - depth),
-        UnitQuaternion::identity(),
-        1.0,
-        Motion::Dynamic,
-    );
-    e.add_wall(Wall::plane("plate", V3::zeros(), V3::z()));
-    e.prepare().unwrap();
-    e.step().unwrap();
+    // The cube between a floor and a ceiling 2h apart, shifted so that each overlaps it by
+    // `each` of its volume (`floor` alone: only the floor, overlapping by `each`).
+    let pinch = |each: f64, floor_only: bool| {
+        let cfg = EngineConfig {
+            gravity: V3::zeros(),
+            dt: Some(1e-8),
+            ..EngineConfig::default()
+        };
+        let mut e = Engine::new(s.material().unwrap(), cfg).unwrap();
+        let shape = e.shapes.add(Shape::new(Polyhedron::cuboid(
+            -V3::repeat(h),
+            V3::repeat(h),
+            0,
+        )));
+        let depth = each * volume / (4.0 * h * h);
+        e.add_body(
+            shape,
+            V3::new(0.0, 0.0, h - depth),
+            UnitQuaternion::identity(),
+            1.0,
+            Motion::Dynamic,
+        );
+        e.add_wall(Wall::plane("floor", V3::zeros(), V3::z()));
+        if !floor_only {
+            let top = V3::new(0.0, 0.0, 2.0 * h - 2.0 * depth);
+            e.add_wall(Wall::plane("ceiling", top, -V3::z()));
+        }
+        e.prepare().unwrap();
+        e.step().unwrap();
+        e
+    };
+    let e = pinch(f, false);
     let r_eq = (3.0 * volume / (4.0 * std::f64::consts::PI)).cbrt();
-    let stress = e.bodies.force[0].z / (std::f64::consts::PI * r_eq * r_eq);
     let want = 13.0e6 * s.fidelity.material_scale.sqrt();
+    for w in &e.walls {
+        let stress = w.force.z.abs() / (std::f64::consts::PI * r_eq * r_eq);
+        assert!(
+            (stress - want).abs() < 0.01 * want,
+            "{}: stress at the crumble squeeze {stress:e} Pa, crushing strength {want:e} Pa",
+            w.name
+        );
+    }
     assert!(
-        (stress - want).abs() < 0.01 * want,
-        "stress at the crumble squeeze {stress:e} Pa, crushing strength {want:e} Pa"
+        crumble(&mut pinch(0.99 * f, false), rule, 0.0).is_empty(),
+        "crumbled short of the strength"
     );
-
-    s.fidelity.crumble_stress_mpa = Some(1e6);
-    let capped = Crusher::new(s).unwrap();
-    assert_eq!(
-        capped.crumble_fraction(),
-        Scene::lab().fidelity.crumble_overlap
+    assert_eq!(crumble(&mut pinch(1.01 * f, false), rule, 0.0).len(), 1);
+    assert!(
+        crumble(&mut pinch(1.5 * f, true), rule, 0.0).is_empty(),
+        "a cell pushed from one side crumbled by stress"
     );
+    // By overlap alone it goes once the plate overlaps it by the scene's fraction.
+    let by_overlap = 1.01 * rule.overlap;
+    assert_eq!(crumble(&mut pinch(by_overlap, true), rule, 0.0).len(), 1);
 }
 
 /// The device loop's batches end where the CPU loop releases the next rock: for a run of

@@ -205,3 +205,27 @@ fn keeping_the_state_on_the_device_changes_nothing() -> Result<(), String> {
     assert!(kept.mass_balance_error_kg().abs() < 1e-12);
     Ok(())
 }
+
+/// The device's watch flags what the crushing-strength rule crumbles: the lab scene with only
+/// that rule (σ_c 50 MPa; the overlap limit set out of reach) from the CPU's state at 0.52 s,
+/// stepped on the device with the state brought back after every batch, which errs if a pass
+/// takes out a cell the watch had not flagged. The CPU run crumbles a cell at 0.532 s; the
+/// device must crumble at least one in the window, and the mass balance holds.
+#[test]
+fn the_device_watch_flags_what_the_crushing_strength_crumbles() -> Result<(), String> {
+    let gpu = common::gpu()?;
+    let mut scene = Scene::lab();
+    scene.fidelity.crumble_overlap = 1.0;
+    scene.fidelity.crumble_stress_mpa = Some(50.0);
+    let mut start = Crusher::new(scene)?;
+    start.advance_to(0.52, 0, &mut |_| {})?;
+    let mut dev = DeviceEngine::new(gpu)?;
+    let before = start.fines_kg;
+    let mut checked = start.clone();
+    checked.advance_on_device_checked(0.545, &mut dev)?;
+    let crumbled = checked.fines_kg - before;
+    eprintln!("fines crumbled on the device from 0.52 to 0.545 s: {crumbled:.3e} kg");
+    assert!(crumbled > 0.0, "nothing crumbled by stress on the device");
+    assert!(checked.mass_balance_error_kg().abs() < 1e-12);
+    Ok(())
+}

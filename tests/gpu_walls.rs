@@ -161,8 +161,8 @@ fn a_hand_over_to_the_host_and_back_keeps_the_friction_spring() -> Result<(), St
             .map(|c| c.1.norm())
             .fold(0.0, f64::max);
         if !keep_springs {
-            let overlap = host.overlap.clone();
-            host.adopt_contacts(Vec::new(), overlap);
+            let (overlap, cells) = (host.overlap.clone(), host.cell_overlap.clone());
+            host.adopt_contacts(Vec::new(), overlap, cells);
         }
         dev.reload(&mut host, None)?;
         dev.step(1)?;

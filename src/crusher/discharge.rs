@@ -107,20 +107,44 @@ pub fn discharge(engine: &mut Engine, bounds: &Bounds, t: f64) -> Removed {
     out
 }
 
+/// When a cell crumbles (see [`crumble`]), as fractions of the cell's volume.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Crumbling {
+    /// A cell overlapped by its contacts and compressed bond faces by more than this
+    /// fraction of its volume crumbles (the scene's `crumble_overlap`).
+    pub overlap: f64,
+    /// With a crushing strength: a cell whose through-squeeze (see [`through_squeeze`])
+    /// exceeds this fraction of its volume crumbles; `None` without one.
+    pub stress: Option<f64>,
+}
+
+/// The squeeze that carries the force through a cell, m³: half of what its wall contacts,
+/// its cell contacts and its compressed bond faces press into it, each counted by the force it
+/// makes, ½ (V_wall + ½ V_cell + V_face), where `overlap` = V_wall + V_cell and `cell` = V_cell.
+/// A cell–cell contact carries half the force of a wall contact of the same overlap (two
+/// levers; the partner's taken as the same size, an approximation); a cell held between two
+/// walls carries the force of one of them, not of both, so the sum of the sides is halved.
+/// Times the wall-contact stiffness E_c / (LEVER_RATIO r) it is the force through the cell.
+pub fn through_squeeze(overlap: f64, cell: f64, face: f64) -> f64 {
+    0.5 * (overlap - 0.5 * cell + face)
+}
+
 /// Crumbling (approximation): a Voronoi cell is rigid and cannot break, so a cell pinched
 /// between the mantle and the concave or in a force chain would be squeezed without limit.
-/// A real grain crumbles there. A cell whose contacts overlap it by more than `threshold` of
-/// its volume is taken out as fines: product at once, with a sieve size of a quarter of its
-/// volume-equivalent diameter (an assumed fines size), flagged `fines`. Mass is kept exactly;
-/// the energy stored in its contacts counts as spent crushing it.
-pub fn crumble(engine: &mut Engine, threshold: f64, t: f64) -> Vec<Product> {
+/// A real grain crumbles there. A cell whose contacts and compressed bond faces overlap it by
+/// more than `rule.overlap` of its volume, or (with a crushing strength) whose
+/// [`through_squeeze`] exceeds `rule.stress` of it, is taken out as fines: product at once,
+/// with a sieve size of a quarter of its volume-equivalent diameter (an assumed fines size),
+/// flagged `fines`. Mass is kept exactly; the energy stored in its contacts counts as spent
+/// crushing it.
+pub fn crumble(engine: &mut Engine, rule: Crumbling, t: f64) -> Vec<Product> {
     let b = &engine.bodies;
-    if engine.overlap.len() != b.len() {
+    if engine.overlap.len() != b.len() || engine.cell_overlap.len() != b.len() {
         return Vec::new();
     }
     // Squeeze through bond faces too (a pinched rock may not have broken yet): a face whose
     // cells have come closer than its reference length l by δ overlaps each by about A δ / 2.
-    let mut squeeze = engine.overlap.clone();
+    let mut face = vec![0.0; b.len()];
     let bo = &engine.bonds;
     for f in 0..bo.face_count() {
         if bo.face_contact[f] {
@@ -130,8 +154,8 @@ pub fn crumble(engine: &mut Engine, threshold: f64, t: f64) -> Vec<Product> {
         let delta = bo.face_length[f] - (b.pos[j] - b.pos[i]).norm();
         if delta > 0.0 {
             let v = 0.5 * bo.face_area[f] * delta;
-            squeeze[i] += v;
-            squeeze[j] += v;
+            face[i] += v;
+            face[j] += v;
         }
     }
     let mut remove = vec![false; b.len()];
@@ -142,7 +166,11 @@ pub fn crumble(engine: &mut Engine, threshold: f64, t: f64) -> Vec<Product> {
         }
         let s = &engine.shapes.shapes[b.shape[i] as usize];
         let v = s.volume * b.scale[i].powi(3);
-        if squeeze[i] > threshold * v {
+        let squeezed = engine.overlap[i] + face[i] > rule.overlap * v;
+        let stressed = rule.stress.is_some_and(|f| {
+            through_squeeze(engine.overlap[i], engine.cell_overlap[i], face[i]) > f * v
+        });
+        if squeezed || stressed {
             remove[i] = true;
             let d_eq = (6.0 * v / std::f64::consts::PI).cbrt();
             out.push(Product {

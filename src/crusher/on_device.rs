@@ -77,7 +77,8 @@ impl Crusher {
             outlet_z: self.bounds.outlet_z,
             top_z: self.bounds.top_z,
             max_r: self.bounds.max_r,
-            crumble: self.crumble_fraction(),
+            crumble: self.crumbling().overlap,
+            crumble_stress: self.crumbling().stress.unwrap_or(0.0),
         }));
         // Whether the device holds the state (and the host's bodies are behind it).
         let (mut loaded, mut behind) = (false, false);

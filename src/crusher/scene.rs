@@ -123,10 +123,10 @@ pub struct FidelitySpec {
     #[serde(default = "d_crumble")]
     pub crumble_overlap: f64,
     /// Crushing strength of a cell, MPa of the unsoftened rock (× √s under `material_scale`,
-    /// like the bond strengths; default none). When given, a cell also crumbles once the stress
-    /// its squeeze puts on it, F / (π r²), exceeds this: a pinched cell then carries what a
-    /// lump of rock of its size carries, not what its contact stiffness makes of the squeeze.
-    /// See `Crusher::crumble_fraction`.
+    /// like the bond strengths; default none). When given, a cell also crumbles once the force
+    /// through it (half of what presses on it from all sides) puts F / (π r²) above this: a
+    /// pinched cell then carries what a lump of rock of its size carries, not what its contact
+    /// stiffness makes of the squeeze. See `Crusher::crumbling`.
     #[serde(default)]
     pub crumble_stress_mpa: Option<f64>,
     /// Bond law (default linear-softening).

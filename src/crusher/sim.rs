@@ -2,7 +2,7 @@
 //! revolution-averaged responses. This is the one API the CLI and the FMU use: build from a
 //! scene, set the three inputs (each checked), advance to a time, read the outputs.
 
-use super::discharge::{crumble, discharge, Bounds, Product};
+use super::discharge::{crumble, discharge, Bounds, Crumbling, Product};
 use super::feed::{Feeder, Library};
 use super::machine::{Machine, Spin};
 use super::psd::{passing, percentile};
@@ -189,24 +189,24 @@ impl Crusher {
             .max(self.engine.bodies.len())
     }
 
-    /// The squeeze, as a fraction of a cell's volume, past which a cell crumbles (see
-    /// [`super::discharge::crumble`]): the scene's `crumble_overlap`, or less where a crushing
-    /// strength σ_c is given. A cell of volume-equivalent radius r squeezed by V against a
-    /// wall carries F = k_v V with k_v = E_c / (LEVER_RATIO r) (E_c the contact modulus,
-    /// s·k_n), so its stress F / (π r²) reaches σ_c at V / (4/3 π r³) = (3/4) LEVER_RATIO σ_c /
-    /// E_c, whatever its size. Approximation named: the wall's lever (a cell–cell contact,
-    /// with two levers, carries half the force at the same squeeze).
-    pub fn crumble_fraction(&self) -> f64 {
+    /// When a cell crumbles (see [`super::discharge::crumble`]): the scene's
+    /// `crumble_overlap`, and with a crushing strength σ_c the through-squeeze fraction at
+    /// which a cell carries it. A cell of volume-equivalent radius r held by a through-squeeze
+    /// V (the force of a wall contact of overlap V) carries F = k_v V with k_v = E_c /
+    /// (LEVER_RATIO r) (E_c the contact modulus, s·k_n), so its stress F / (π r²) reaches σ_c
+    /// at V / (4/3 π r³) = (3/4) LEVER_RATIO σ_c / E_c, whatever its size. Approximation named:
+    /// the lever of an engine contact stands for the cell's stiffness.
+    pub fn crumbling(&self) -> Crumbling {
         let f = &self.scene.fidelity;
-        match f.crumble_stress_mpa {
-            Some(mpa) => {
-                let sigma = mpa * 1e6 * f.material_scale.sqrt();
-                let e_c =
-                    self.engine.material.contact_stiffness_scale * self.engine.bond_material().k_n;
-                let by_stress = 0.75 * crate::dem::engine::LEVER_RATIO * sigma / e_c;
-                by_stress.min(f.crumble_overlap)
-            }
-            None => f.crumble_overlap,
+        let stress = f.crumble_stress_mpa.map(|mpa| {
+            let sigma = mpa * 1e6 * f.material_scale.sqrt();
+            let e_c =
+                self.engine.material.contact_stiffness_scale * self.engine.bond_material().k_n;
+            0.75 * crate::dem::engine::LEVER_RATIO * sigma / e_c
+        });
+        Crumbling {
+            overlap: f.crumble_overlap,
+            stress,
         }
     }
 
@@ -355,8 +355,8 @@ impl Crusher {
 
     fn discharge_now(&mut self) {
         let t = self.engine.time;
-        let threshold = self.crumble_fraction();
-        let fines = crumble(&mut self.engine, threshold, t);
+        let rule = self.crumbling();
+        let fines = crumble(&mut self.engine, rule, t);
         for p in &fines {
             self.product_kg += p.mass;
             self.fines_kg += p.mass;

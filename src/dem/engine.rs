@@ -149,6 +149,9 @@ pub struct Engine {
     pub active_contacts: usize,
     /// Overlap volume of each body's contacts (bodies and walls) at the last evaluation, m³.
     pub overlap: Vec<f64>,
+    /// The part of `overlap` with other bodies (the rest is with walls), m³.
+    #[serde(default)]
+    pub cell_overlap: Vec<f64>,
     #[serde(skip, default = "unlinked_law")]
     law: Box<dyn BondLaw>,
     #[serde(skip, default = "unlinked_maker")]
@@ -227,6 +230,7 @@ impl Clone for Engine {
             steps: self.steps,
             active_contacts: self.active_contacts,
             overlap: self.overlap.clone(),
+            cell_overlap: self.cell_overlap.clone(),
             law: (self.make_law)(),
             make_law: self.make_law,
             bond_material: self.bond_material,
@@ -299,6 +303,7 @@ impl Engine {
             steps: 0,
             active_contacts: 0,
             overlap: Vec::new(),
+            cell_overlap: Vec::new(),
             law,
             make_law,
             bond_material,
@@ -486,6 +491,9 @@ impl Engine {
         if self.overlap.len() == keep.len() {
             retain_by_mask(&mut self.overlap, &keep);
         }
+        if self.cell_overlap.len() == keep.len() {
+            retain_by_mask(&mut self.cell_overlap, &keep);
+        }
         let map = self.bodies.retain(&keep);
         self.bonds.retain_bodies(&map);
         self.bonded = (0..self.bonds.face_count())
@@ -536,12 +544,19 @@ impl Engine {
     }
 
     /// Take contact history and overlaps from another stepper (the device): `contacts` as
-    /// [`Engine::contact_history`] gives them, `overlap` one volume per body (m³). Cached
-    /// separations and pair lists are dropped, the bond stage's caches refreshed.
-    pub fn adopt_contacts(&mut self, mut contacts: Vec<(u64, V3)>, overlap: Vec<f64>) {
+    /// [`Engine::contact_history`] gives them, `overlap` one volume per body and
+    /// `cell_overlap` its part with other bodies (m³). Cached separations and pair lists are
+    /// dropped, the bond stage's caches refreshed.
+    pub fn adopt_contacts(
+        &mut self,
+        mut contacts: Vec<(u64, V3)>,
+        overlap: Vec<f64>,
+        cell_overlap: Vec<f64>,
+    ) {
         contacts.sort_by_key(|c| c.0);
         self.contacts = contacts;
         self.overlap = overlap;
+        self.cell_overlap = cell_overlap;
         self.separations.clear();
         self.settle.clear();
         self.pair_list.invalidate();
@@ -1024,6 +1039,7 @@ impl Engine {
         let mut wall_power = vec![0.0; self.walls.len()];
         let mut wall_normal = vec![0.0; self.walls.len()];
         let mut overlap = vec![0.0; self.bodies.len()];
+        let mut cell_overlap = vec![0.0; self.bodies.len()];
         for hit in body_hits.into_iter().chain(wall_hits).flatten() {
             let (key, a, bb, g, out, xi) = *hit;
             match bb {
@@ -1051,6 +1067,8 @@ impl Engine {
             overlap[a] += g.volume;
             if let Some(j) = bb {
                 overlap[j] += g.volume;
+                cell_overlap[a] += g.volume;
+                cell_overlap[j] += g.volume;
             }
             let partner = match bb {
                 Some(j) => Partner::Body(j),
@@ -1067,6 +1085,7 @@ impl Engine {
         }
         self.active_contacts = contacts.len();
         self.overlap = overlap;
+        self.cell_overlap = cell_overlap;
         self.energy.contact_elastic = elastic;
         self.contacts = contacts;
         self.settle = settle;

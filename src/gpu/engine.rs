@@ -118,6 +118,9 @@ pub struct Watch {
     pub max_r: f64,
     /// A cell overlapped by more than this fraction of its volume crumbles.
     pub crumble: f64,
+    /// A cell whose through-squeeze (`crusher::discharge::through_squeeze`) exceeds this
+    /// fraction of its volume crumbles (≤ 0: no crushing strength).
+    pub crumble_stress: f64,
 }
 
 /// An engine's bodies and bonds on the device.
@@ -336,7 +339,8 @@ fn load(
         [w.outlet_z, w.top_z, w.max_r, w.crumble].map(|x| x as f32)
     });
     params.extend_from_slice(&f32_bytes(&w));
-    params.extend_from_slice(&f32_bytes(&[m.fracture_viscosity as f32, 0.0, 0.0, 0.0]));
+    let stress = watch.map_or(0.0, |w| w.crumble_stress) as f32;
+    params.extend_from_slice(&f32_bytes(&[m.fracture_viscosity as f32, stress, 0.0, 0.0]));
     // The cell face planes follow the vertices, in the faces' order, then the profiles.
     for sh in shapes {
         for f in &sh.poly.faces {
@@ -893,7 +897,7 @@ impl DeviceEngine {
             }
         }
         let contacts = self.springs()?;
-        e.adopt_contacts(contacts, d.overlap);
+        e.adopt_contacts(contacts, d.overlap, d.cell_overlap);
         self.sync_clock(e)
     }
 

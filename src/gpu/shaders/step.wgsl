@@ -125,7 +125,8 @@ struct Params {
     // outlet plane z, top z, largest radius (m), crumbling threshold (fraction of a cell's
     // volume; ≤ 0: no watch).
     watch: vec4<f32>,
-    // x: fracture viscosity s_d* of the viscoplastic law, Pa·s/m; yzw unused.
+    // x: fracture viscosity s_d* of the viscoplastic law, Pa·s/m; y: the crumbling threshold
+    // of the through-squeeze (fraction of a cell's volume; ≤ 0: none; see gather); zw unused.
     rates: vec4<f32>,
 }
 
@@ -1505,8 +1506,11 @@ fn gather(@builtin(global_invocation_id) id: vec3<u32>) {
         let r = length(x.xy);
         let volume = 4.18879020 * b.contact.y * b.contact.y * b.contact.y;
         let margin = 1e-5;
+        // The through-squeeze: half of the walls', half the cells' and the faces' squeeze.
+        let through = 0.5 * (overlap - 0.5 * b.cforce.w + squeeze);
         if (x.z < prm.watch.x + margin || x.z > prm.watch.y - margin || r > prm.watch.z - margin
-            || overlap + squeeze > 0.95 * prm.watch.w * volume) {
+            || overlap + squeeze > 0.95 * prm.watch.w * volume
+            || (prm.rates.y > 0.0 && through > 0.95 * prm.rates.y * volume)) {
             atomicMax(&guard[2], 1u);
         }
     }
