@@ -73,12 +73,13 @@ impl Crusher {
 
     fn run_on_device(&mut self, t: f64, dev: &mut DeviceEngine, check: bool) -> Result<(), String> {
         let dt = self.engine.dt();
+        let rule = self.crumbling();
         dev.set_watch(Some(Watch {
             outlet_z: self.bounds.outlet_z,
             top_z: self.bounds.top_z,
             max_r: self.bounds.max_r,
-            crumble: self.crumbling().overlap,
-            crumble_stress: self.crumbling().stress.unwrap_or(0.0),
+            crumble: rule.overlap,
+            crumble_stress: rule.stress.unwrap_or(0.0),
         }));
         // Whether the device holds the state (and the host's bodies are behind it).
         let (mut loaded, mut behind) = (false, false);
