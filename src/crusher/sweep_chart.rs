@@ -6,7 +6,7 @@
 use super::chart::{err, font};
 use super::report::Summary;
 use plotters::coord::combinators::LogCoord;
-use plotters::coord::ranged1d::Ranged;
+use plotters::coord::ranged1d::{Ranged, ValueFormatter};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -42,14 +42,23 @@ fn log_range(xs: impl Iterator<Item = f64>) -> (f64, f64) {
     }
 }
 
-/// Draw each group's points of `y` against `x` on `c`: a line per group, each point labelled
-/// with its cells per rock.
-fn draw_groups<'a, Y: Ranged<ValueType = f64>>(
+/// Draw the axes (described `x_desc`, `y_desc`) and each group's points of `y` against `x`
+/// on `c`: a line per group, each point labelled with its cells per rock.
+fn draw_groups<'a, Y>(
     c: &mut ChartContext<'a, BitMapBackend<'a>, Cartesian2d<LogCoord<f64>, Y>>,
+    (x_desc, y_desc): (&str, &str),
     rows: &[Summary],
     x: &dyn Fn(&Summary) -> f64,
     y: &dyn Fn(&Summary) -> f64,
-) -> Result<(), String> {
+) -> Result<(), String>
+where
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    c.configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .draw()
+        .map_err(err)?;
     for (k, (s, runs)) in groups(rows).iter().enumerate() {
         let colour = COLOURS[k % COLOURS.len()];
         let mut pts: Vec<(f64, f64)> = runs.iter().map(|r| (x(r), y(r))).collect();
@@ -71,7 +80,9 @@ fn draw_groups<'a, Y: Ranged<ValueType = f64>>(
         }))
         .map_err(err)?;
     }
+    // Upper middle: the points sit near the ends of the padded cost axis.
     c.configure_series_labels()
+        .position(SeriesLabelPosition::UpperMiddle)
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()
@@ -103,12 +114,7 @@ fn panel(
         let mut c = builder
             .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
             .map_err(err)?;
-        c.configure_mesh()
-            .x_desc(x_desc)
-            .y_desc(y_desc)
-            .draw()
-            .map_err(err)?;
-        draw_groups(&mut c, rows, x, y)
+        draw_groups(&mut c, (x_desc, y_desc), rows, x, y)
     } else {
         let ys: Vec<f64> = rows.iter().map(y).filter(|v| v.is_finite()).collect();
         let hi = ys.iter().copied().fold(0.0, f64::max);
@@ -117,12 +123,7 @@ fn panel(
         let mut c = builder
             .build_cartesian_2d((x0..x1).log_scale(), (lo - pad)..(hi + pad))
             .map_err(err)?;
-        c.configure_mesh()
-            .x_desc(x_desc)
-            .y_desc(y_desc)
-            .draw()
-            .map_err(err)?;
-        draw_groups(&mut c, rows, x, y)
+        draw_groups(&mut c, (x_desc, y_desc), rows, x, y)
     }
 }
 
