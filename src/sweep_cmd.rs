@@ -3,23 +3,12 @@
 //! would run it, and the machine's responses are tabulated and charted against what each run
 //! cost.
 
-use crate::run_cmd::{backend, material_scale, scene_with_overrides, simulate, split_scene};
+use crate::run_cmd::{
+    backend, material_scale, scene_with_overrides, simulate, split_scene, RUN_FLAGS,
+};
 use crate::{emit, positive, Flags};
 use conecrusher::crusher::report::Summary;
 use std::path::{Path, PathBuf};
-
-/// Flags of `sweep`.
-pub const SWEEP_FLAGS: &[&str] = &[
-    "time",
-    "css",
-    "speed",
-    "feed",
-    "seed",
-    "out",
-    "backend",
-    "cells-per-rock",
-    "material-scale",
-];
 
 /// Columns of `sweep.csv`, in the order of [`row`].
 const COLUMNS: &[&str] = &[
@@ -115,7 +104,13 @@ fn write_all(out: &Path, runs: &[Summary]) -> Result<(), String> {
 pub fn run(args: &[String]) -> Result<(), String> {
     let (scene_path, rest) = split_scene(args);
     let f = Flags::parse(rest, &["json"])?;
-    f.check_known(SWEEP_FLAGS)?;
+    // `run`'s flags but its snapshots (a sweep writes none).
+    let known: Vec<&str> = RUN_FLAGS
+        .iter()
+        .copied()
+        .filter(|k| *k != "snapshots")
+        .collect();
+    f.check_known(&known)?;
     let json = f.has("json");
     let base = scene_with_overrides(scene_path.as_deref(), &f)?;
     let cells = list(&f, "cells-per-rock", |x| {
