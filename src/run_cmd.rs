@@ -1,6 +1,7 @@
 //! `conecrusher run [SCENE.json] [flags]`: simulate a crusher scene and write its responses.
 
 use crate::{emit, positive, Flags};
+use conecrusher::crusher::checkpoint::{self, RunProgress};
 use conecrusher::crusher::report::Summary;
 use conecrusher::crusher::{Crusher, Scene};
 use conecrusher::gpu::context::Gpu;
@@ -24,24 +25,98 @@ pub const RUN_FLAGS: &[&str] = &[
     "material-scale",
 ];
 
+/// Flags of `run` alone: `--checkpoint S` (wall s between checkpoints) and `--resume FILE`.
+const CHECKPOINT_FLAGS: &[&str] = &["checkpoint", "resume"];
+
+/// The flags that set the scene, which a resumed run takes from its checkpoint.
+const SCENE_FLAGS: &[&str] = &[
+    "css",
+    "speed",
+    "feed",
+    "seed",
+    "snapshots",
+    "cells-per-rock",
+    "material-scale",
+];
+
 /// Run the command.
 pub fn run(args: &[String]) -> Result<(), String> {
     let (scene_path, rest) = split_scene(args);
     let f = Flags::parse(rest, &["json"])?;
-    f.check_known(RUN_FLAGS)?;
+    let known: Vec<&str> = RUN_FLAGS.iter().chain(CHECKPOINT_FLAGS).copied().collect();
+    f.check_known(&known)?;
     let json = f.has("json");
-    let mut scene = scene_with_overrides(scene_path.as_deref(), &f)?;
-    // Fidelity overrides (the scene's checks refuse what is out of range).
-    if let Some(v) = f.get::<usize>("cells-per-rock")? {
-        scene.fidelity.cells_per_rock = v;
-    }
-    if let Some(v) = f.get::<f64>("material-scale")? {
-        scene.fidelity.material_scale = material_scale(v)?;
-    }
     let time = positive("time", f.get::<f64>("time")?.unwrap_or(1.0))?;
     let out = PathBuf::from(f.get::<String>("out")?.unwrap_or_else(|| "out/run".into()));
-    let s = simulate(scene, time, backend(&f)?, &out)?;
+    let start = match f.get::<String>("resume")? {
+        Some(file) => resumed(Path::new(&file), scene_path.as_deref(), &f, time)?,
+        None => {
+            let mut scene = scene_with_overrides(scene_path.as_deref(), &f)?;
+            // Fidelity overrides (the scene's checks refuse what is out of range).
+            if let Some(v) = f.get::<usize>("cells-per-rock")? {
+                scene.fidelity.cells_per_rock = v;
+            }
+            if let Some(v) = f.get::<f64>("material-scale")? {
+                scene.fidelity.material_scale = material_scale(v)?;
+            }
+            Start::Scene(Box::new(scene))
+        }
+    };
+    let checkpoints = match f.get::<f64>("checkpoint")? {
+        Some(v) => Some(Checkpoints {
+            path: out.join("checkpoint.json"),
+            every_s: positive("checkpoint", v)?,
+        }),
+        None => None,
+    };
+    let s = simulate(start, time, backend(&f)?, &out, checkpoints.as_ref())?;
     emit(json, &s, || print_summary(&s, &out))
+}
+
+/// The start of a run resumed from the checkpoint `file`, which holds its scene: a scene file
+/// or a flag that would change the scene is refused, and so is a `time` (s) the checkpoint has
+/// already reached.
+fn resumed(file: &Path, scene: Option<&Path>, f: &Flags, time: f64) -> Result<Start, String> {
+    if let Some(p) = scene {
+        return Err(format!(
+            "--resume takes the scene from the checkpoint; drop the scene file {}",
+            p.display()
+        ));
+    }
+    if let Some(flag) = SCENE_FLAGS
+        .iter()
+        .find(|k| f.get::<String>(k).ok().flatten().is_some())
+    {
+        return Err(format!(
+            "--resume takes the scene from the checkpoint; --{flag} cannot change it"
+        ));
+    }
+    let (c, progress) = checkpoint::read(file)?;
+    if c.time() + 0.5 * c.engine.dt() >= time {
+        return Err(format!(
+            "the checkpoint {} is at t = {:.6} s already; --time (the whole run's simulated \
+             time, s) must be beyond it",
+            file.display(),
+            c.time()
+        ));
+    }
+    Ok(Start::Resume(Box::new(c), progress))
+}
+
+/// Where a run starts.
+pub enum Start {
+    /// A crusher built anew from the scene.
+    Scene(Box<Scene>),
+    /// The crusher and progress of a checkpoint.
+    Resume(Box<Crusher>, RunProgress),
+}
+
+/// Where and how often a run writes its checkpoint.
+pub struct Checkpoints {
+    /// The checkpoint file (each write replaces it).
+    pub path: PathBuf,
+    /// Wall-clock time between writes, s; the run writes one at its end too.
+    pub every_s: f64,
 }
 
 /// The scene file named first in `args` (when it is not a flag) and the flags after it.
@@ -103,18 +178,24 @@ pub fn backend(f: &Flags) -> Result<BackendChoice, String> {
         .parse()
 }
 
-/// Simulate `scene` for `time` s on the backend `choice` picks, writing into `out` (created)
-/// the time series and product after every revolution, snapshots at the scene's interval,
-/// then `summary.json` and the chart. Returns the summary.
+/// Simulate from `start` until the simulated time is `time` s on the backend `choice` picks,
+/// writing into `out` (created) the time series and product after every revolution,
+/// snapshots at the scene's interval, the checkpoint as `checkpoints` asks, then
+/// `summary.json` and the chart. Returns the summary.
 pub fn simulate(
-    scene: Scene,
+    start: Start,
     time: f64,
     choice: BackendChoice,
     out: &Path,
+    checkpoints: Option<&Checkpoints>,
 ) -> Result<Summary, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let start = Instant::now();
-    let mut c = Crusher::new(scene)?;
+    let clock = Instant::now();
+    let (mut c, before) = match start {
+        Start::Scene(scene) => (Crusher::new(*scene)?, RunProgress::default()),
+        Start::Resume(c, p) => (*c, p),
+    };
+    let wall = |clock: &Instant| before.wall_s + clock.elapsed().as_secs_f64();
     let (mut selection, gpu) = select(choice, &c.engine, c.cells_when_full(), Gpu::open);
     let mut device = match gpu.map(DeviceEngine::new).transpose() {
         Ok(d) => d,
@@ -133,10 +214,11 @@ pub fn simulate(
         eprintln!("backend: {note}");
     }
     let snap = c.scene.output.snapshot_interval_s;
-    let mut progress = Progress::new(time, start);
-    let mut next_snap = 0.0;
-    let mut snap_k = 0;
+    let mut progress = Progress::new(c.time(), time, clock);
+    let mut next_snap = before.next_snapshot_s;
+    let mut snap_k = before.snapshots;
     let mut written = 0;
+    let mut last_checkpoint = clock;
     // Advance in slices so that progress and snapshots come out as the run goes.
     let slice = if snap > 0.0 { snap.min(0.01) } else { 0.01 };
     while c.time() + 0.5 * c.engine.dt() < time {
@@ -159,11 +241,30 @@ pub fn simulate(
             c.write_timeseries(out)?;
             c.write_product(out)?;
         }
+        if let Some(k) = checkpoints {
+            if last_checkpoint.elapsed().as_secs_f64() >= k.every_s {
+                let p = RunProgress {
+                    wall_s: wall(&clock),
+                    snapshots: snap_k,
+                    next_snapshot_s: next_snap,
+                };
+                checkpoint::write(&k.path, &c, p)?;
+                last_checkpoint = Instant::now();
+            }
+        }
     }
     progress.finish();
-    let wall = start.elapsed().as_secs_f64();
+    let wall = wall(&clock);
     c.write_timeseries(out)?;
     c.write_product(out)?;
+    if let Some(k) = checkpoints {
+        let p = RunProgress {
+            wall_s: wall,
+            snapshots: snap_k,
+            next_snapshot_s: next_snap,
+        };
+        checkpoint::write(&k.path, &c, p)?;
+    }
     let mut s = c.summary(wall);
     s.backend = selection.backend.to_string();
     s.adapter = selection.adapter.clone();
@@ -208,6 +309,8 @@ fn print_summary(s: &Summary, out: &Path) {
 
 /// A progress line on stderr: simulated time, ETA, live cells and the current power.
 struct Progress {
+    /// Simulated time this leg of the run starts from, s.
+    from: f64,
     total: f64,
     start: Instant,
     last: f64,
@@ -215,8 +318,9 @@ struct Progress {
 }
 
 impl Progress {
-    fn new(total: f64, start: Instant) -> Self {
+    fn new(from: f64, total: f64, start: Instant) -> Self {
         Progress {
+            from,
             total,
             start,
             last: -1.0,
@@ -227,6 +331,8 @@ impl Progress {
     fn show(&mut self, c: &Crusher) {
         let el = self.start.elapsed().as_secs_f64();
         let frac = (c.time() / self.total).clamp(0.0, 1.0);
+        // The ETA from this leg's pace (a resumed run's earlier legs are not timed here).
+        let leg = ((c.time() - self.from) / (self.total - self.from)).clamp(0.0, 1.0);
         // On a terminal redraw twice a second; in a log write a line per 10%.
         let due = if self.tty {
             el - self.last >= 0.5
@@ -237,8 +343,8 @@ impl Progress {
             return;
         }
         self.last = if self.tty { el } else { frac };
-        let eta = if frac > 0.0 {
-            el * (1.0 - frac) / frac
+        let eta = if leg > 0.0 {
+            el * (1.0 - leg) / leg
         } else {
             0.0
         };

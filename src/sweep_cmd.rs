@@ -4,7 +4,7 @@
 //! cost.
 
 use crate::run_cmd::{
-    backend, material_scale, scene_with_overrides, simulate, split_scene, RUN_FLAGS,
+    backend, material_scale, scene_with_overrides, simulate, split_scene, Start, RUN_FLAGS,
 };
 use crate::{emit, positive, Flags};
 use conecrusher::crusher::report::Summary;
@@ -153,8 +153,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "sweep {}/{total}: {n} cells per rock, material scale {s}",
             k + 1
         );
-        let summary = simulate(scene, time, choice, &point_dir(&out, n, s))
-            .map_err(|e| format!("{n} cells per rock, material scale {s}: {e}"))?;
+        let summary = simulate(
+            Start::Scene(Box::new(scene)),
+            time,
+            choice,
+            &point_dir(&out, n, s),
+            None,
+        )
+        .map_err(|e| format!("{n} cells per rock, material scale {s}: {e}"))?;
         runs.push(summary);
         // The table grows as the runs end, so a long sweep that is stopped keeps its points.
         write_all(&out, &runs)?;

@@ -472,6 +472,89 @@ fn a_stopped_run_keeps_the_revolutions_it_finished() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `--checkpoint` and `--resume`: a lab run of 0.5 s taken in two legs (0.25 s with a
+/// checkpoint, then resumed from it to 0.5 s) gives the one-leg run's responses, time series
+/// and product to the last digit, and counts both legs' wall time. A resumed run refuses a
+/// scene file, a flag that would change the scene and a time the checkpoint has reached; a
+/// file that is not a checkpoint, or one cut short, is refused with a reason.
+#[test]
+fn a_run_resumed_from_its_checkpoint_is_the_run_taken_in_one_go() {
+    use std::process::Command;
+    let exe = env!("CARGO_BIN_EXE_conecrusher");
+    let dir = std::env::temp_dir().join(format!("conecrusher-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |args: &[&str]| Command::new(exe).args(args).output().unwrap();
+    let json = |o: &std::process::Output| {
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let (one, two) = (dir.join("one"), dir.join("two"));
+    let (one_s, two_s) = (one.to_str().unwrap(), two.to_str().unwrap());
+    // A seed of its own, so that a resume that built the lab scene anew would differ.
+    let whole = json(&run(&[
+        "run", "--seed", "7", "--time", "0.5", "--json", "--out", one_s,
+    ]));
+    let first = json(&run(&[
+        "run",
+        "--seed",
+        "7",
+        "--time",
+        "0.25",
+        "--checkpoint",
+        "1000",
+        "--json",
+        "--out",
+        two_s,
+    ]));
+    let ck = two.join("checkpoint.json");
+    let ck_s = ck.to_str().unwrap();
+    let after = json(&run(&[
+        "run", "--resume", ck_s, "--time", "0.5", "--json", "--out", two_s,
+    ]));
+    assert!(whole["product_kg"].as_f64().unwrap() > 0.0 && whole["revolutions"].as_u64() > Some(1));
+    for (k, v) in whole.as_object().unwrap() {
+        if k != "wall_s" && k != "cell_steps_per_s" {
+            assert_eq!(&after[k], v, "{k}");
+        }
+    }
+    let wall = |s: &serde_json::Value| s["wall_s"].as_f64().unwrap();
+    assert!(
+        wall(&after) > wall(&first),
+        "the first leg's wall time is counted"
+    );
+    for f in ["timeseries.csv", "product.csv"] {
+        assert_eq!(
+            std::fs::read(one.join(f)).unwrap(),
+            std::fs::read(two.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // Refusals, each with exit status 2 and its reason.
+    let refused = |args: &[&str], why: &str| {
+        let o = run(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(why), "{args:?}: {err}");
+    };
+    let lab = concat!(env!("CARGO_MANIFEST_DIR"), "/resources/lab-crusher.json");
+    refused(&["run", lab, "--resume", ck_s], "drop the scene file");
+    refused(
+        &["run", "--resume", ck_s, "--css", "8"],
+        "--css cannot change it",
+    );
+    refused(&["run", "--resume", ck_s, "--time", "0.1"], "already");
+    refused(&["run", "--resume", lab], "is not a ConeCrusher checkpoint");
+    let text = std::fs::read(&ck).unwrap();
+    let cut = dir.join("cut.json");
+    std::fs::write(&cut, &text[..text.len() / 2]).unwrap();
+    refused(
+        &["run", "--resume", cut.to_str().unwrap(), "--time", "0.5"],
+        "does not read as a checkpoint",
+    );
+    refused(&["run", "--checkpoint", "0"], "--checkpoint");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn a_copy_of_the_crusher_steps_on_bit_identically() {
     let mut a = short_run(Scene::lab(), 0.3);

@@ -4,6 +4,7 @@
 
 pub mod capacity;
 pub mod chart;
+pub mod checkpoint;
 pub mod discharge;
 pub mod feed;
 pub mod machine;
