@@ -19,6 +19,7 @@ const USAGE: &str = "usage:
   conecrusher run [SCENE.json] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--snapshots S] [--backend cpu|gpu|auto] [--cells-per-rock N] [--material-scale S] [--checkpoint WALL_S] [--json]
   conecrusher run --resume CHECKPOINT --time S [--out DIR] [--backend cpu|gpu|auto] [--checkpoint WALL_S] [--json]
   conecrusher sweep [SCENE.json] [--cells-per-rock N1,N2,..] [--material-scale S1,S2,..] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--backend cpu|gpu|auto] [--json]
+  conecrusher sweep-chart SWEEP.json [MORE.json ..] [--out FILE.png]
   conecrusher pack [--lib target/release/libconecrusher.so] [--out fmu/ConeCrusher.fmu]
   conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--backend cpu|gpu|auto] [--json]
   conecrusher bench gpu-step [--cells N] [--rocks K] [--steps S] [--law L] [--seed N] [--json]
@@ -483,6 +484,7 @@ fn main() -> ExitCode {
         Some("bench") => bench(&args[1..]),
         Some("run") => run_cmd::run(&args[1..]),
         Some("sweep") => sweep_cmd::run(&args[1..]),
+        Some("sweep-chart") => sweep_cmd::chart(&args[1..]),
         Some("pack") => pack(&args[1..]),
         Some("--help") | Some("-h") | Some("help") => {
             println!("{USAGE}");

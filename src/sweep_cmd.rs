@@ -195,3 +195,33 @@ pub fn run(args: &[String]) -> Result<(), String> {
         println!("table, chart and each run's outputs in {}", out.display());
     })
 }
+
+/// `conecrusher sweep-chart SWEEP.json [MORE.json ..] [--out FILE.png]`: the sweep chart drawn
+/// anew from the `sweep.json` lists of one or more sweeps (their points joined), without
+/// running anything. The chart goes next to the first list unless `--out` names it.
+pub fn chart(args: &[String]) -> Result<(), String> {
+    let split = args
+        .iter()
+        .position(|a| a.starts_with("--"))
+        .unwrap_or(args.len());
+    let (lists, rest) = args.split_at(split);
+    let f = Flags::parse(rest, &[])?;
+    f.check_known(&["out"])?;
+    let first = lists
+        .first()
+        .ok_or("sweep-chart needs at least one sweep.json")?;
+    let mut runs: Vec<Summary> = Vec::new();
+    for p in lists {
+        let text = std::fs::read_to_string(p).map_err(|e| format!("cannot read {p}: {e}"))?;
+        let part: Vec<Summary> = serde_json::from_str(&text)
+            .map_err(|e| format!("{p} is not a sweep's list of run summaries: {e}"))?;
+        runs.extend(part);
+    }
+    let out = match f.get::<String>("out")? {
+        Some(o) => PathBuf::from(o),
+        None => Path::new(first).with_file_name("sweep.png"),
+    };
+    conecrusher::crusher::sweep_chart::write_sweep_chart(&runs, &out)?;
+    println!("{} points charted in {}", runs.len(), out.display());
+    Ok(())
+}

@@ -420,6 +420,26 @@ fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
         );
         assert!(!out.exists(), "{bad:?} ran before refusing");
     }
+    // `sweep-chart` draws the chart anew from sweep lists, joined: the list twice is 4 points.
+    let list = dir.join("sweep/sweep.json");
+    let again = dir.join("again.png");
+    let o = Command::new(exe)
+        .arg("sweep-chart")
+        .args([&list, &list])
+        .arg("--out")
+        .arg(&again)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("4 points"));
+    assert_eq!(&std::fs::read(&again).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/resources/lab-crusher.json");
+    let o = Command::new(exe)
+        .args(["sweep-chart", scene])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a sweep's list"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

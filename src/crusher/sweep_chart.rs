@@ -5,7 +5,7 @@
 
 use super::chart::{err, font};
 use super::report::Summary;
-use plotters::coord::combinators::LogCoord;
+use plotters::coord::combinators::{BindKeyPoints, LogCoord, WithKeyPoints};
 use plotters::coord::ranged1d::{Ranged, ValueFormatter};
 use plotters::prelude::*;
 use std::path::Path;
@@ -42,10 +42,34 @@ fn log_range(xs: impl Iterator<Item = f64>) -> (f64, f64) {
     }
 }
 
+/// A log axis over `lo..hi` labelled at 1, 2 and 5 of each decade, with light grid lines at
+/// every integer multiple (plotters' own log axis labels only the decades, which a sweep's
+/// narrow range seldom spans).
+fn log_axis(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
+    let (mut bold, mut light) = (Vec::new(), Vec::new());
+    let mut decade = 10f64.powf(lo.log10().floor());
+    while decade <= hi {
+        for m in 1..10 {
+            let v = decade * m as f64;
+            if v >= lo && v <= hi {
+                light.push(v);
+                if matches!(m, 1 | 2 | 5) {
+                    bold.push(v);
+                }
+            }
+        }
+        decade *= 10.0;
+    }
+    (lo..hi)
+        .log_scale()
+        .with_key_points(bold)
+        .with_light_points(light)
+}
+
 /// Draw the axes (described `x_desc`, `y_desc`) and each group's points of `y` against `x`
 /// on `c`: a line per group, each point labelled with its cells per rock.
 fn draw_groups<'a, Y>(
-    c: &mut ChartContext<'a, BitMapBackend<'a>, Cartesian2d<LogCoord<f64>, Y>>,
+    c: &mut ChartContext<'a, BitMapBackend<'a>, Cartesian2d<WithKeyPoints<LogCoord<f64>>, Y>>,
     (x_desc, y_desc): (&str, &str),
     rows: &[Summary],
     x: &dyn Fn(&Summary) -> f64,
@@ -112,7 +136,7 @@ fn panel(
     if log_y {
         let (y0, y1) = log_range(rows.iter().map(y));
         let mut c = builder
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .build_cartesian_2d(log_axis(x0, x1), log_axis(y0, y1))
             .map_err(err)?;
         draw_groups(&mut c, (x_desc, y_desc), rows, x, y)
     } else {
@@ -121,7 +145,7 @@ fn panel(
         let lo = ys.iter().copied().fold(0.0, f64::min);
         let pad = 0.15 * (hi - lo).max(1e-12);
         let mut c = builder
-            .build_cartesian_2d((x0..x1).log_scale(), (lo - pad)..(hi + pad))
+            .build_cartesian_2d(log_axis(x0, x1), (lo - pad)..(hi + pad))
             .map_err(err)?;
         draw_groups(&mut c, (x_desc, y_desc), rows, x, y)
     }
