@@ -248,7 +248,7 @@ pub fn simulate(
                     snapshots: snap_k,
                     next_snapshot_s: next_snap,
                 };
-                checkpoint::write(&k.path, &c, p)?;
+                keep(checkpoint::write(&k.path, &c, p));
                 last_checkpoint = Instant::now();
             }
         }
@@ -263,7 +263,7 @@ pub fn simulate(
             snapshots: snap_k,
             next_snapshot_s: next_snap,
         };
-        checkpoint::write(&k.path, &c, p)?;
+        keep(checkpoint::write(&k.path, &c, p));
     }
     let mut s = c.summary(wall);
     s.backend = selection.backend.to_string();
@@ -276,6 +276,14 @@ pub fn simulate(
         eprintln!("warning: no chart written: {e}");
     }
     Ok(s)
+}
+
+/// A checkpoint that could not be written is a warning, not the end of the run: the run's own
+/// outputs still come, and the last checkpoint written stays as it was.
+fn keep(written: Result<(), String>) {
+    if let Err(e) = written {
+        eprintln!("warning: no checkpoint this time: {e}; the run goes on");
+    }
 }
 
 /// The summary for a person.
