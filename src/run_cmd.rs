@@ -196,6 +196,17 @@ pub fn simulate(
         Start::Resume(c, p) => (*c, p),
     };
     let wall = |clock: &Instant| before.wall_s + clock.elapsed().as_secs_f64();
+    // The checkpoint, when the run keeps one: the crusher and what the loop has done.
+    let save = |c: &Crusher, wall_s: f64, snapshots: usize, next_snapshot_s: f64| {
+        if let Some(k) = checkpoints {
+            let p = RunProgress {
+                wall_s,
+                snapshots,
+                next_snapshot_s,
+            };
+            keep(checkpoint::write(&k.path, c, p));
+        }
+    };
     let (mut selection, gpu) = select(choice, &c.engine, c.cells_when_full(), Gpu::open);
     let mut device = match gpu.map(DeviceEngine::new).transpose() {
         Ok(d) => d,
@@ -228,7 +239,12 @@ pub fn simulate(
             snap_k += 1;
             next_snap += snap;
         }
-        let t = (c.time() + slice).min(time);
+        // A slice ends at the next snapshot's time, so a snapshot is taken at the first step
+        // at or past its time, wherever the run (or its resumed leg) began.
+        let mut t = (c.time() + slice).min(time);
+        if snap > 0.0 {
+            t = t.min(next_snap);
+        }
         match device.as_mut() {
             Some(dev) => c.advance_on_device(t, dev)?,
             None => c.advance_to(t, 0, &mut |_| {})?,
@@ -241,30 +257,16 @@ pub fn simulate(
             c.write_timeseries(out)?;
             c.write_product(out)?;
         }
-        if let Some(k) = checkpoints {
-            if last_checkpoint.elapsed().as_secs_f64() >= k.every_s {
-                let p = RunProgress {
-                    wall_s: wall(&clock),
-                    snapshots: snap_k,
-                    next_snapshot_s: next_snap,
-                };
-                keep(checkpoint::write(&k.path, &c, p));
-                last_checkpoint = Instant::now();
-            }
+        if checkpoints.is_some_and(|k| last_checkpoint.elapsed().as_secs_f64() >= k.every_s) {
+            save(&c, wall(&clock), snap_k, next_snap);
+            last_checkpoint = Instant::now();
         }
     }
     progress.finish();
     let wall = wall(&clock);
     c.write_timeseries(out)?;
     c.write_product(out)?;
-    if let Some(k) = checkpoints {
-        let p = RunProgress {
-            wall_s: wall,
-            snapshots: snap_k,
-            next_snapshot_s: next_snap,
-        };
-        keep(checkpoint::write(&k.path, &c, p));
-    }
+    save(&c, wall, snap_k, next_snap);
     let mut s = c.summary(wall);
     s.backend = selection.backend.to_string();
     s.adapter = selection.adapter.clone();

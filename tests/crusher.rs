@@ -494,7 +494,8 @@ fn a_stopped_run_keeps_the_revolutions_it_finished() {
 
 /// `--checkpoint` and `--resume`: a lab run of 0.5 s taken in two legs (0.25 s with a
 /// checkpoint, then resumed from it to 0.5 s) gives the one-leg run's responses, time series
-/// and product to the last digit, and counts both legs' wall time. A resumed run refuses a
+/// and product to the last digit, its snapshots go on where the first leg's stopped, and it
+/// counts both legs' wall time. A resumed run refuses a
 /// scene file, a flag that would change the scene and a time the checkpoint has reached; a
 /// file that is not a checkpoint, or one cut short, is refused with a reason.
 #[test]
@@ -512,12 +513,23 @@ fn a_run_resumed_from_its_checkpoint_is_the_run_taken_in_one_go() {
     let (one_s, two_s) = (one.to_str().unwrap(), two.to_str().unwrap());
     // A seed of its own, so that a resume that built the lab scene anew would differ.
     let whole = json(&run(&[
-        "run", "--seed", "7", "--time", "0.5", "--json", "--out", one_s,
+        "run",
+        "--seed",
+        "7",
+        "--snapshots",
+        "0.1",
+        "--time",
+        "0.5",
+        "--json",
+        "--out",
+        one_s,
     ]));
     let first = json(&run(&[
         "run",
         "--seed",
         "7",
+        "--snapshots",
+        "0.1",
         "--time",
         "0.25",
         "--checkpoint",
@@ -542,7 +554,19 @@ fn a_run_resumed_from_its_checkpoint_is_the_run_taken_in_one_go() {
         wall(&after) > wall(&first),
         "the first leg's wall time is counted"
     );
-    for f in ["timeseries.csv", "product.csv"] {
+    // The snapshots go on where the first leg stopped: the same files, the same bodies.
+    let snaps = |d: &std::path::Path| {
+        let mut v: Vec<String> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.ends_with(".vtu"))
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(snaps(&one).len(), 5, "{:?}", snaps(&one));
+    assert_eq!(snaps(&one), snaps(&two));
+    for f in ["timeseries.csv", "product.csv", "snapshot_0004.vtu"] {
         assert_eq!(
             std::fs::read(one.join(f)).unwrap(),
             std::fs::read(two.join(f)).unwrap(),
