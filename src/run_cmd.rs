@@ -323,9 +323,15 @@ struct Progress {
     from: f64,
     total: f64,
     start: Instant,
+    /// Fraction of the run at the last line written to a log.
     last: f64,
+    /// Wall seconds of this leg at the last line (or redraw), s.
+    last_wall: f64,
     tty: bool,
 }
+
+/// In a log, a line at least this often (wall s), for runs whose 10% take long.
+const LOG_EVERY_S: f64 = 300.0;
 
 impl Progress {
     fn new(from: f64, total: f64, start: Instant) -> Self {
@@ -334,6 +340,7 @@ impl Progress {
             total,
             start,
             last: -1.0,
+            last_wall: 0.0,
             tty: std::io::stderr().is_terminal(),
         }
     }
@@ -343,16 +350,18 @@ impl Progress {
         let frac = (c.time() / self.total).clamp(0.0, 1.0);
         // The ETA from this leg's pace (a resumed run's earlier legs are not timed here).
         let leg = ((c.time() - self.from) / (self.total - self.from)).clamp(0.0, 1.0);
-        // On a terminal redraw twice a second; in a log write a line per 10%.
+        // On a terminal redraw twice a second; in a log write a line per 10%, and at least
+        // one every LOG_EVERY_S.
         let due = if self.tty {
-            el - self.last >= 0.5
+            el - self.last_wall >= 0.5
         } else {
-            (frac * 10.0).floor() > (self.last * 10.0).floor()
+            (frac * 10.0).floor() > (self.last * 10.0).floor() || el - self.last_wall >= LOG_EVERY_S
         };
         if !due {
             return;
         }
-        self.last = if self.tty { el } else { frac };
+        self.last = frac;
+        self.last_wall = el;
         let eta = if leg > 0.0 {
             el * (1.0 - leg) / leg
         } else {
