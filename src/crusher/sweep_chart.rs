@@ -185,3 +185,25 @@ pub fn write_sweep_chart(rows: &[Summary], path: &Path) -> Result<(), String> {
     root.present().map_err(err)?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use plotters::coord::ranged1d::{BoldPoints, LightPoints};
+
+    /// The labels fall at 1, 2 and 5 of each decade inside the range, and the light grid
+    /// at every integer multiple.
+    #[test]
+    fn a_log_axis_is_labelled_at_one_two_and_five_of_each_decade() {
+        let a = log_axis(14.0, 260.0);
+        assert_eq!(
+            a.key_points(BoldPoints(100)),
+            vec![20.0, 50.0, 100.0, 200.0]
+        );
+        let light = a.key_points(LightPoints::new(100, 100));
+        assert_eq!(light.first(), Some(&20.0));
+        assert_eq!(light.last(), Some(&200.0));
+        assert_eq!(light.len(), 8 + 2);
+        assert_eq!(log_axis(3.0, 9.0).key_points(BoldPoints(100)), vec![5.0]);
+    }
+}
