@@ -1,7 +1,8 @@
 //! The crusher scene on the lab machine: the CSS the mantle is set to is the gap measured
 //! over a revolution, mass is conserved, an empty machine draws no power and sits at the
 //! shaft's weight, a closer setting gives a finer product, double feed gives double
-//! throughput, runs repeat exactly, and bad settings are refused with a message.
+//! throughput, runs repeat exactly (and a run resumed from its checkpoint is the run taken in
+//! one go), and bad settings are refused with a message.
 
 use conecrusher::crusher::{Crusher, Machine, Scene};
 use conecrusher::geom::V3;
