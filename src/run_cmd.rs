@@ -11,7 +11,8 @@ use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Flags of `run`.
+/// Flags of `run` that `sweep` takes too (but `--snapshots`): the scene, its settings and the
+/// backend. `run` alone adds [`CHECKPOINT_FLAGS`].
 pub const RUN_FLAGS: &[&str] = &[
     "time",
     "css",
