@@ -513,32 +513,15 @@ fn a_run_resumed_from_its_checkpoint_is_the_run_taken_in_one_go() {
     let (one, two) = (dir.join("one"), dir.join("two"));
     let (one_s, two_s) = (one.to_str().unwrap(), two.to_str().unwrap());
     // A seed of its own, so that a resume that built the lab scene anew would differ.
-    let whole = json(&run(&[
-        "run",
-        "--seed",
-        "7",
-        "--snapshots",
-        "0.1",
-        "--time",
-        "0.5",
-        "--json",
-        "--out",
-        one_s,
-    ]));
+    let scene = ["run", "--seed", "7", "--snapshots", "0.1", "--json"];
+    let whole = json(&run(
+        &[&scene[..], &["--time", "0.5", "--out", one_s]].concat()
+    ));
     let first = json(&run(&[
-        "run",
-        "--seed",
-        "7",
-        "--snapshots",
-        "0.1",
-        "--time",
-        "0.25",
-        "--checkpoint",
-        "1000",
-        "--json",
-        "--out",
-        two_s,
-    ]));
+        &scene[..],
+        &["--time", "0.25", "--checkpoint", "1000", "--out", two_s],
+    ]
+    .concat()));
     let ck = two.join("checkpoint.json");
     let ck_s = ck.to_str().unwrap();
     let after = json(&run(&[
