@@ -29,16 +29,9 @@ pub const RUN_FLAGS: &[&str] = &[
 /// Flags of `run` alone: `--checkpoint S` (wall s between checkpoints) and `--resume FILE`.
 const CHECKPOINT_FLAGS: &[&str] = &["checkpoint", "resume"];
 
-/// The flags that set the scene, which a resumed run takes from its checkpoint.
-const SCENE_FLAGS: &[&str] = &[
-    "css",
-    "speed",
-    "feed",
-    "seed",
-    "snapshots",
-    "cells-per-rock",
-    "material-scale",
-];
+/// The flags of [`RUN_FLAGS`] that do not set the scene: every other one does, and a resumed
+/// run, which takes its scene from the checkpoint, refuses it.
+const LEG_FLAGS: &[&str] = &["time", "out", "backend"];
 
 /// Run the command.
 pub fn run(args: &[String]) -> Result<(), String> {
@@ -84,8 +77,9 @@ fn resumed(file: &Path, scene: Option<&Path>, f: &Flags, time: f64) -> Result<St
             p.display()
         ));
     }
-    if let Some(flag) = SCENE_FLAGS
+    if let Some(flag) = RUN_FLAGS
         .iter()
+        .filter(|k| !LEG_FLAGS.contains(k))
         .find(|k| f.get::<String>(k).ok().flatten().is_some())
     {
         return Err(format!(
