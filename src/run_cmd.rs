@@ -174,9 +174,9 @@ pub fn backend(f: &Flags) -> Result<BackendChoice, String> {
 }
 
 /// Simulate from `start` until the simulated time is `time` s on the backend `choice` picks,
-/// writing into `out` (created) the time series and product after every revolution,
+/// writing into `out` (created) the time series, product and chart after every revolution,
 /// snapshots at the scene's interval, the checkpoint as `checkpoints` asks, then
-/// `summary.json` and the chart. Returns the summary.
+/// `summary.json` and the chart once more. Returns the summary.
 pub fn simulate(
     start: Start,
     time: f64,
@@ -224,6 +224,7 @@ pub fn simulate(
     let mut next_snap = before.next_snapshot_s;
     let mut snap_k = before.snapshots;
     let mut written = 0;
+    let mut chart = RunChart::new(out);
     let mut last_checkpoint = clock;
     // Advance in slices so that progress and snapshots come out as the run goes.
     let slice = if snap > 0.0 { snap.min(0.01) } else { 0.01 };
@@ -251,6 +252,7 @@ pub fn simulate(
             written = c.sensors.revolutions.len();
             c.write_timeseries(out)?;
             c.write_product(out)?;
+            chart.draw(&c);
         }
         if checkpoints.is_some_and(|k| last_checkpoint.elapsed().as_secs_f64() >= k.every_s) {
             save(&c, wall(&clock), snap_k, next_snap);
@@ -269,10 +271,40 @@ pub fn simulate(
     let text = serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?;
     std::fs::write(out.join("summary.json"), text + "\n")
         .map_err(|e| format!("cannot write summary.json: {e}"))?;
-    if let Err(e) = conecrusher::crusher::chart::write_chart(&c, &out.join("responses.png")) {
-        eprintln!("warning: no chart written: {e}");
-    }
+    chart.draw(&c);
     Ok(s)
+}
+
+/// The run's `responses.png`, redrawn after every revolution and at the end. It is drawn
+/// beside and renamed over, so the chart a person opens mid-run is always whole. A chart that
+/// cannot be drawn (no system font) is warned of once; the run goes on.
+struct RunChart {
+    path: PathBuf,
+    warned: bool,
+}
+
+impl RunChart {
+    fn new(out: &Path) -> Self {
+        Self {
+            path: out.join("responses.png"),
+            warned: false,
+        }
+    }
+
+    fn draw(&mut self, c: &Crusher) {
+        // The image writer picks the format from the extension, so the partial file ends in .png.
+        let part = self.path.with_extension("part.png");
+        let drawn = conecrusher::crusher::chart::write_chart(c, &part).and_then(|()| {
+            std::fs::rename(&part, &self.path).map_err(|e| format!("cannot rename the chart: {e}"))
+        });
+        if let Err(e) = drawn {
+            let _ = std::fs::remove_file(&part);
+            if !self.warned {
+                eprintln!("warning: no chart written: {e}");
+                self.warned = true;
+            }
+        }
+    }
 }
 
 /// A checkpoint that could not be written is a warning, not the end of the run: the run's own

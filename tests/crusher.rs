@@ -302,6 +302,12 @@ fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
     for f in ["product.csv", "summary.json", "responses.png"] {
         assert!(dir.join(f).exists(), "{f} missing");
     }
+    // Files written beside and renamed over (the CSVs, the chart drawn each revolution) are
+    // all renamed: no partial file is left behind.
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!name.contains("part"), "{name} left behind");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
     for bad in [
         vec!["run", "--css", "0"],
@@ -447,7 +453,7 @@ fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
 /// A run that is stopped keeps the revolutions it finished: `timeseries.csv` is on disk,
 /// whole, while the run goes on. The run is killed after its third revolution; every row it
 /// left has the header's columns and spans one eccentric period (60 / 600 rpm = 0.1 s, to
-/// within a step).
+/// within a step), and the chart drawn after each revolution is there, whole.
 #[test]
 fn a_stopped_run_keeps_the_revolutions_it_finished() {
     use std::process::{Command, Stdio};
@@ -490,6 +496,11 @@ fn a_stopped_run_keeps_the_revolutions_it_finished() {
         // A revolution closes at the first step past its period (dt = 2.7e-6 s here).
         assert!((v[t1] - v[t0] - 0.1).abs() < 1e-5, "row {i}: {line}");
     }
+    // The chart of the revolutions so far is on disk too, and whole: a PNG from its
+    // signature to its end chunk (it is drawn beside and renamed over).
+    let png = std::fs::read(dir.join("responses.png")).expect("no chart drawn mid-run");
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert_eq!(&png[png.len() - 8..png.len() - 4], b"IEND");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
