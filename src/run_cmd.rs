@@ -344,7 +344,8 @@ fn print_summary(s: &Summary, out: &Path) {
     )
 }
 
-/// A progress line on stderr: simulated time, ETA, live cells and the current power.
+/// A progress line on stderr: simulated time, ETA, live cells and the mean power of the
+/// revolution in progress.
 struct Progress {
     /// Simulated time this leg of the run starts from, s.
     from: f64,
@@ -397,14 +398,14 @@ impl Progress {
         let width = 30;
         let done = (frac * width as f64) as usize;
         let line = format!(
-            "[{}{}] {:.3}/{:.3} s sim, ETA {:.0} s, {} cells, power {:.3} kW",
+            "[{}{}] {:.3}/{:.3} s sim, ETA {:.0} s, {} cells, power {:.3} kW (revolution so far)",
             "#".repeat(done),
             "-".repeat(width - done),
             c.time(),
             self.total,
             eta,
             c.engine.bodies.len(),
-            c.sensors.last_power / 1e3
+            c.sensors.window_power() / 1e3
         );
         let mut e = std::io::stderr();
         if self.tty {

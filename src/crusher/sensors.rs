@@ -97,6 +97,17 @@ impl Sensors {
         self.last_power = power;
     }
 
+    /// Mean mantle power over the revolution in progress so far, W; the last closed
+    /// revolution's right after one closes (0 before the first step). Steady where the
+    /// step's own power (`last_power`) jumps with every pinch.
+    pub fn window_power(&self) -> f64 {
+        if self.duration > 0.0 {
+            self.energy / self.duration
+        } else {
+            self.revolutions.last().map_or(0.0, |r| r.power_w)
+        }
+    }
+
     /// Record product particles.
     pub fn add_product(&mut self, p: &[Product]) {
         self.product.extend(p.iter().map(|x| (x.sieve, x.mass)));
@@ -142,5 +153,38 @@ impl Sensors {
         self.duration = 0.0;
         self.product.clear();
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn end(t: f64) -> WindowEnd {
+        WindowEnd {
+            t,
+            holdup_kg: 0.0,
+            cells: 0,
+            choked: false,
+            css_m: 0.0,
+        }
+    }
+
+    /// The window's power is the time-weighted mean of the steps' powers (worked by hand),
+    /// and the closed revolution's power once it closes.
+    #[test]
+    fn the_window_power_is_the_mean_over_the_revolution_so_far() {
+        let mut s = Sensors::new(vec![0.01], 0.0, 0.0);
+        assert_eq!(s.window_power(), 0.0);
+        // 1 kW for 0.1 s, then 4 kW for 0.3 s: (100 + 1200) J / 0.4 s = 3250 W.
+        s.sample(0.1, 1000.0, 0.0, 0.0);
+        s.sample(0.3, 4000.0, 0.0, 0.0);
+        assert!((s.window_power() - 3250.0).abs() < 1e-9);
+        assert_eq!(s.last_power, 4000.0);
+        assert!(s.maybe_close(2.0 * std::f64::consts::PI, || end(0.4)));
+        assert!((s.revolutions[0].power_w - 3250.0).abs() < 1e-9);
+        assert!((s.window_power() - 3250.0).abs() < 1e-9);
+        s.sample(0.2, 500.0, 0.0, 0.0);
+        assert!((s.window_power() - 500.0).abs() < 1e-9);
     }
 }
