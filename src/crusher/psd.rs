@@ -13,11 +13,13 @@ pub fn passing(particles: &[(f64, f64)], sieves: &[f64]) -> Vec<f64> {
             if total <= 0.0 {
                 0.0
             } else {
-                particles
+                // (0.0 + : a float sum of nothing is −0, and a sieve that passes nothing
+                // should read 0 in the outputs.)
+                (0.0 + particles
                     .iter()
                     .filter(|p| p.0 < s)
                     .map(|p| p.1)
-                    .sum::<f64>()
+                    .sum::<f64>())
                     / total
             }
         })
@@ -51,6 +53,15 @@ pub fn percentile(particles: &[(f64, f64)], q: f64) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn nothing_passes_as_plus_zero() {
+        let p = [(0.004, 1.0), (0.006, 2.0)];
+        let f = passing(&p, &[0.001, 0.005, 0.01]);
+        assert_eq!(f, vec![0.0, 1.0 / 3.0, 1.0]);
+        assert!(f[0].is_sign_positive(), "{}", f[0]);
+        assert!(passing(&[], &[0.001])[0].is_sign_positive());
+    }
 
     #[test]
     fn passing_and_p80_of_a_known_sample() {

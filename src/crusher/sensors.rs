@@ -124,7 +124,8 @@ impl Sensors {
         }
         let end = end();
         let d = self.duration.max(f64::MIN_POSITIVE);
-        let product_kg: f64 = self.product.iter().map(|p| p.1).sum();
+        // (0.0 + : a float sum of nothing is −0; a window without product reads 0.)
+        let product_kg: f64 = 0.0 + self.product.iter().map(|p| p.1).sum::<f64>();
         self.revolutions.push(Revolution {
             index: self.revolutions.len(),
             t_start: self.t_start,
@@ -186,5 +187,8 @@ mod tests {
         assert!((s.window_power() - 3250.0).abs() < 1e-9);
         s.sample(0.2, 500.0, 0.0, 0.0);
         assert!((s.window_power() - 500.0).abs() < 1e-9);
+        // The windows had no product: their throughput is 0, not −0.
+        assert!(s.revolutions[0].throughput_kg_s.is_sign_positive());
+        assert!(s.revolutions[0].passing[0].is_sign_positive());
     }
 }
