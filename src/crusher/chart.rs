@@ -4,6 +4,7 @@
 //! is told why.
 
 use super::sim::Crusher;
+use plotters::coord::combinators::{BindKeyPoints, LogCoord, WithKeyPoints};
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::OnceLock;
@@ -39,15 +40,38 @@ pub(super) fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("chart: {e:?}")
 }
 
-/// One time-series panel.
+/// A log axis over `lo..hi` labelled at 1, 2 and 5 of each decade, with light grid lines at
+/// every integer multiple (plotters' own log axis labels only the decades, which a narrow
+/// range seldom spans).
+pub(super) fn log_axis(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
+    let (mut bold, mut light) = (Vec::new(), Vec::new());
+    let mut decade = 10f64.powf(lo.log10().floor());
+    while decade <= hi {
+        for m in 1..10 {
+            let v = decade * m as f64;
+            if v >= lo && v <= hi {
+                light.push(v);
+                if matches!(m, 1 | 2 | 5) {
+                    bold.push(v);
+                }
+            }
+        }
+        decade *= 10.0;
+    }
+    (lo..hi)
+        .log_scale()
+        .with_key_points(bold)
+        .with_light_points(light)
+}
+
+/// One time-series panel over 0..`t1` s.
 fn series(
     area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
-    title: &str,
-    unit: &str,
+    (title, unit): (&str, &str),
+    t1: f64,
     pts: &[(f64, f64)],
     colour: &RGBColor,
 ) -> Result<(), String> {
-    let t1 = pts.iter().map(|p| p.0).fold(0.0, f64::max).max(1e-3);
     let hi = pts.iter().map(|p| p.1).fold(0.0, f64::max);
     let lo = pts.iter().map(|p| p.1).fold(0.0, f64::min);
     let pad = 0.1 * (hi - lo).max(1e-12);
@@ -56,7 +80,7 @@ fn series(
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(70)
-        .build_cartesian_2d(0.0..t1, (lo - pad)..(hi + pad))
+        .build_cartesian_2d(0.0..t1.max(1e-3), (lo - pad)..(hi + pad))
         .map_err(err)?;
     c.configure_mesh()
         .x_desc("time (s)")
@@ -77,6 +101,8 @@ pub fn write_chart(c: &Crusher, path: &Path) -> Result<(), String> {
     root.fill(&WHITE).map_err(err)?;
     let panels = root.split_evenly((2, 3));
     let revs = &c.sensors.revolutions;
+    // Every time panel spans the whole run, whatever points it has.
+    let t1 = revs.last().map_or(0.0, |r| r.t_end);
     let at = |f: &dyn Fn(&super::sensors::Revolution) -> f64| -> Vec<(f64, f64)> {
         revs.iter().map(|r| (r.t_end, f(r))).collect()
     };
@@ -95,7 +121,7 @@ pub fn write_chart(c: &Crusher, path: &Path) -> Result<(), String> {
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(70)
-        .build_cartesian_2d((smin..smax).log_scale(), 0.0..100.0)
+        .build_cartesian_2d(log_axis(smin, smax), 0.0..100.0)
         .map_err(err)?;
     psd.configure_mesh()
         .x_desc("sieve size (mm)")
@@ -113,33 +139,66 @@ pub fn write_chart(c: &Crusher, path: &Path) -> Result<(), String> {
         .map_err(err)?;
     series(
         &panels[1],
-        "power draw",
-        "kW",
+        ("power at the mantle", "kW"),
+        t1,
         &at(&|r| r.power_w / 1e3),
         &RED,
     )?;
     series(
         &panels[2],
-        "hydrostatic pressure",
-        "MPa",
+        ("hydrostatic pressure", "MPa"),
+        t1,
         &at(&|r| r.pressure_pa / 1e6),
         &BLACK,
     )?;
     series(
         &panels[3],
-        "throughput",
-        "t/h",
+        ("throughput", "t/h"),
+        t1,
         &at(&|r| r.throughput_kg_s * 3.6),
         &GREEN,
     )?;
+    // P80 only where a revolution had product (it has none to take a P80 of otherwise).
+    let p80: Vec<(f64, f64)> = revs
+        .iter()
+        .filter_map(|r| r.p80_m.map(|p| (r.t_end, p * 1e3)))
+        .collect();
     series(
         &panels[4],
-        "P80 per revolution",
-        "mm",
-        &at(&|r| r.p80_m.map_or(0.0, |p| p * 1e3)),
+        ("P80 per revolution (with product)", "mm"),
+        t1,
+        &p80,
         &MAGENTA,
     )?;
-    series(&panels[5], "hold-up", "kg", &at(&|r| r.holdup_kg), &CYAN)?;
+    series(
+        &panels[5],
+        ("hold-up", "kg"),
+        t1,
+        &at(&|r| r.holdup_kg),
+        &CYAN,
+    )?;
     root.present().map_err(err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use plotters::coord::ranged1d::{BoldPoints, LightPoints};
+
+    /// The labels fall at 1, 2 and 5 of each decade inside the range, and the light grid
+    /// at every integer multiple.
+    #[test]
+    fn a_log_axis_is_labelled_at_one_two_and_five_of_each_decade() {
+        let a = log_axis(14.0, 260.0);
+        assert_eq!(
+            a.key_points(BoldPoints(100)),
+            vec![20.0, 50.0, 100.0, 200.0]
+        );
+        let light = a.key_points(LightPoints::new(100, 100));
+        assert_eq!(light.first(), Some(&20.0));
+        assert_eq!(light.last(), Some(&200.0));
+        assert_eq!(light.len(), 8 + 2);
+        assert_eq!(log_axis(3.0, 9.0).key_points(BoldPoints(100)), vec![5.0]);
+    }
 }

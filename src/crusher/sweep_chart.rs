@@ -3,9 +3,9 @@
 //! factor. Cost is wall seconds per simulated second on a log axis; the last panel is that
 //! cost against the cells per rock, both on log axes.
 
-use super::chart::{err, font};
+use super::chart::{err, font, log_axis};
 use super::report::Summary;
-use plotters::coord::combinators::{BindKeyPoints, LogCoord, WithKeyPoints};
+use plotters::coord::combinators::{LogCoord, WithKeyPoints};
 use plotters::coord::ranged1d::{Ranged, ValueFormatter};
 use plotters::prelude::*;
 use std::path::Path;
@@ -40,30 +40,6 @@ fn log_range(xs: impl Iterator<Item = f64>) -> (f64, f64) {
     } else {
         (lo / 1.3, hi * 1.3)
     }
-}
-
-/// A log axis over `lo..hi` labelled at 1, 2 and 5 of each decade, with light grid lines at
-/// every integer multiple (plotters' own log axis labels only the decades, which a sweep's
-/// narrow range seldom spans).
-fn log_axis(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
-    let (mut bold, mut light) = (Vec::new(), Vec::new());
-    let mut decade = 10f64.powf(lo.log10().floor());
-    while decade <= hi {
-        for m in 1..10 {
-            let v = decade * m as f64;
-            if v >= lo && v <= hi {
-                light.push(v);
-                if matches!(m, 1 | 2 | 5) {
-                    bold.push(v);
-                }
-            }
-        }
-        decade *= 10.0;
-    }
-    (lo..hi)
-        .log_scale()
-        .with_key_points(bold)
-        .with_light_points(light)
 }
 
 /// Draw the axes (described `x_desc`, `y_desc`) and each group's points of `y` against `x`
@@ -184,26 +160,4 @@ pub fn write_sweep_chart(rows: &[Summary], path: &Path) -> Result<(), String> {
     )?;
     root.present().map_err(err)?;
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use plotters::coord::ranged1d::{BoldPoints, LightPoints};
-
-    /// The labels fall at 1, 2 and 5 of each decade inside the range, and the light grid
-    /// at every integer multiple.
-    #[test]
-    fn a_log_axis_is_labelled_at_one_two_and_five_of_each_decade() {
-        let a = log_axis(14.0, 260.0);
-        assert_eq!(
-            a.key_points(BoldPoints(100)),
-            vec![20.0, 50.0, 100.0, 200.0]
-        );
-        let light = a.key_points(LightPoints::new(100, 100));
-        assert_eq!(light.first(), Some(&20.0));
-        assert_eq!(light.last(), Some(&200.0));
-        assert_eq!(light.len(), 8 + 2);
-        assert_eq!(log_axis(3.0, 9.0).key_points(BoldPoints(100)), vec![5.0]);
-    }
 }
