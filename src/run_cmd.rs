@@ -341,7 +341,17 @@ fn print_summary(s: &Summary, out: &Path) {
         s.mass_balance_error_kg,
         if s.choked { "; feed CHOKED" } else { "" },
         out.display()
-    )
+    );
+    if !s.steady {
+        println!(
+            "not steady: the hold-up changed by {:+.4} kg over the {} revolutions averaged \
+             (more than {:.0}% of what entered meanwhile), so these are not the chamber's \
+             steady responses yet; run longer",
+            s.holdup_rise_kg,
+            s.revolutions_averaged,
+            100.0 * conecrusher::crusher::report::STEADY_SHARE
+        );
+    }
 }
 
 /// A progress line on stderr: simulated time, ETA, live cells and the mean power of the

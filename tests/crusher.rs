@@ -122,6 +122,46 @@ fn mass_balance_holds_and_runs_repeat_exactly() {
     assert_ne!(c.feeder.fed, a.feeder.fed, "another seed draws other rocks");
 }
 
+/// The summary's hold-up rise over the averaged revolutions is what the mass balance says
+/// stayed in the chamber meanwhile (fed − product − lost, read off the same run where the
+/// window opens and where it closes), and the lab chamber, still filling after 1 s, is
+/// called unsteady; the empty machine is steady.
+#[test]
+fn the_summary_says_whether_the_chamber_was_steady() {
+    let run = short_run(Scene::lab(), 1.0);
+    let s = run.summary(0.0);
+    let revs = &run.sensors.revolutions;
+    let from = revs.len() - s.revolutions_averaged;
+    assert!(from > 0 && s.revolutions_averaged > 1);
+    // The same run again, read where the window opens and where it closes (the last whole
+    // revolution's end, before the run's): fed, discharged and lost.
+    let mut c = short_run(Scene::lab(), revs[from - 1].t_end);
+    let read = |c: &Crusher| (c.feeder.fed, c.product_kg, c.lost_kg);
+    let (fed0, product0, lost0) = read(&c);
+    assert_eq!(c.time(), revs[from - 1].t_end);
+    c.advance_to(revs[revs.len() - 1].t_end, 0, &mut |_| {})
+        .unwrap();
+    assert_eq!(c.time(), revs[revs.len() - 1].t_end);
+    let (fed1, product1, lost1) = read(&c);
+    let stayed = (fed1 - fed0) - (product1 - product0) - (lost1 - lost0);
+    assert!(
+        (s.holdup_rise_kg - stayed).abs() < 1e-12,
+        "rise {} kg, the balance says {stayed} kg",
+        s.holdup_rise_kg
+    );
+    let left = product1 - product0;
+    assert!(
+        s.holdup_rise_kg > 0.1 * (left + s.holdup_rise_kg),
+        "the lab chamber is still filling at 1 s: rise {} kg, left {left} kg",
+        s.holdup_rise_kg
+    );
+    assert!(!s.steady);
+    let mut idle = Scene::lab();
+    idle.feed.rate_tph = 0.0;
+    let e = short_run(idle, 0.3).summary(0.0);
+    assert!(e.steady && e.holdup_rise_kg == 0.0, "{e:?}");
+}
+
 #[test]
 fn empty_machine_draws_no_power_and_sits_at_the_shaft_weight() {
     let mut s = Scene::lab();

@@ -15,6 +15,10 @@ pub struct PsdReport {
     pub passing: Vec<f64>,
 }
 
+/// The largest share of what entered the chamber over the averaged revolutions that its
+/// hold-up may gain (or lose) for the summary to call the chamber steady.
+pub const STEADY_SHARE: f64 = 0.1;
+
 /// Summary of a run. Responses are averaged over the last half of the whole revolutions (the
 /// first half is the start-up transient), at least one.
 #[derive(Clone, Debug, Serialize, PartialEq, serde::Deserialize)]
@@ -65,6 +69,14 @@ pub struct Summary {
     pub revolutions: usize,
     /// Revolutions averaged.
     pub revolutions_averaged: usize,
+    /// How much the hold-up rose over the averaged revolutions, kg (negative: it fell).
+    #[serde(default)]
+    pub holdup_rise_kg: f64,
+    /// The chamber was steady over the averaged revolutions: the hold-up rose or fell by at
+    /// most [`STEADY_SHARE`] of what entered the chamber meanwhile (the product plus the
+    /// rise). A filling chamber's responses are not yet its steady ones.
+    #[serde(default)]
+    pub steady: bool,
     /// The feed was choked at the end.
     pub choked: bool,
     /// Times the hydraulics went into relief (tramp release).
@@ -105,6 +117,7 @@ impl Crusher {
         let n = self.sensors.revolutions.len();
         let avg = n.div_ceil(2).max(1);
         let o = self.outputs_over_last(avg);
+        let (rise, steady) = self.holdup_trend(avg);
         let h = self.mantle_offset();
         Summary {
             backend: cpu_name(),
@@ -129,6 +142,8 @@ impl Crusher {
             mass_balance_error_kg: self.mass_balance_error_kg(),
             revolutions: n,
             revolutions_averaged: avg.min(n),
+            holdup_rise_kg: rise,
+            steady,
             choked: self.feeder.choked,
             relief_events: self.relief_events,
             sim_s: self.time(),
@@ -146,6 +161,29 @@ impl Crusher {
             rocks_fed: self.feeder.rocks,
             product_particles: self.products.len(),
         }
+    }
+
+    /// Over the last `n` revolutions (all if fewer; the run so far without any): how much the
+    /// hold-up rose (kg), and whether that is at most [`STEADY_SHARE`] of what entered the
+    /// chamber meanwhile, taken as the product that left plus the rise (the mass lost out of
+    /// bounds, grams in a CH660 run, is left out).
+    pub fn holdup_trend(&self, n: usize) -> (f64, bool) {
+        let revs = &self.sensors.revolutions;
+        let from = revs.len().saturating_sub(n.max(1));
+        let (start, end, left) = if revs.is_empty() {
+            (0.0, self.holdup_kg(), self.product_kg)
+        } else {
+            let start = if from == 0 {
+                0.0
+            } else {
+                revs[from - 1].holdup_kg
+            };
+            let left: f64 = revs[from..].iter().map(|r| r.product_kg).sum();
+            (start, revs[revs.len() - 1].holdup_kg, left)
+        };
+        let rise = end - start;
+        let entered = (left + rise).max(0.0);
+        (rise, rise.abs() <= STEADY_SHARE * entered)
     }
 
     /// Motor power (kW) for a power draw at the mantle of `power_kw`: power / drive

@@ -461,10 +461,11 @@ impl Crusher {
 
 /// Mass of the dynamic bodies, kg.
 pub(super) fn holdup(b: &crate::dem::state::Bodies) -> f64 {
-    (0..b.len())
+    // (0.0 + : a float sum of nothing is −0, and an empty chamber holds 0.)
+    0.0 + (0..b.len())
         .filter(|&i| b.motion[i] == Motion::Dynamic)
         .map(|i| b.mass[i])
-        .sum()
+        .sum::<f64>()
 }
 
 /// Time-weighted means over `revs`; PSD and P80 of the product discharged in them.
