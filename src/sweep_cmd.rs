@@ -30,6 +30,8 @@ const COLUMNS: &[&str] = &[
     "lost_kg",
     "mass_balance_error_kg",
     "revolutions_averaged",
+    "holdup_rise_kg",
+    "steady",
 ];
 
 /// One run's line of `sweep.csv`.
@@ -58,6 +60,8 @@ fn row(s: &Summary) -> Vec<f64> {
         s.lost_kg,
         s.mass_balance_error_kg,
         s.revolutions_averaged as f64,
+        s.holdup_rise_kg,
+        if s.steady { 1.0 } else { 0.0 },
     ]
 }
 
@@ -167,7 +171,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
     emit(json, &runs, || {
         println!(
-            "{:>6} {:>9} {:>10} {:>12} {:>10} {:>10} {:>11} {:>10} {:>8}",
+            "{:>6} {:>9} {:>10} {:>12} {:>10} {:>10} {:>11} {:>10} {:>8} {:>7}",
             "cells",
             "scale",
             "dt s",
@@ -176,11 +180,12 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "MPa",
             "crushing kN",
             "t/h",
-            "P80 mm"
+            "P80 mm",
+            "steady"
         );
         for r in &runs {
             println!(
-                "{:>6} {:>9} {:>10.3e} {:>12.1} {:>10.4} {:>10.4} {:>11.4} {:>10.4} {:>8.2}",
+                "{:>6} {:>9} {:>10.3e} {:>12.1} {:>10.4} {:>10.4} {:>11.4} {:>10.4} {:>8.2} {:>7}",
                 r.cells_per_rock,
                 r.material_scale,
                 r.dt_s,
@@ -189,7 +194,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 r.pressure_mpa,
                 r.crushing_force_kn,
                 r.throughput_tph,
-                r.p80_mm
+                r.p80_mm,
+                if r.steady { "yes" } else { "no" }
             );
         }
         println!("table, chart and each run's outputs in {}", out.display());

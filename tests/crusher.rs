@@ -432,11 +432,14 @@ fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
             "power_kw",
             "throughput_tph",
             "p80_mm",
+            "holdup_rise_kg",
         ] {
             let i = header.iter().position(|h| *h == key).unwrap();
             let want = p[key].as_f64().unwrap();
             assert!((v[i] - want).abs() <= 1e-8 * want.abs(), "{key}: {}", v[i]);
         }
+        let steady = header.iter().position(|h| *h == "steady").unwrap();
+        assert_eq!(v[steady] == 1.0, p["steady"].as_bool().unwrap());
     }
     let png = std::fs::read(dir.join("sweep/sweep.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
