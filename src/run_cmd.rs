@@ -343,12 +343,16 @@ fn print_summary(s: &Summary, out: &Path) {
         out.display()
     );
     if !s.steady {
+        let over = match s.revolutions_averaged {
+            0 => "the run (no whole revolution yet)".to_string(),
+            1 => "the one revolution averaged".to_string(),
+            n => format!("the {n} revolutions averaged"),
+        };
         println!(
-            "not steady: the hold-up changed by {:+.4} kg over the {} revolutions averaged \
-             (more than {:.0}% of what entered meanwhile), so these are not the chamber's \
-             steady responses yet; run longer",
+            "not steady: the hold-up changed by {:+.4} kg over {over} (more than {:.0}% of \
+             what entered meanwhile), so these are not the chamber's steady responses yet; \
+             run longer",
             s.holdup_rise_kg,
-            s.revolutions_averaged,
             100.0 * conecrusher::crusher::report::STEADY_SHARE
         );
     }

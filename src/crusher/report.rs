@@ -167,7 +167,7 @@ impl Crusher {
     /// hold-up rose (kg), and whether that is at most [`STEADY_SHARE`] of what entered the
     /// chamber meanwhile, taken as the product that left plus the rise (the mass lost out of
     /// bounds, grams in a CH660 run, is left out).
-    pub fn holdup_trend(&self, n: usize) -> (f64, bool) {
+    fn holdup_trend(&self, n: usize) -> (f64, bool) {
         let revs = &self.sensors.revolutions;
         let from = revs.len().saturating_sub(n.max(1));
         let (start, end, left) = if revs.is_empty() {
