@@ -16,9 +16,9 @@ mod run_cmd;
 mod sweep_cmd;
 
 const USAGE: &str = "usage:
-  conecrusher run [SCENE.json] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--snapshots S] [--backend cpu|gpu|auto] [--cells-per-rock N] [--material-scale S] [--checkpoint WALL_S] [--json]
-  conecrusher run --resume CHECKPOINT --time S [--out DIR] [--backend cpu|gpu|auto] [--checkpoint WALL_S] [--json]
-  conecrusher sweep [SCENE.json] [--cells-per-rock N1,N2,..] [--material-scale S1,S2,..] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--backend cpu|gpu|auto] [--json]
+  conecrusher run [SCENE.json] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--snapshots S] [--backend cpu|gpu|auto] [--cells-per-rock N] [--material-scale S] [--average-from S] [--checkpoint WALL_S] [--json]
+  conecrusher run --resume CHECKPOINT --time S [--out DIR] [--backend cpu|gpu|auto] [--average-from S] [--checkpoint WALL_S] [--json]
+  conecrusher sweep [SCENE.json] [--cells-per-rock N1,N2,..] [--material-scale S1,S2,..] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--backend cpu|gpu|auto] [--average-from S] [--json]
   conecrusher sweep-chart SWEEP.json [MORE.json ..] [--out FILE.png]
   conecrusher pack [--lib target/release/libconecrusher.so] [--out fmu/ConeCrusher.fmu]
   conecrusher bench impact  [--cells N] [--speed M_PER_S] [--size MM] [--seed S] [--law L] [--material FILE] [--out DIR] [--backend cpu|gpu|auto] [--json]

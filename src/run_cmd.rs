@@ -2,7 +2,7 @@
 
 use crate::{emit, positive, Flags};
 use conecrusher::crusher::checkpoint::{self, RunProgress};
-use conecrusher::crusher::report::Summary;
+use conecrusher::crusher::report::{Summary, Window};
 use conecrusher::crusher::{Crusher, Scene};
 use conecrusher::gpu::context::Gpu;
 use conecrusher::gpu::engine::DeviceEngine;
@@ -24,6 +24,7 @@ pub const RUN_FLAGS: &[&str] = &[
     "backend",
     "cells-per-rock",
     "material-scale",
+    "average-from",
 ];
 
 /// Flags of `run` alone: `--checkpoint S` (wall s between checkpoints) and `--resume FILE`.
@@ -31,7 +32,7 @@ const CHECKPOINT_FLAGS: &[&str] = &["checkpoint", "resume"];
 
 /// The flags of [`RUN_FLAGS`] that do not set the scene: every other one does, and a resumed
 /// run, which takes its scene from the checkpoint, refuses it.
-const LEG_FLAGS: &[&str] = &["time", "out", "backend"];
+const LEG_FLAGS: &[&str] = &["time", "out", "backend", "average-from"];
 
 /// Run the command.
 pub fn run(args: &[String]) -> Result<(), String> {
@@ -63,7 +64,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
         }),
         None => None,
     };
-    let s = simulate(start, time, backend(&f)?, &out, checkpoints.as_ref())?;
+    let s = simulate(
+        start,
+        time,
+        window(&f)?,
+        backend(&f)?,
+        &out,
+        checkpoints.as_ref(),
+    )?;
     emit(json, &s, || print_summary(&s, &out))
 }
 
@@ -166,6 +174,36 @@ pub fn material_scale(v: f64) -> Result<f64, String> {
     }
 }
 
+/// The `--average-from S` flag (simulated s, ≥ 0): the summary averages the revolutions that
+/// begin at or after it; without it, the last half of them.
+pub fn window(f: &Flags) -> Result<Window, String> {
+    match f.get::<f64>("average-from")? {
+        None => Ok(Window::LastHalf),
+        Some(t) if t.is_finite() && t >= 0.0 => Ok(Window::From(t)),
+        Some(t) => Err(format!("--average-from must be ≥ 0 s, got {t}")),
+    }
+}
+
+/// Refuse a `window` that no whole revolution of a run to `time` s at `speed_rpm` fits in
+/// (with the eccentric stopped, a window is a simulated second).
+fn window_fits(window: Window, time: f64, speed_rpm: f64, dt: f64) -> Result<(), String> {
+    let Window::From(t) = window else {
+        return Ok(());
+    };
+    let (period, what) = if speed_rpm > 0.0 {
+        (60.0 / speed_rpm, format!("revolution at {speed_rpm} rpm"))
+    } else {
+        (1.0, "window with the eccentric stopped".to_string())
+    };
+    if t + period > time + 0.5 * dt {
+        return Err(format!(
+            "--average-from {t} s: no whole {what} ({period:.4} s) would begin then and end \
+             by --time {time} s"
+        ));
+    }
+    Ok(())
+}
+
 /// The `--backend` flag (default auto).
 pub fn backend(f: &Flags) -> Result<BackendChoice, String> {
     f.get::<String>("backend")?
@@ -176,10 +214,11 @@ pub fn backend(f: &Flags) -> Result<BackendChoice, String> {
 /// Simulate from `start` until the simulated time is `time` s on the backend `choice` picks,
 /// writing into `out` (created) the time series, product and chart after every revolution,
 /// snapshots at the scene's interval, the checkpoint as `checkpoints` asks, then
-/// `summary.json` and the chart once more. Returns the summary.
+/// `summary.json` (averaged over `window`) and the chart once more. Returns the summary.
 pub fn simulate(
     start: Start,
     time: f64,
+    window: Window,
     choice: BackendChoice,
     out: &Path,
     checkpoints: Option<&Checkpoints>,
@@ -190,6 +229,7 @@ pub fn simulate(
         Start::Scene(scene) => (Crusher::new(*scene)?, RunProgress::default()),
         Start::Resume(c, p) => (*c, p),
     };
+    window_fits(window, time, c.speed_rpm(), c.engine.dt())?;
     let wall = |clock: &Instant| before.wall_s + clock.elapsed().as_secs_f64();
     // The checkpoint, when the run keeps one: the crusher and what the loop has done.
     let save = |c: &Crusher, wall_s: f64, snapshots: usize, next_snapshot_s: f64| {
@@ -224,7 +264,7 @@ pub fn simulate(
     let mut next_snap = before.next_snapshot_s;
     let mut snap_k = before.snapshots;
     let mut written = 0;
-    let mut chart = RunChart::new(out);
+    let mut chart = RunChart::new(out, window);
     let mut last_checkpoint = clock;
     // Advance in slices so that progress and snapshots come out as the run goes.
     let slice = if snap > 0.0 { snap.min(0.01) } else { 0.01 };
@@ -264,7 +304,7 @@ pub fn simulate(
     c.write_timeseries(out)?;
     c.write_product(out)?;
     save(&c, wall, snap_k, next_snap);
-    let mut s = c.summary(wall);
+    let mut s = c.summary_over(wall, window);
     s.backend = selection.backend.to_string();
     s.adapter = selection.adapter.clone();
     s.backend_note = selection.note.clone();
@@ -280,13 +320,16 @@ pub fn simulate(
 /// cannot be drawn (no system font) is warned of once; the run goes on.
 struct RunChart {
     path: PathBuf,
+    /// The revolutions whose product the PSD panel shows.
+    window: Window,
     warned: bool,
 }
 
 impl RunChart {
-    fn new(out: &Path) -> Self {
+    fn new(out: &Path, window: Window) -> Self {
         Self {
             path: out.join("responses.png"),
+            window,
             warned: false,
         }
     }
@@ -294,9 +337,11 @@ impl RunChart {
     fn draw(&mut self, c: &Crusher) {
         // The image writer picks the format from the extension, so the partial file ends in .png.
         let part = self.path.with_extension("part.png");
-        let drawn = conecrusher::crusher::chart::write_chart(c, &part).and_then(|()| {
-            std::fs::rename(&part, &self.path).map_err(|e| format!("cannot rename the chart: {e}"))
-        });
+        let drawn =
+            conecrusher::crusher::chart::write_chart(c, self.window, &part).and_then(|()| {
+                std::fs::rename(&part, &self.path)
+                    .map_err(|e| format!("cannot rename the chart: {e}"))
+            });
         if let Err(e) = drawn {
             let _ = std::fs::remove_file(&part);
             if !self.warned {
@@ -315,10 +360,21 @@ fn keep(written: Result<(), String>) {
     }
 }
 
+/// The revolutions a summary averaged, in words.
+fn averaged(s: &Summary) -> String {
+    let from = s.averaged_from_s;
+    match s.revolutions_averaged {
+        0 => "the run (no whole revolution yet)".to_string(),
+        1 => format!("the one revolution from {from:.4} s"),
+        n => format!("the {n} revolutions from {from:.4} s"),
+    }
+}
+
 /// The summary for a person.
 fn print_summary(s: &Summary, out: &Path) {
     println!(
         "{}: {:.3} s simulated in {:.1} s ({} revolutions, {:.3e} cell-steps/s)\n\
+         over {}:\n\
          power {:.4} kW (motor {:.4} kW), pressure {:.4} MPa (crushing force {:.4} kN), \
          throughput {:.4} t/h, P80 {:.2} mm\n\
          fed {:.4} kg = product {:.4} + hold-up {:.4} + lost {:.4} (error {:.1e} kg){}\n\
@@ -328,6 +384,7 @@ fn print_summary(s: &Summary, out: &Path) {
         s.wall_s,
         s.revolutions,
         s.cell_steps_per_s,
+        averaged(s),
         s.power_kw,
         s.motor_power_kw,
         s.pressure_mpa,
@@ -343,15 +400,11 @@ fn print_summary(s: &Summary, out: &Path) {
         out.display()
     );
     if !s.steady {
-        let over = match s.revolutions_averaged {
-            0 => "the run (no whole revolution yet)".to_string(),
-            1 => "the one revolution averaged".to_string(),
-            n => format!("the {n} revolutions averaged"),
-        };
+        let over = averaged(s);
         println!(
             "not steady: the hold-up changed by {:+.4} kg over {over} (more than {:.0}% of \
              what entered meanwhile), so these are not the chamber's steady responses yet; \
-             run longer",
+             run longer, or average later revolutions (--average-from S)",
             s.holdup_rise_kg,
             100.0 * conecrusher::crusher::report::STEADY_SHARE
         );

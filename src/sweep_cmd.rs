@@ -4,7 +4,7 @@
 //! cost.
 
 use crate::run_cmd::{
-    backend, material_scale, scene_with_overrides, simulate, split_scene, Start, RUN_FLAGS,
+    backend, material_scale, scene_with_overrides, simulate, split_scene, window, Start, RUN_FLAGS,
 };
 use crate::{emit, positive, Flags};
 use conecrusher::crusher::report::Summary;
@@ -134,6 +134,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             .unwrap_or_else(|| "out/sweep".into()),
     );
     let choice = backend(&f)?;
+    let window = window(&f)?;
     // Every point's scene is checked before the first one runs, so a bad count fails at once
     // rather than hours into a sweep.
     let mut scenes = Vec::new();
@@ -160,6 +161,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         let summary = simulate(
             Start::Scene(Box::new(scene)),
             time,
+            window,
             choice,
             &point_dir(&out, n, s),
             None,

@@ -162,6 +162,56 @@ fn the_summary_says_whether_the_chamber_was_steady() {
     assert!(e.steady && e.holdup_rise_kg == 0.0, "{e:?}");
 }
 
+/// `--average-from`: a summary over the revolutions that begin at or after a time averages
+/// those. Its power, pressure and crushing force are the plain means of their rows (the
+/// revolutions are equally long, to a step), its throughput is their product over their
+/// time, its hold-up rise is the hold-up between the window's ends, its P80 lies between the
+/// sieves its PSD passes 0.8 at, and a window opened where the last half begins is the
+/// default summary.
+#[test]
+fn a_summary_averages_the_revolutions_from_the_time_asked() {
+    use conecrusher::crusher::report::Window;
+    let run = short_run(Scene::lab(), 0.75);
+    let revs = &run.sensors.revolutions;
+    assert_eq!(revs.len(), 7);
+    let half = run.summary(0.0);
+    assert_eq!(half.revolutions_averaged, 4);
+    let k = revs.len() - half.revolutions_averaged;
+    assert_eq!(half.averaged_from_s, revs[k].t_start);
+    assert_eq!(run.summary_over(0.0, Window::From(revs[k].t_start)), half);
+    // Revolutions 4, 5 and 6 begin at or after 0.35 s (at 0.4, 0.5 and 0.6 s).
+    let s = run.summary_over(0.0, Window::From(0.35));
+    let w = &revs[4..];
+    assert_eq!(
+        (s.revolutions_averaged, s.averaged_from_s),
+        (3, w[0].t_start)
+    );
+    let mean = |f: fn(&conecrusher::crusher::sensors::Revolution) -> f64| {
+        w.iter().map(f).sum::<f64>() / w.len() as f64
+    };
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-4 * b.abs().max(1e-12);
+    assert!(close(s.power_kw, mean(|r| r.power_w) / 1e3), "{s:?}");
+    assert!(close(s.pressure_mpa, mean(|r| r.pressure_pa) / 1e6));
+    assert!(close(
+        s.crushing_force_kn,
+        mean(|r| r.crushing_force_n) / 1e3
+    ));
+    let left: f64 = w.iter().map(|r| r.product_kg).sum();
+    let span = w[2].t_end - w[0].t_start;
+    assert!(left > 0.0, "no product in the window");
+    assert!(close(s.throughput_tph, left / span * 3.6), "{s:?}");
+    assert_eq!(s.holdup_rise_kg, w[2].holdup_kg - revs[3].holdup_kg);
+    let p = &s.psd;
+    let i = p.passing.iter().position(|&x| x >= 0.8).unwrap();
+    assert!(i > 0 && p.sieves_mm[i - 1] <= s.p80_mm && s.p80_mm <= p.sieves_mm[i]);
+    // A window that opens after the last revolution began averages that one.
+    assert_eq!(
+        run.summary_over(0.0, Window::From(5.0))
+            .revolutions_averaged,
+        1
+    );
+}
+
 #[test]
 fn empty_machine_draws_no_power_and_sits_at_the_shaft_weight() {
     let mut s = Scene::lab();
@@ -186,7 +236,12 @@ fn empty_machine_draws_no_power_and_sits_at_the_shaft_weight() {
     let dir = std::env::temp_dir().join(format!("conecrusher-chart-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let png = dir.join("responses.png");
-    conecrusher::crusher::chart::write_chart(&c, &png).unwrap();
+    conecrusher::crusher::chart::write_chart(
+        &c,
+        conecrusher::crusher::report::Window::LastHalf,
+        &png,
+    )
+    .unwrap();
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     let dim = |k: usize| u32::from_be_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]);
@@ -295,6 +350,7 @@ fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
     let dir = std::env::temp_dir().join(format!("conecrusher-cli-{}", std::process::id()));
     let out = Command::new(exe)
         .args(["run", "--time", "0.25", "--feed", "0", "--json"])
+        .args(["--average-from", "0"])
         .args([
             "--cells-per-rock",
             "6",
@@ -334,6 +390,15 @@ fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
     assert_eq!(j["feed_tph"], 0.0);
     assert_eq!(j["cells_per_rock"], 6);
     assert_eq!(j["material_scale"], 0.002);
+    // Both whole revolutions (0-0.1 and 0.1-0.2 s) from 0 s, not the last half of them.
+    assert_eq!(
+        (
+            j["revolutions"].as_u64(),
+            j["revolutions_averaged"].as_u64()
+        ),
+        (Some(2), Some(2))
+    );
+    assert_eq!(j["averaged_from_s"], 0.0);
     let ts = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
     assert_eq!(
         ts.lines().count(),
@@ -359,6 +424,21 @@ fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
         vec!["run", "--cells-per-rock", "0"],
         vec!["run", "--material-scale", "0"],
         vec!["run", "--material-scale", "1.5"],
+        vec!["run", "--average-from", "-1"],
+        // 0.25 s + one revolution (0.1 s at 600 rpm) is past --time.
+        vec!["run", "--time", "0.3", "--average-from", "0.25"],
+        // With the eccentric stopped, a window is a second.
+        vec![
+            "run",
+            "--time",
+            "0.5",
+            "--speed",
+            "0",
+            "--feed",
+            "0",
+            "--average-from",
+            "0",
+        ],
     ] {
         let o = Command::new(exe).args(&bad).output().unwrap();
         assert_eq!(o.status.code(), Some(2), "{bad:?}");

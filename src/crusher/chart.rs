@@ -3,6 +3,7 @@
 //! at run time (Debian: fonts-dejavu-core), and without one no chart is written and the caller
 //! is told why.
 
+use super::report::Window;
 use super::sim::Crusher;
 use plotters::coord::combinators::{BindKeyPoints, LogCoord, WithKeyPoints};
 use plotters::prelude::*;
@@ -94,8 +95,8 @@ fn series(
     Ok(())
 }
 
-/// Write the chart of `c` to `path`.
-pub fn write_chart(c: &Crusher, path: &Path) -> Result<(), String> {
+/// Write the chart of `c` to `path`, its PSD that of the product of the summary's `window`.
+pub fn write_chart(c: &Crusher, window: Window, path: &Path) -> Result<(), String> {
     font()?;
     let root = BitMapBackend::new(path, (1500, 900)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
@@ -107,7 +108,7 @@ pub fn write_chart(c: &Crusher, path: &Path) -> Result<(), String> {
         revs.iter().map(|r| (r.t_end, f(r))).collect()
     };
     // PSD of the summary's window, on a log sieve axis.
-    let s = c.summary(0.0);
+    let s = c.summary_over(0.0, window);
     let sieves: Vec<f64> = s.psd.sieves_mm.clone();
     let (smin, smax) = (
         sieves.first().copied().unwrap_or(1.0).max(1e-3),

@@ -19,8 +19,19 @@ pub struct PsdReport {
 /// hold-up may gain (or lose) for the summary to call the chamber steady.
 pub const STEADY_SHARE: f64 = 0.1;
 
-/// Summary of a run. Responses are averaged over the last half of the whole revolutions (the
-/// first half is the start-up transient), at least one.
+/// Which whole revolutions a run's summary averages.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Window {
+    /// The last half of them (rounded up), at least one: the first half is taken as the
+    /// start-up, while the chamber fills.
+    LastHalf,
+    /// Those that begin at or after this simulated time, s (the last one if none does): for a
+    /// run whose chamber is known to be full from then on.
+    From(f64),
+}
+
+/// Summary of a run. Responses are averaged over the whole revolutions of a [`Window`] (by
+/// default the last half of them; the first half is the start-up transient), at least one.
 #[derive(Clone, Debug, Serialize, PartialEq, serde::Deserialize)]
 pub struct Summary {
     /// Scene name.
@@ -69,6 +80,9 @@ pub struct Summary {
     pub revolutions: usize,
     /// Revolutions averaged.
     pub revolutions_averaged: usize,
+    /// Simulated time the averaged revolutions begin at, s (0 without a whole revolution).
+    #[serde(default)]
+    pub averaged_from_s: f64,
     /// How much the hold-up rose over the averaged revolutions, kg (negative: it fell).
     #[serde(default)]
     pub holdup_rise_kg: f64,
@@ -112,10 +126,26 @@ pub struct Summary {
 }
 
 impl Crusher {
-    /// The run's summary; `wall_s` is the wall-clock time the run took.
+    /// The run's summary over the last half of its revolutions; `wall_s` is the wall-clock
+    /// time the run took, s.
     pub fn summary(&self, wall_s: f64) -> Summary {
-        let n = self.sensors.revolutions.len();
-        let avg = n.div_ceil(2).max(1);
+        self.summary_over(wall_s, Window::LastHalf)
+    }
+
+    /// The run's summary, its responses averaged over the revolutions of `window`; `wall_s`
+    /// is the wall-clock time the run took, s.
+    pub fn summary_over(&self, wall_s: f64, window: Window) -> Summary {
+        let revs = &self.sensors.revolutions;
+        let n = revs.len();
+        let avg = match window {
+            Window::LastHalf => n.div_ceil(2),
+            // A revolution begins at a step; half a step's slack takes the one begun at `t`.
+            Window::From(t) => {
+                let slack = 0.5 * self.engine.dt();
+                revs.iter().filter(|r| r.t_start >= t - slack).count()
+            }
+        }
+        .max(1);
         let o = self.outputs_over_last(avg);
         let (rise, steady) = self.holdup_trend(avg);
         let h = self.mantle_offset();
@@ -142,6 +172,7 @@ impl Crusher {
             mass_balance_error_kg: self.mass_balance_error_kg(),
             revolutions: n,
             revolutions_averaged: avg.min(n),
+            averaged_from_s: revs.get(n.saturating_sub(avg)).map_or(0.0, |r| r.t_start),
             holdup_rise_kg: rise,
             steady,
             choked: self.feeder.choked,
