@@ -184,8 +184,10 @@ pub fn window(f: &Flags) -> Result<Window, String> {
     }
 }
 
-/// Refuse a `window` that no whole revolution of a run to `time` s at `speed_rpm` fits in
-/// (with the eccentric stopped, a window is a simulated second).
+/// Refuse a `window` that no whole revolution of a run to `time` s at `speed_rpm` fits in.
+/// Revolutions are counted from t = 0, one per period (with the eccentric stopped, a window is
+/// a simulated second), and one closes at the first step past its end, so the run must go a
+/// step or two beyond it.
 fn window_fits(window: Window, time: f64, speed_rpm: f64, dt: f64) -> Result<(), String> {
     let Window::From(t) = window else {
         return Ok(());
@@ -195,10 +197,12 @@ fn window_fits(window: Window, time: f64, speed_rpm: f64, dt: f64) -> Result<(),
     } else {
         (1.0, "window with the eccentric stopped".to_string())
     };
-    if t + period > time + 0.5 * dt {
+    // The first revolution that begins at or after t (half a step's slack, as the summary).
+    let first = ((t - 0.5 * dt) / period).ceil().max(0.0) * period;
+    if first + period + 2.0 * dt > time {
         return Err(format!(
-            "--average-from {t} s: no whole {what} ({period:.4} s) would begin then and end \
-             by --time {time} s"
+            "--average-from {t} s: the first whole {what} ({period:.4} s) to begin then \
+             begins at {first:.4} s and would not end by --time {time} s"
         ));
     }
     Ok(())

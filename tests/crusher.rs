@@ -425,8 +425,9 @@ fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
         vec!["run", "--material-scale", "0"],
         vec!["run", "--material-scale", "1.5"],
         vec!["run", "--average-from", "-1"],
-        // 0.25 s + one revolution (0.1 s at 600 rpm) is past --time.
-        vec!["run", "--time", "0.3", "--average-from", "0.25"],
+        // The first revolution (0.1 s at 600 rpm) to begin at or after 0.15 s is 0.2-0.3 s,
+        // and it closes a step past 0.3 s: after --time.
+        vec!["run", "--time", "0.3", "--average-from", "0.15"],
         // With the eccentric stopped, a window is a second.
         vec![
             "run",
