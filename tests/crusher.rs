@@ -199,6 +199,7 @@ fn a_summary_averages_the_revolutions_from_the_time_asked() {
     let left: f64 = w.iter().map(|r| r.product_kg).sum();
     let span = w[2].t_end - w[0].t_start;
     assert!(left > 0.0, "no product in the window");
+    // kg/s to t/h: × 3600 s/h / 1000 kg/t.
     assert!(close(s.throughput_tph, left / span * 3.6), "{s:?}");
     assert_eq!(s.holdup_rise_kg, w[2].holdup_kg - revs[3].holdup_kg);
     let p = &s.psd;
