@@ -3,10 +3,7 @@
 use crate::{emit, positive, Flags};
 use conecrusher::crusher::checkpoint::{self, RunProgress};
 use conecrusher::crusher::report::{Summary, Window};
-use conecrusher::crusher::{Crusher, Scene};
-use conecrusher::gpu::context::Gpu;
-use conecrusher::gpu::engine::DeviceEngine;
-use conecrusher::gpu::select::{select, BackendChoice, Selection};
+use conecrusher::crusher::{BackendChoice, Crusher, Scene};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -246,21 +243,7 @@ pub fn simulate(
             keep(checkpoint::write(&k.path, c, p));
         }
     };
-    let (mut selection, gpu) = select(choice, &c.engine, c.cells_when_full(), Gpu::open);
-    let mut device = match gpu.map(DeviceEngine::new).transpose() {
-        Ok(d) => d,
-        Err(e) => {
-            selection = Selection {
-                backend: "cpu",
-                adapter: None,
-                note: Some(format!(
-                    "the device step does not compile: {e}; running on the CPU"
-                )),
-            };
-            None
-        }
-    };
-    if let (BackendChoice::Gpu, Some(note)) = (choice, &selection.note) {
+    if let (BackendChoice::Gpu, Some(note)) = (choice, &c.choose_backend(choice).note) {
         eprintln!("backend: {note}");
     }
     let snap = c.scene.output.snapshot_interval_s;
@@ -285,10 +268,7 @@ pub fn simulate(
         if snap > 0.0 {
             t = t.min(next_snap);
         }
-        match device.as_mut() {
-            Some(dev) => c.advance_on_device(t, dev)?,
-            None => c.advance_to(t, 0, &mut |_| {})?,
-        }
+        c.advance_to(t)?;
         progress.show(&c);
         // Each finished revolution is on disk at once, so a long run that is stopped (or
         // fails) keeps what it measured.
@@ -309,6 +289,7 @@ pub fn simulate(
     c.write_product(out)?;
     save(&c, wall, snap_k, next_snap);
     let mut s = c.summary_over(wall, window);
+    let selection = c.backend().selection();
     s.backend = selection.backend.to_string();
     s.adapter = selection.adapter.clone();
     s.backend_note = selection.note.clone();

@@ -72,7 +72,7 @@ fn ch660_scene_reads_and_reaches_its_css() {
 fn short_run(mut s: Scene, t: f64) -> Crusher {
     s.output.snapshot_interval_s = 0.0;
     let mut c = Crusher::new(s).unwrap();
-    c.advance_to(t, 0, &mut |_| {}).unwrap();
+    c.advance_to(t).unwrap();
     c
 }
 
@@ -139,8 +139,7 @@ fn the_summary_says_whether_the_chamber_was_steady() {
     let read = |c: &Crusher| (c.feeder.fed, c.product_kg, c.lost_kg);
     let (fed0, product0, lost0) = read(&c);
     assert_eq!(c.time(), revs[from - 1].t_end);
-    c.advance_to(revs[revs.len() - 1].t_end, 0, &mut |_| {})
-        .unwrap();
+    c.advance_to(revs[revs.len() - 1].t_end).unwrap();
     assert_eq!(c.time(), revs[revs.len() - 1].t_end);
     let (fed1, product1, lost1) = read(&c);
     let stayed = (fed1 - fed0) - (product1 - product0) - (lost1 - lost0);
@@ -724,8 +723,8 @@ fn a_copy_of_the_crusher_steps_on_bit_identically() {
     let mut a = short_run(Scene::lab(), 0.3);
     assert!(!a.engine.bodies.is_empty() && a.engine.bonds.broken_nodes() > 0);
     let mut b = a.clone();
-    a.advance_to(0.45, 0, &mut |_| {}).unwrap();
-    b.advance_to(0.45, 0, &mut |_| {}).unwrap();
+    a.advance_to(0.45).unwrap();
+    b.advance_to(0.45).unwrap();
     assert_eq!(a.summary(0.0), b.summary(0.0));
     assert_eq!(a.engine.bodies.pos, b.engine.bodies.pos);
     assert_eq!(a.engine.energy, b.engine.energy);

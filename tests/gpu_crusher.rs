@@ -24,7 +24,6 @@
 //! step, so the CPU's own spread understates the device's.
 
 use conecrusher::crusher::{Crusher, Outputs, Scene};
-use conecrusher::gpu::engine::DeviceEngine;
 
 mod common;
 
@@ -38,22 +37,21 @@ fn show(label: &str, o: &Outputs) {
 
 #[test]
 fn the_lab_crusher_averages_agree_on_cpu_and_device() -> Result<(), String> {
-    let gpu = common::gpu()?;
     let mut start = Crusher::new(Scene::lab())?;
-    start.advance_to(0.5, 0, &mut |_| {})?;
+    start.advance_to(0.5)?;
     let end = 0.8;
     let mut cpu = start.clone();
-    cpu.advance_to(end, 0, &mut |_| {})?;
-    let mut dev = DeviceEngine::new(gpu)?;
+    cpu.advance_to(end)?;
     let mut on_device = start.clone();
-    on_device.advance_on_device(end, &mut dev)?;
+    on_device.set_backend(common::device_backend(&start)?);
+    on_device.advance_to(end)?;
     // The CPU from the state shifted by 1 nm, every body alike (no bond strained): its own
     // chaotic spread from one such error, where the device makes f32's every step.
     let mut nudged = start.clone();
     for p in nudged.engine.bodies.pos.iter_mut() {
         p.x += 1e-9;
     }
-    nudged.advance_to(end, 0, &mut |_| {})?;
+    nudged.advance_to(end)?;
     let (a, b, c) = (
         cpu.outputs_over_last(3),
         on_device.outputs_over_last(3),
@@ -110,19 +108,19 @@ fn the_lab_crusher_averages_agree_on_cpu_and_device() -> Result<(), String> {
 /// 0.49%, sums −0.03%, −0.06%, −0.05%).
 #[test]
 fn at_the_same_state_the_mantle_forces_agree_on_cpu_and_device() -> Result<(), String> {
-    let gpu = common::gpu()?;
-    let mut dev = DeviceEngine::new(gpu)?;
     let mut c = Crusher::new(Scene::lab())?;
-    c.advance_to(0.5, 0, &mut |_| {})?;
+    c.advance_to(0.5)?;
+    let dev = common::device_backend(&c)?;
     let dt = c.engine.dt();
     let (mut cpu, mut device) = ([0.0; 3], [0.0; 3]);
     let (mut pressed, mut worst) = (0, 0.0f64);
     for _ in 0..30 {
         let t = c.time();
         let mut a = c.clone();
-        a.advance_to(t + 1.5 * dt, 0, &mut |_| {})?;
+        a.advance_to(t + 1.5 * dt)?;
         let mut b = c.clone();
-        b.advance_on_device(t + 1.5 * dt, &mut dev)?;
+        b.set_backend(dev.clone());
+        b.advance_to(t + 1.5 * dt)?;
         let (wa, wb) = (a.mantle_wall(), b.mantle_wall());
         let (x, y) = (
             [wa.normal_force, wa.power, wa.force.z],
@@ -143,7 +141,7 @@ fn at_the_same_state_the_mantle_forces_agree_on_cpu_and_device() -> Result<(), S
             cpu[k] += x[k];
             device[k] += y[k];
         }
-        c.advance_to(t + 0.01, 0, &mut |_| {})?;
+        c.advance_to(t + 0.01)?;
     }
     eprintln!(
         "{pressed} states pressed over 10 N, worst {worst:.2e}; sums (crushing N, power W, \
@@ -174,21 +172,22 @@ fn at_the_same_state_the_mantle_forces_agree_on_cpu_and_device() -> Result<(), S
 /// happen at the same batches in both.
 #[test]
 fn keeping_the_state_on_the_device_changes_nothing() -> Result<(), String> {
-    let gpu = common::gpu()?;
     let mut start = Crusher::new(Scene::lab())?;
-    start.advance_to(0.5, 0, &mut |_| {})?;
+    start.advance_to(0.5)?;
     let end = 0.55;
-    let mut dev = DeviceEngine::new(gpu)?;
+    let dev = common::device_backend(&start)?;
     let mut kept = start.clone();
-    kept.advance_on_device(end, &mut dev)?;
-    let (uploads, batches) = (dev.uploads, ((end - 0.5) / 1e-3).round());
+    kept.set_backend(dev.clone());
+    kept.advance_to(end)?;
+    let (uploads, batches) = (dev.uploads(), ((end - 0.5) / 1e-3).round());
     eprintln!("{uploads} uploads for {batches} batches of 1 ms");
     assert!(
         (uploads as f64) < 0.5 * batches,
         "the state stays on the device"
     );
     let mut checked = start.clone();
-    checked.advance_on_device_checked(end, &mut dev)?;
+    checked.set_backend(dev);
+    checked.advance_on_device_checked(end)?;
     let (a, b) = (kept.outputs(), checked.outputs());
     show("state kept on the device", &a);
     show("brought back every batch", &b);
@@ -213,16 +212,15 @@ fn keeping_the_state_on_the_device_changes_nothing() -> Result<(), String> {
 /// device must crumble at least one in the window, and the mass balance holds.
 #[test]
 fn the_device_watch_flags_what_the_crushing_strength_crumbles() -> Result<(), String> {
-    let gpu = common::gpu()?;
     let mut scene = Scene::lab();
     scene.fidelity.crumble_overlap = 1.0;
     scene.fidelity.crumble_stress_mpa = Some(50.0);
     let mut start = Crusher::new(scene)?;
-    start.advance_to(0.52, 0, &mut |_| {})?;
-    let mut dev = DeviceEngine::new(gpu)?;
+    start.advance_to(0.52)?;
     let before = start.fines_kg;
     let mut checked = start.clone();
-    checked.advance_on_device_checked(0.545, &mut dev)?;
+    checked.set_backend(common::device_backend(&start)?);
+    checked.advance_on_device_checked(0.545)?;
     let crumbled = checked.fines_kg - before;
     eprintln!("fines crumbled on the device from 0.52 to 0.545 s: {crumbled:.3e} kg");
     assert!(crumbled > 0.0, "nothing crumbled by stress on the device");

@@ -3,6 +3,7 @@
 //! laws, contacts and internal damping), the fragments and the speed in cell-steps per second.
 
 use super::{cell_steps_per_s, dem_err, template};
+use crate::crusher::backend::{open_device, BackendChoice};
 use crate::dem::walls::Wall;
 use crate::dem::{Engine, EngineConfig, Material};
 use crate::geom::V3;
@@ -118,20 +119,16 @@ pub struct StageSeconds {
     pub guard: f64,
 }
 
-/// Run the impact bench.
-/// The impact bench on the backend `choice` (the device where it can run it, see
-/// [`crate::gpu::select`]), as JSON: the CPU report, or the device's, which has no energy
+/// The impact bench on the backend `choice` (the device where it can run it, chosen by the
+/// crusher's helper [`open_device`]), as JSON: the CPU report, or the device's, which has no energy
 /// ledger (the device does not keep one yet).
 pub fn run_impact_on(
     o: &ImpactOptions,
-    choice: crate::gpu::select::BackendChoice,
+    choice: BackendChoice,
 ) -> Result<serde_json::Value, String> {
-    use crate::gpu::context::Gpu;
-    use crate::gpu::engine::DeviceEngine;
-    use crate::gpu::select::select;
     let (mut e, t_end, kinetic_in) = impact_scene(o)?;
-    let (sel, gpu) = select(choice, &e, e.bodies.len(), Gpu::open);
-    let Some(gpu) = gpu else {
+    let (sel, dev) = open_device(choice, &e, e.bodies.len());
+    let Some(mut dev) = dev else {
         let mut v = serde_json::to_value(run_impact(o)?).map_err(|x| x.to_string())?;
         v["backend"] = "cpu".into();
         v["adapter"] = serde_json::Value::Null;
@@ -139,7 +136,7 @@ pub fn run_impact_on(
         return Ok(v);
     };
     let start = Instant::now();
-    let mut dev = DeviceEngine::from_engine(&mut e, gpu)?;
+    dev.reload(&mut e, None)?;
     let steps = ((t_end - e.time) / e.dt()).ceil().max(0.0) as u64;
     dev.step(steps)?;
     dev.write_back(&mut e)?;

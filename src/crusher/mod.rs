@@ -2,6 +2,7 @@
 //! the revolution-averaged responses (power, pressure, throughput, PSD), read from a scene
 //! file. [`Crusher`] is the narrow API the CLI and the FMU use.
 
+pub mod backend;
 pub mod capacity;
 pub mod chart;
 pub mod checkpoint;
@@ -16,6 +17,7 @@ pub mod sensors;
 pub mod sim;
 pub mod sweep_chart;
 
+pub use backend::{Backend, BackendChoice, Selection};
 pub use machine::Machine;
 pub use scene::Scene;
 pub use sim::{Crusher, Outputs};

@@ -52,26 +52,29 @@ impl Crusher {
         (to_t.min(to_pass) as u64).clamp(1, RECORD_STEPS as u64)
     }
 
+    /// [`Crusher::advance_to`] on the device with the state brought back after every batch,
+    /// and an error if a discharge pass took something out that the device's watch had not
+    /// flagged (the check that skipping the hand-over never skips a discharge). An error when
+    /// the device does not step this crusher.
+    pub fn advance_on_device_checked(&mut self, t: f64) -> Result<(), String> {
+        let dev = self
+            .backend
+            .device()
+            .ok_or("the device does not step this crusher (its backend is the CPU)")?;
+        let mut dev = super::backend::lock(&dev)?;
+        self.run_on_device(t, &mut dev, true)
+    }
+
     /// Step until the simulated time reaches `t` (s) with the engine on `dev`; while the
     /// machine is empty the host steps it (walls alone, exactly as the CPU loop). The state
     /// stays on the device from batch to batch while nothing enters or leaves; the host engine
-    /// is brought up to date at the end.
-    pub fn advance_on_device(&mut self, t: f64, dev: &mut DeviceEngine) -> Result<(), String> {
-        self.run_on_device(t, dev, false)
-    }
-
-    /// [`Crusher::advance_on_device`] with the state brought back after every batch, and an
-    /// error if a discharge pass took something out that the device's watch had not flagged
-    /// (the check that skipping the hand-over never skips a discharge).
-    pub fn advance_on_device_checked(
+    /// is brought up to date at the end. `check`: see [`Crusher::advance_on_device_checked`].
+    pub(super) fn run_on_device(
         &mut self,
         t: f64,
         dev: &mut DeviceEngine,
+        check: bool,
     ) -> Result<(), String> {
-        self.run_on_device(t, dev, true)
-    }
-
-    fn run_on_device(&mut self, t: f64, dev: &mut DeviceEngine, check: bool) -> Result<(), String> {
         let dt = self.engine.dt();
         let rule = self.crumbling();
         dev.set_watch(Some(Watch {

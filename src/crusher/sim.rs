@@ -2,6 +2,7 @@
 //! revolution-averaged responses. This is the one API the CLI and the FMU use: build from a
 //! scene, set the three inputs (each checked), advance to a time, read the outputs.
 
+use super::backend::Backend;
 use super::discharge::{crumble, discharge, Bounds, Crumbling, Product};
 use super::feed::{Feeder, Library};
 use super::machine::{Machine, Spin};
@@ -81,6 +82,9 @@ pub struct Crusher {
     pub(super) speed: f64,
     pub(super) spin_speed: f64,
     pub(super) next_discharge: f64,
+    /// The engine that steps it ([`Crusher::choose_backend`]); not part of the state.
+    #[serde(skip)]
+    pub(super) backend: Backend,
 }
 
 impl Crusher {
@@ -145,6 +149,7 @@ impl Crusher {
             speed,
             spin_speed,
             next_discharge: DISCHARGE_INTERVAL,
+            backend: Backend::default(),
             scene,
         })
     }
@@ -398,25 +403,27 @@ impl Crusher {
         self.spin_speed = next;
     }
 
-    /// Step until the simulated time reaches `t` (s); `progress` is called every `every`
-    /// steps. While the machine holds few cells the loop runs on the engine's one-thread pool.
-    pub fn advance_to(
-        &mut self,
-        t: f64,
-        every: u64,
-        progress: &mut (dyn FnMut(&Crusher) + Send),
-    ) -> Result<(), String> {
+    /// Step until the simulated time reaches `t` (s) on the crusher's backend: the device's
+    /// loop ([`super::on_device`]) when it was chosen, the CPU engine's otherwise.
+    pub fn advance_to(&mut self, t: f64) -> Result<(), String> {
+        match self.backend.device() {
+            Some(dev) => {
+                let mut dev = super::backend::lock(&dev)?;
+                self.run_on_device(t, &mut dev, false)
+            }
+            None => self.advance_on_cpu(t),
+        }
+    }
+
+    /// Step on the CPU engine until the simulated time reaches `t` (s). While the machine
+    /// holds few cells the loop runs on the engine's one-thread pool.
+    fn advance_on_cpu(&mut self, t: f64) -> Result<(), String> {
         let dt = self.engine.dt();
-        let mut k = 0u64;
         while self.engine.time + 0.5 * dt < t {
             let small = self.engine.bodies.len() < SERIAL_BELOW;
             let run = || -> Result<(), String> {
                 while self.engine.time + 0.5 * dt < t {
                     self.step()?;
-                    k += 1;
-                    if every > 0 && k.is_multiple_of(every) {
-                        progress(self);
-                    }
                     if (self.engine.bodies.len() < SERIAL_BELOW) != small {
                         break;
                     }

@@ -25,6 +25,9 @@ pub enum BackendChoice {
     Auto,
 }
 
+/// The choices by name, as the CLI's `--backend` and the FMU's `backend` take them.
+pub const BACKEND_NAMES: [&str; 3] = ["cpu", "gpu", "auto"];
+
 impl std::str::FromStr for BackendChoice {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
@@ -46,6 +49,38 @@ pub struct Selection {
     pub adapter: Option<String>,
     /// Why the choice differs from what was asked, when it does.
     pub note: Option<String>,
+}
+
+impl Selection {
+    /// The CPU, with `note` saying why when it was not what was asked.
+    pub fn cpu(note: Option<String>) -> Self {
+        Selection {
+            backend: "cpu",
+            adapter: None,
+            note,
+        }
+    }
+}
+
+/// [`select`] with the device opened by [`Gpu::open`] and its step compiled: the device to
+/// run `engine` (a scene of `cells` cells at its fullest) on, or none and the CPU's selection
+/// with the reason. Every caller that steps on a chosen backend (the crusher, the impact
+/// bench) goes through here.
+pub fn open_device(
+    choice: BackendChoice,
+    engine: &Engine,
+    cells: usize,
+) -> (Selection, Option<DeviceEngine>) {
+    let (selection, gpu) = select(choice, engine, cells, Gpu::open);
+    match gpu.map(DeviceEngine::new).transpose() {
+        Ok(device) => (selection, device),
+        Err(e) => (
+            Selection::cpu(Some(format!(
+                "the device step does not compile: {e}; running on the CPU"
+            ))),
+            None,
+        ),
+    }
 }
 
 /// Choose for `engine` (a scene of `cells` cells, counted as it will be at its fullest):

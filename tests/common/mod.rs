@@ -11,6 +11,24 @@ pub fn gpu() -> Result<Gpu, String> {
     Gpu::open().map_err(|e| format!("the GPU tests need an adapter (lavapipe): {e}"))
 }
 
+/// A backend that steps `c` on the device (lavapipe in CI), or why there is none: the
+/// crusher's own selection asked for `gpu`, on a copy, so `c` stays on its backend.
+pub fn device_backend(
+    c: &conecrusher::crusher::Crusher,
+) -> Result<conecrusher::crusher::Backend, String> {
+    let mut probe = c.clone();
+    let s = probe
+        .choose_backend(conecrusher::crusher::BackendChoice::Gpu)
+        .clone();
+    if !probe.backend().on_device() {
+        return Err(format!(
+            "the GPU tests need an adapter (lavapipe): {}",
+            s.note.unwrap_or_default()
+        ));
+    }
+    Ok(probe.backend().clone())
+}
+
 /// An empty granite engine (linear softening) with gravity `g` and `t` registered; returns
 /// the engine and the template's first shape.
 pub fn granite_engine(
