@@ -15,7 +15,8 @@ use std::process::ExitCode;
 mod run_cmd;
 mod sweep_cmd;
 
-const USAGE: &str = "usage:
+/// The commands and their flags (the laws' names come from the registry, [`usage`]).
+const COMMANDS: &str = "usage:
   conecrusher run [SCENE.json] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--snapshots S] [--backend cpu|gpu|auto] [--cells-per-rock N] [--material-scale S] [--average-from S] [--checkpoint WALL_S] [--json]
   conecrusher run --resume CHECKPOINT --time S [--out DIR] [--backend cpu|gpu|auto] [--average-from S] [--checkpoint WALL_S] [--json]
   conecrusher sweep [SCENE.json] [--cells-per-rock N1,N2,..] [--material-scale S1,S2,..] [--time S] [--css MM] [--speed RPM] [--feed TPH] [--seed N] [--out DIR] [--backend cpu|gpu|auto] [--average-from S] [--json]
@@ -28,8 +29,15 @@ const USAGE: &str = "usage:
   conecrusher bench brazilian|ucs [--cells N] [--rate PER_S] [--seed S] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench dif [--rates R1,R2,..] [--cells N] [--law L] [--material FILE] [--csv FILE] [--json]
   conecrusher bench drop-weight [--energies E1,E2,..] [--cells N] [--size MM] [--law L] [--material FILE] [--json]
-  conecrusher bench calibrate --target-bts PA [--target-ucs PA] [--cells N] [--rate PER_S] [--material FILE] [--out FILE] [--json]
-laws: brittle, linear-softening, sda-linear, sda-exponential, viscoplastic";
+  conecrusher bench calibrate --target-bts PA [--target-ucs PA] [--cells N] [--rate PER_S] [--material FILE] [--out FILE] [--json]";
+
+/// The usage text: the commands, and the bond laws `--law` takes.
+fn usage() -> String {
+    format!(
+        "{COMMANDS}\nlaws: {}",
+        conecrusher::dem::bondlaw::law_names()
+    )
+}
 
 /// Parsed flags: `--name value` pairs and bare `--switch`es.
 pub(crate) struct Flags {
@@ -189,7 +197,7 @@ fn bench(args: &[String]) -> Result<(), String> {
             }
             o.out = f.get::<String>("out")?.map(PathBuf::from);
             if let Some(b) = f.get::<String>("backend")? {
-                let choice: conecrusher::gpu::select::BackendChoice = b.parse()?;
+                let choice: conecrusher::crusher::BackendChoice = b.parse()?;
                 let v = conecrusher::bench::impact::run_impact_on(&o, choice)?;
                 if json {
                     println!("{v}");
@@ -487,11 +495,11 @@ fn main() -> ExitCode {
         Some("sweep-chart") => sweep_cmd::chart(&args[1..]),
         Some("pack") => pack(&args[1..]),
         Some("--help") | Some("-h") | Some("help") => {
-            println!("{USAGE}");
+            println!("{}", usage());
             Ok(())
         }
-        Some(other) => Err(format!("unknown command '{other}'\n{USAGE}")),
-        None => Err(USAGE.to_string()),
+        Some(other) => Err(format!("unknown command '{other}'\n{}", usage())),
+        None => Err(usage()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

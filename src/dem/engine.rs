@@ -4,7 +4,7 @@
 //! into [`StageTimes`], which the benchmarks print.
 
 use super::bond_stage::{BondStage, StageParams};
-use super::bondlaw::{law_maker, BondLaw, BondMaterial, LawMaker};
+use super::bondlaw::{law_by_name, BondLaw, BondMaterial};
 use super::bonds::{Bonds, FaceBond};
 use super::broadphase::VerletList;
 use super::contact::narrow::{separating_axis, Placed};
@@ -119,8 +119,9 @@ impl ContactKey {
 
 /// The DEM engine. It serializes completely but for the bond law, which keeps no state of its
 /// own (its history is in the node states): a deserialized engine takes its law from the
-/// registry by name ([`Engine::relink_law`]).
-#[derive(serde::Serialize, serde::Deserialize)]
+/// registry by name ([`Engine::relink_law`]). A clone is a deep copy: every array, history and
+/// counter, so that the copy steps on bit-identically.
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 pub struct Engine {
     /// Body state.
     pub bodies: Bodies,
@@ -153,9 +154,7 @@ pub struct Engine {
     #[serde(default)]
     pub cell_overlap: Vec<f64>,
     #[serde(skip, default = "unlinked_law")]
-    law: Box<dyn BondLaw>,
-    #[serde(skip, default = "unlinked_maker")]
-    make_law: LawMaker,
+    law: &'static dyn BondLaw,
     bond_material: BondMaterial,
     zeta: f64,
     contacts: Vec<(u64, V3)>,
@@ -177,12 +176,8 @@ pub struct Engine {
 }
 
 /// Placeholder law of a freshly deserialized engine, replaced by [`Engine::relink_law`].
-fn unlinked_law() -> Box<dyn BondLaw> {
-    unlinked_maker()()
-}
-
-fn unlinked_maker() -> LawMaker {
-    super::bondlaw::LAWS[0].1
+fn unlinked_law() -> &'static dyn BondLaw {
+    super::bondlaw::LAWS[0].law
 }
 
 /// Below this many bodies a step runs on one thread.
@@ -212,51 +207,10 @@ pub fn run_in_pool<R: Send>(small: bool, f: impl FnOnce() -> R + Send) -> R {
     })
 }
 
-/// A deep copy: every array, history and counter, so that the copy steps on bit-identically
-/// (the bond laws keep their history in the node states, so the law is made anew by name).
-impl Clone for Engine {
-    fn clone(&self) -> Self {
-        Engine {
-            bodies: self.bodies.clone(),
-            shapes: self.shapes.clone(),
-            bonds: self.bonds.clone(),
-            walls: self.walls.clone(),
-            material: self.material.clone(),
-            config: self.config.clone(),
-            energy: self.energy,
-            fracture: self.fracture,
-            times: self.times,
-            time: self.time,
-            steps: self.steps,
-            active_contacts: self.active_contacts,
-            overlap: self.overlap.clone(),
-            cell_overlap: self.cell_overlap.clone(),
-            law: (self.make_law)(),
-            make_law: self.make_law,
-            bond_material: self.bond_material,
-            zeta: self.zeta,
-            contacts: self.contacts.clone(),
-            settle: self.settle.clone(),
-            separations: self.separations.clone(),
-            pair_list: self.pair_list.clone(),
-            free_pairs: self.free_pairs.clone(),
-            bonded_pairs: self.bonded_pairs.clone(),
-            bond_stage: self.bond_stage.clone(),
-            bonded: self.bonded.clone(),
-            dt: self.dt,
-            dt_crit: self.dt_crit,
-            ready: self.ready,
-            potential_ref: self.potential_ref,
-            rocks: self.rocks,
-        }
-    }
-}
-
 impl Engine {
     /// Take the bond law named in the settings from the registry (after deserializing).
     pub fn relink_law(&mut self) -> Result<(), DemError> {
-        self.make_law = law_maker(&self.config.law)?;
-        self.law = (self.make_law)();
+        self.law = law_by_name(&self.config.law).map_err(DemError::Invalid)?;
         Ok(())
     }
 
@@ -276,8 +230,7 @@ impl Engine {
                 )));
             }
         }
-        let make_law = law_maker(&config.law)?;
-        let law = make_law();
+        let law = law_by_name(&config.law).map_err(DemError::Invalid)?;
         let (k_n, k_t) = material.bond_stiffness();
         let bond_material = BondMaterial {
             k_n,
@@ -305,7 +258,6 @@ impl Engine {
             overlap: Vec::new(),
             cell_overlap: Vec::new(),
             law,
-            make_law,
             bond_material,
             zeta,
             contacts: Vec::new(),
@@ -820,7 +772,7 @@ impl Engine {
             &mut self.bodies,
             &mut self.bonds,
             rot,
-            &*self.law,
+            self.law,
             &self.bond_material,
             &p,
         );

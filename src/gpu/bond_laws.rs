@@ -6,39 +6,31 @@
 //! all once per [`NodeBatch::step`], the engine's bond-law stage.
 
 use super::context::{f32_bytes, f32_values, Gpu};
-use crate::dem::bondlaw::{BondInput, BondMaterial, BondOutput};
+use crate::dem::bondlaw::{device_law_id, wgsl_law_constants, BondInput, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
-/// The laws the shader knows, in the order of its `LAW_*` constants.
-pub const DEVICE_LAWS: &[&str] = &[
-    "brittle",
-    "linear-softening",
-    "sda-linear",
-    "sda-exponential",
-    "viscoplastic",
-];
+/// The bond-law functions of the device (`shaders/laws.wgsl`), after the law constants the
+/// registry makes ([`wgsl_law_constants`]).
+pub const LAWS_WGSL: &str = include_str!("shaders/laws.wgsl");
 
-const SHADER: &str = concat!(
-    include_str!("shaders/laws.wgsl"),
-    include_str!("shaders/bond_laws.wgsl")
-);
+/// The bond-law stage's shader: the registry's law constants, the laws, the stage.
+fn shader() -> String {
+    [
+        wgsl_law_constants().as_str(),
+        LAWS_WGSL,
+        include_str!("shaders/bond_laws.wgsl"),
+    ]
+    .concat()
+}
+
 const INPUT_F32S: usize = 8;
 const STATE_WORDS: usize = 7;
 const OUT_F32S: usize = 3;
 const WORKGROUP: u32 = 64;
 
-/// The shader's id of the law called `name`.
+/// The shader's id of the law called `name` (the registry's, [`device_law_id`]).
 pub fn law_id(name: &str) -> Result<u32, String> {
-    DEVICE_LAWS
-        .iter()
-        .position(|n| *n == name)
-        .map(|i| i as u32)
-        .ok_or_else(|| {
-            format!(
-                "bond law '{name}' has no device version (device laws: {})",
-                DEVICE_LAWS.join(", ")
-            )
-        })
+    device_law_id(name)
 }
 
 /// Compiled pipelines of the bond-law shader.
@@ -150,7 +142,7 @@ impl BondLawKernel {
         );
         let (layout, mut p) = gpu.pipelines(
             "bond_laws.wgsl",
-            SHADER,
+            &shader(),
             &[T::Uniform, ro, rw, rw, ro],
             &["respond_nodes", "respond_curves"],
         )?;
@@ -335,8 +327,8 @@ impl<'k> NodeBatch<'k> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dem::bondlaw::law_by_name;
     use crate::dem::bondlaw::test_support::{material, mode_i};
+    use crate::dem::bondlaw::LAWS;
 
     /// A loading path: open to `u_max` in `k` points, close to zero, reopen to 8 `u_max`, with
     /// the shear opening `shear` × the normal one (0 for pure mode I).
@@ -376,8 +368,8 @@ mod tests {
         // opening it raises G by about 1.8 times.
         m.fracture_viscosity = 1.0e7;
         let sn = 10e6;
-        for law in DEVICE_LAWS {
-            let cpu = law_by_name(law)?;
+        for entry in LAWS.iter().filter(|l| l.on_device) {
+            let (law, cpu) = (entry.name, entry.law);
             // Lengths where the softening laws soften (and one too coarse for them), pure
             // mode I and mixed mode, and (shear < 0) a path opened in mode I past onset and
             // then slid.

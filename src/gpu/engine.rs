@@ -28,10 +28,15 @@ use crate::dem::Engine;
 use crate::geom::V3;
 use nalgebra::{Quaternion, UnitQuaternion};
 
-const SHADER: &str = concat!(
-    include_str!("shaders/laws.wgsl"),
-    include_str!("shaders/step.wgsl")
-);
+/// The step's shader: the registry's law constants, the bond laws, the step's kernels.
+fn shader() -> String {
+    [
+        crate::dem::bondlaw::wgsl_law_constants().as_str(),
+        super::bond_laws::LAWS_WGSL,
+        include_str!("shaders/step.wgsl"),
+    ]
+    .concat()
+}
 const WORKGROUP: u32 = 64;
 /// The step's kernels, in the order they run.
 const STAGES: [&str; 11] = [
@@ -588,7 +593,7 @@ impl DeviceEngine {
         );
         let (layout, pipes) = gpu.pipelines(
             "step.wgsl",
-            SHADER,
+            &shader(),
             &[T::Uniform, rw, ro, rw, ro, rw, ro, rw, ro, rw, rw, rw],
             &STAGES,
         )?;

@@ -1,6 +1,7 @@
 //! Bond laws behind one trait. A law maps a node's openings (normal u_n and tangential u_t,
 //! metres) to tractions (σ, τ, Pa) and updates the node's history. Adding a law is one file
-//! here plus one line in [`LAWS`].
+//! here plus one entry in [`LAWS`], the one list of laws: the CLI's usage, the device's law ids
+//! and the shader's `LAW_*` constants are made from it.
 //!
 //! Mixed mode (section 3.1.2) works through effective quantities, see [`mixed`]: the effective
 //! opening δ = √(⟨u_n⟩² + (K_t/K_n) u_t²) makes ½K_n δ² the elastic energy, onset follows the
@@ -99,36 +100,99 @@ pub trait BondLaw: Send + Sync {
     }
 }
 
-/// Makes a law.
-pub type LawMaker = fn() -> Box<dyn BondLaw>;
-
-/// The registered laws, by CLI name.
-pub const LAWS: &[(&str, LawMaker)] = &[
-    ("brittle", || Box::new(brittle::Brittle)),
-    ("linear-softening", || {
-        Box::new(linear_softening::LinearSoftening)
-    }),
-    ("sda-linear", || Box::new(sda_linear::SdaLinear)),
-    ("sda-exponential", || {
-        Box::new(sda_exponential::SdaExponential)
-    }),
-    ("viscoplastic", || Box::new(viscoplastic::Viscoplastic)),
-];
-
-/// The law registered under `name`, or an error listing the known names.
-pub fn law_by_name(name: &str) -> Result<Box<dyn BondLaw>, String> {
-    law_maker(name).map(|make| make())
+/// One registered law.
+pub struct LawEntry {
+    /// The name used on the CLI and in scene files.
+    pub name: &'static str,
+    /// The law (laws keep no state of their own: a node's history is in its [`NodeState`]).
+    pub law: &'static dyn BondLaw,
+    /// Whether the device step has a version of it (`shaders/laws.wgsl`, under the constant
+    /// [`LawEntry::wgsl_constant`], with its index in [`LAWS`] as the id).
+    pub on_device: bool,
 }
 
-/// The registry's maker of the law called `name`.
-pub fn law_maker(name: &str) -> Result<LawMaker, String> {
+impl LawEntry {
+    /// The WGSL constant naming the law's device id: `LAW_` and the name in capitals, dashes
+    /// as underscores (`linear-softening` → `LAW_LINEAR_SOFTENING`).
+    pub fn wgsl_constant(&self) -> String {
+        format!("LAW_{}", self.name.to_uppercase().replace('-', "_"))
+    }
+}
+
+/// The registered laws. A law's index here is its id on the device.
+pub const LAWS: &[LawEntry] = &[
+    LawEntry {
+        name: "brittle",
+        law: &brittle::Brittle,
+        on_device: true,
+    },
+    LawEntry {
+        name: "linear-softening",
+        law: &linear_softening::LinearSoftening,
+        on_device: true,
+    },
+    LawEntry {
+        name: "sda-linear",
+        law: &sda_linear::SdaLinear,
+        on_device: true,
+    },
+    LawEntry {
+        name: "sda-exponential",
+        law: &sda_exponential::SdaExponential,
+        on_device: true,
+    },
+    LawEntry {
+        name: "viscoplastic",
+        law: &viscoplastic::Viscoplastic,
+        on_device: true,
+    },
+];
+
+/// The registered laws' names, comma-separated (for usage texts and messages).
+pub fn law_names() -> String {
+    LAWS.iter().map(|l| l.name).collect::<Vec<_>>().join(", ")
+}
+
+/// The law registered under `name`, or an error listing the known names.
+pub fn law_by_name(name: &str) -> Result<&'static dyn BondLaw, String> {
+    law_entry(name).map(|e| e.law)
+}
+
+/// The registry's entry of the law called `name`, or an error listing the known names.
+pub fn law_entry(name: &str) -> Result<&'static LawEntry, String> {
     LAWS.iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, make)| *make)
-        .ok_or_else(|| {
-            let names: Vec<&str> = LAWS.iter().map(|(n, _)| *n).collect();
-            format!("unknown bond law '{name}' (known: {})", names.join(", "))
-        })
+        .find(|l| l.name == name)
+        .ok_or_else(|| format!("unknown bond law '{name}' (known: {})", law_names()))
+}
+
+/// The device's id of the law called `name`: refused, by name, for a law that is not
+/// registered or has no device version.
+pub fn device_law_id(name: &str) -> Result<u32, String> {
+    let i = LAWS.iter().position(|l| l.name == name);
+    match i.map(|i| (i, &LAWS[i])) {
+        Some((i, l)) if l.on_device => Ok(i as u32),
+        _ => {
+            let device: Vec<&str> = LAWS
+                .iter()
+                .filter(|l| l.on_device)
+                .map(|l| l.name)
+                .collect();
+            Err(format!(
+                "bond law '{name}' has no device version (device laws: {})",
+                device.join(", ")
+            ))
+        }
+    }
+}
+
+/// The shader's law constants, one `const LAW_…: u32 = id;` line per law with a device
+/// version, prepended to `shaders/laws.wgsl` wherever it is compiled.
+pub fn wgsl_law_constants() -> String {
+    LAWS.iter()
+        .enumerate()
+        .filter(|(_, l)| l.on_device)
+        .map(|(i, l)| format!("const {}: u32 = {i}u;\n", l.wgsl_constant()))
+        .collect()
 }
 
 #[cfg(test)]
@@ -228,11 +292,28 @@ mod tests {
 
     #[test]
     fn registry_knows_the_engine_laws_and_rejects_others() {
-        for (name, make) in LAWS {
-            assert_eq!(make().name(), *name);
+        for l in LAWS {
+            assert_eq!(l.law.name(), l.name);
         }
         assert!(law_by_name("linear-softening").is_ok());
         let err = law_by_name("glue").err().unwrap();
         assert!(err.contains("brittle") && err.contains("glue"));
+    }
+
+    #[test]
+    fn the_device_ids_and_wgsl_constants_come_from_the_registry() {
+        assert_eq!(device_law_id("brittle"), Ok(0));
+        assert_eq!(device_law_id("viscoplastic"), Ok(4));
+        let err = device_law_id("glue").err().unwrap_or_default();
+        assert!(err.contains("'glue' has no device version"), "{err}");
+        let consts = wgsl_law_constants();
+        assert!(
+            consts.contains("const LAW_LINEAR_SOFTENING: u32 = 1u;"),
+            "{consts}"
+        );
+        assert_eq!(
+            consts.lines().count(),
+            LAWS.iter().filter(|l| l.on_device).count()
+        );
     }
 }

@@ -6,11 +6,9 @@
 // Functions only, no bindings: `bond_laws.wgsl` (the law stage on its own) and `step.wgsl`
 // (the engine step) are each compiled after this file.
 
-const LAW_BRITTLE: u32 = 0u;
-const LAW_LINEAR_SOFTENING: u32 = 1u;
-const LAW_SDA_LINEAR: u32 = 2u;
-const LAW_SDA_EXPONENTIAL: u32 = 3u;
-const LAW_VISCOPLASTIC: u32 = 4u;
+// The law ids `LAW_BRITTLE`, `LAW_LINEAR_SOFTENING`, ... are not written here: they are
+// generated from the Rust registry (src/dem/bondlaw/mod.rs, `wgsl_law_constants`) and put
+// before this file wherever it is compiled.
 
 const BROKEN: u32 = 1u;
 const COARSE: u32 = 2u;
@@ -315,11 +313,13 @@ fn respond(p: LawParams, inp: Input, st: ptr<function, State>) -> Out {
         return none();
     }
     switch p.law {
-        case 0u: { return brittle(p, inp, st); }
-        case 1u: { return linear_softening(p, inp, st); }
-        case 2u: { return sda(p, inp, st, false, 0.0, 0.0); }
-        case 3u: { return sda(p, inp, st, true, 0.0, 0.0); }
-        default: { return sda(p, inp, st, false, p.viscosity, p.fracture_viscosity); }
+        case LAW_BRITTLE: { return brittle(p, inp, st); }
+        case LAW_LINEAR_SOFTENING: { return linear_softening(p, inp, st); }
+        case LAW_SDA_LINEAR: { return sda(p, inp, st, false, 0.0, 0.0); }
+        case LAW_SDA_EXPONENTIAL: { return sda(p, inp, st, true, 0.0, 0.0); }
+        case LAW_VISCOPLASTIC: { return sda(p, inp, st, false, p.viscosity, p.fracture_viscosity); }
+        // The host refuses a law without a device version by name, so no other id arrives.
+        default: { return none(); }
     }
 }
 
