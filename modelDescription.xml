@@ -55,7 +55,7 @@
 
     <Float64 name="css" valueReference="1" causality="input" variability="continuous" declaredType="Length" start="7" min="0" description="Closed-side setting; checked against the travel of the scene's mantle"/>
     <Float64 name="eccentricSpeed" valueReference="2" causality="input" variability="continuous" declaredType="RotationalSpeed" start="600" min="0" max="3000" description="Eccentric speed"/>
-    <Float64 name="feedRate" valueReference="3" causality="input" variability="continuous" declaredType="MassFlowRate" start="0.1" min="0" description="Feed rate"/>
+    <Float64 name="feedRate" valueReference="3" causality="input" variability="continuous" declaredType="MassFlowRate" start="0.1" min="0" max="100000" description="Feed rate"/>
 
     <Float64 name="power" valueReference="10" causality="output" variability="continuous" declaredType="Power" description="Motor power draw: power at the mantle over the drive efficiency plus the no-load power"/>
     <Float64 name="pressure" valueReference="11" causality="output" variability="continuous" declaredType="Pressure" description="Hydrostatic pressure under the main shaft"/>

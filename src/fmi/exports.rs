@@ -7,8 +7,9 @@
 #![allow(non_snake_case)]
 #![allow(clippy::missing_safety_doc)]
 
-use super::instance::{Core, Failure, Instance, Outcome, Severity};
+use super::framework::{Failure, Outcome, Severity};
 use super::logger::Logger;
+use super::model::{Core, Instance};
 use super::state;
 use fmi_sys::fmi3::*;
 use std::ffi::{c_char, CStr, CString};
@@ -232,7 +233,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
         let log = Logger::new(logMessage, instanceEnvironment, loggingOn);
         log.event(&format!(
             "{name}: instantiated with scene {}",
-            inst.core.settings.scene
+            inst.model().settings.scene
         ));
         Ok(Box::new(Handle {
             inst,
@@ -289,7 +290,7 @@ pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> f
         h.log.event(&format!(
             "{}: initialized, step mode, backend {}",
             h.inst.name,
-            h.inst.backend_in_use()
+            h.inst.model().backend_in_use()
         ));
         done
     })
@@ -320,7 +321,7 @@ pub unsafe extern "C" fn fmi3DoStep(
         let r = h
             .inst
             .do_step(currentCommunicationPoint, communicationStepSize);
-        let reached = h.inst.core.time;
+        let reached = h.inst.time();
         // SAFETY: each output pointer is either NULL or points to one writable value.
         unsafe {
             if !eventHandlingNeeded.is_null() {
@@ -633,7 +634,8 @@ pub unsafe extern "C" fn fmi3GetFMUState(
         }
         h.log.event(&format!(
             "{}: state saved at {} s",
-            h.inst.name, h.inst.core.time
+            h.inst.name,
+            h.inst.time()
         ));
         Ok(())
     })

@@ -1,19 +1,19 @@
 //! Serialized FMU states: a header line naming the format and this FMU's instantiation token,
-//! then the whole [`Core`] (settings, scene, machine, every array of the engine, feed,
-//! sensors and products) as JSON with exact float round trips, plus the folders the scenes were
+//! then the whole [`Core`] (the mode and time, and the model: settings, scene, machine, every
+//! array of the engine, feed, sensors and products) as JSON with exact float round trips, plus the folders the scenes were
 //! read from (which a scene does not serialize). The few fields that may hold an infinite
 //! value are written as strings ([`crate::io::json_float`]); [`to_bytes`] reads its result
 //! back before handing it out, so a state that would not restore is an error, never a file.
 //!
 //! The bond law is taken from the registry by name when the state is read, as a clone does.
 
-use super::instance::Core;
+use super::model::Core;
 use super::variables::INSTANTIATION_TOKEN;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// First line of a serialized state.
-const MAGIC: &str = "ConeCrusher FMU state v1";
+const MAGIC: &str = "ConeCrusher FMU state v2";
 
 #[derive(Serialize, Deserialize)]
 struct Envelope {
@@ -27,8 +27,12 @@ struct Envelope {
 pub fn to_bytes(core: &Core) -> Result<Vec<u8>, String> {
     let env = Envelope {
         token: INSTANTIATION_TOKEN.to_string(),
-        scene_dir: core.scene.base_dir.clone(),
-        sim_scene_dir: core.sim.as_ref().and_then(|s| s.scene.base_dir.clone()),
+        scene_dir: core.model.scene.base_dir.clone(),
+        sim_scene_dir: core
+            .model
+            .sim
+            .as_ref()
+            .and_then(|s| s.scene.base_dir.clone()),
         core: core.clone(),
     };
     let mut out = format!("{MAGIC}\n").into_bytes();
@@ -52,8 +56,8 @@ pub fn from_bytes(b: &[u8]) -> Result<Core, String> {
         ));
     }
     let mut core = env.core;
-    core.scene.base_dir = env.scene_dir;
-    if let Some(sim) = core.sim.as_mut() {
+    core.model.scene.base_dir = env.scene_dir;
+    if let Some(sim) = core.model.sim.as_mut() {
         sim.relink(env.sim_scene_dir)
             .map_err(|e| format!("reading the state: {e}"))?;
     }
@@ -63,7 +67,7 @@ pub fn from_bytes(b: &[u8]) -> Result<Core, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::fmi::instance::Instance;
+    use crate::fmi::model::Instance;
     use std::path::Path;
 
     fn stepped(t: f64) -> Result<Instance, String> {
@@ -81,20 +85,22 @@ mod tests {
     #[test]
     fn a_state_read_back_steps_on_bit_identically() -> Result<(), String> {
         let mut a = stepped(0.25)?;
-        let bytes = to_bytes(&a.core).map_err(|e| format!("serialize: {e:?}"))?;
+        let bytes = to_bytes(&a.state).map_err(|e| format!("serialize: {e:?}"))?;
         let mut b = stepped(0.01)?;
-        b.core = from_bytes(&bytes).map_err(|e| format!("deserialize: {e:?}"))?;
-        let t = a.core.time;
+        let read = from_bytes(&bytes).map_err(|e| format!("deserialize: {e:?}"))?;
+        b.set_state(&read)
+            .map_err(|e| format!("set state: {e:?}"))?;
+        let t = a.time();
         a.do_step(t, 0.05).map_err(|e| format!("a: {e:?}"))?;
         b.do_step(t, 0.05).map_err(|e| format!("b: {e:?}"))?;
         let (sa, sb) = (
-            a.core.sim.as_ref().ok_or("no simulation")?,
-            b.core.sim.as_ref().ok_or("no simulation")?,
+            a.model().sim.as_ref().ok_or("no simulation")?,
+            b.model().sim.as_ref().ok_or("no simulation")?,
         );
         assert!(!sa.engine.bodies.is_empty(), "rocks are in the machine");
         assert_eq!(sa.engine.bodies.pos, sb.engine.bodies.pos);
         assert_eq!(sa.engine.bodies.angvel, sb.engine.bodies.angvel);
-        assert_eq!(a.core.outputs, b.core.outputs);
+        assert_eq!(a.model().outputs, b.model().outputs);
         assert_eq!(sa.engine.bodies.vel, sb.engine.bodies.vel);
         assert_eq!(sa.engine.bodies.quat, sb.engine.bodies.quat);
         assert_eq!(sa.engine.energy, sb.engine.energy);
@@ -108,7 +114,7 @@ mod tests {
         let e = from_bytes(b"hello").err().unwrap_or_default();
         assert!(e.contains("not a serialized state"), "{e}");
         let a = stepped(0.01)?;
-        let mut bytes = to_bytes(&a.core).map_err(|e| format!("{e:?}"))?;
+        let mut bytes = to_bytes(&a.state).map_err(|e| format!("{e:?}"))?;
         bytes.truncate(bytes.len() / 2);
         let e = from_bytes(&bytes).err().unwrap_or_default();
         assert!(e.contains("reading the state"), "{e}");
