@@ -154,7 +154,7 @@ fn lever_ratio_matches_tessellated_cells() {
             / t.bonds.len() as f64;
         eprintln!("{cells} cells: mean (l_i + l_j)/(r_i + r_j) = {mean:.4}");
         assert!(
-            (mean - conecrusher::dem::engine::LEVER_RATIO).abs() < 0.03,
+            (mean - conecrusher::dem::contact::LEVER_RATIO).abs() < 0.03,
             "{cells}: {mean}"
         );
     }

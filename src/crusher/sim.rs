@@ -9,7 +9,7 @@ use super::machine::{Machine, Spin};
 use super::psd::{passing, percentile};
 use super::scene::Scene;
 use super::sensors::{Revolution, Sensors, WindowEnd};
-use crate::dem::engine::{run_in_pool, SERIAL_BELOW};
+use crate::dem::pool::{run_in_pool, SERIAL_BELOW};
 use crate::dem::{Engine, EngineConfig, Motion};
 use crate::geom::V3;
 use crate::rng::Rng;
@@ -207,7 +207,7 @@ impl Crusher {
             let sigma = mpa * 1e6 * f.material_scale.sqrt();
             let e_c =
                 self.engine.material.contact_stiffness_scale * self.engine.bond_material().k_n;
-            0.75 * crate::dem::engine::LEVER_RATIO * sigma / e_c
+            0.75 * crate::dem::contact::LEVER_RATIO * sigma / e_c
         });
         Crumbling {
             overlap: f.crumble_overlap,

@@ -1,7 +1,11 @@
 //! Broad phase: a hashed uniform grid built by counting sort, O(N). Each body is binned by its
 //! centroid in cells of edge ≥ twice the largest bounding radius, so candidates lie in the 27
-//! surrounding cells. Output pairs (i < j) come sorted, whatever the thread count.
+//! surrounding cells. Output pairs (i < j) come sorted, whatever the thread count. The engine's
+//! candidate pairs come from a Verlet list over it (`Engine::candidate_pairs`).
 
+use super::contact::keys::pair_key;
+use super::engine::Engine;
+use super::state::Motion;
 use crate::geom::V3;
 use rayon::prelude::*;
 
@@ -120,6 +124,57 @@ impl VerletList {
     /// The candidate pairs (i < j, sorted).
     pub fn pairs(&self) -> &[(u32, u32)] {
         &self.pairs
+    }
+}
+
+impl Engine {
+    /// Broad phase: pairs whose bounding spheres overlap and that may touch (not both
+    /// non-dynamic, not joined by a face that still acts as a bond or a closed crack). A
+    /// Verlet list with a skin of a tenth of the largest radius is rebuilt only when some body
+    /// has moved half the skin.
+    pub(in crate::dem) fn candidate_pairs(&mut self) -> Vec<(u32, u32)> {
+        let b = &self.bodies;
+        let radius: Vec<f64> = (0..b.len())
+            .map(|i| self.shapes.shapes[b.shape[i] as usize].radius * b.scale[i])
+            .collect();
+        let skin = 0.1 * radius.iter().cloned().fold(0.0, f64::max);
+        if self.pair_list.update(&b.pos, &radius, skin) {
+            self.free_pairs.clear();
+            self.bonded_pairs.clear();
+            for &(i, j) in self.pair_list.pairs() {
+                match self.bonded.get(&pair_key(i, j)) {
+                    Some(&f) => self.bonded_pairs.push((i, j, f)),
+                    None => self.free_pairs.push((i, j)),
+                }
+            }
+        }
+        let may_touch = |i: u32, j: u32| {
+            let (iu, ju) = (i as usize, j as usize);
+            if b.motion[iu] != Motion::Dynamic && b.motion[ju] != Motion::Dynamic {
+                return false;
+            }
+            let r = radius[iu] + radius[ju];
+            (b.pos[iu] - b.pos[ju]).norm_squared() <= r * r
+        };
+        let free = self
+            .free_pairs
+            .iter()
+            .copied()
+            .filter(|&(i, j)| may_touch(i, j));
+        // A face that still acts as a bond or a closed crack keeps its pair out of contact.
+        let open: Vec<(u32, u32)> = self
+            .bonded_pairs
+            .iter()
+            .filter(|&&(i, j, f)| self.bonds.face_contact[f as usize] && may_touch(i, j))
+            .map(|&(i, j, _)| (i, j))
+            .collect();
+        if open.is_empty() {
+            return free.collect();
+        }
+        // Both lists are in the Verlet list's (sorted) order: merge them.
+        let mut out: Vec<(u32, u32)> = free.chain(open).collect();
+        out.sort_unstable();
+        out
     }
 }
 

@@ -65,7 +65,7 @@ pub fn critical_time_step(
             );
         }
         let r = shapes.shapes[b.shape[i] as usize].r_eq * b.scale[i];
-        let kc = contact_modulus * std::f64::consts::PI * r / super::engine::LEVER_RATIO;
+        let kc = contact_modulus * std::f64::consts::PI * r / super::contact::LEVER_RATIO;
         consider(2.0 * (m / kc).sqrt(), Limit::Contact);
     }
     best

@@ -21,8 +21,9 @@
 use super::bond_laws::{law_id, state_bytes, state_from};
 use super::context::{f32_bytes, f32_values, Gpu};
 use super::walls::{self, Hydraulics, MachineState, MAX_WALLS};
+use crate::dem::contact::keys::{pair_key, wall_key, ContactKey};
 use crate::dem::contact::restitution::damping_ratio_for;
-use crate::dem::engine::{pair_key, wall_key, ContactKey, LEVER_RATIO};
+use crate::dem::contact::LEVER_RATIO;
 use crate::dem::state::Motion;
 use crate::dem::Engine;
 use crate::geom::V3;
