@@ -1,6 +1,6 @@
 //! `conecrusher run [SCENE.json] [flags]`: simulate a crusher scene and write its responses.
 
-use crate::{emit, positive, Flags};
+use super::{emit, flag, positive, switch, usage_line, Command, Flags};
 use conecrusher::crusher::checkpoint::{self, RunProgress};
 use conecrusher::crusher::report::{Summary, Window};
 use conecrusher::crusher::{BackendChoice, Crusher, Scene};
@@ -8,35 +8,53 @@ use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Flags of `run` that `sweep` takes too (but `--snapshots`): the scene, its settings and the
-/// backend. `run` alone adds [`CHECKPOINT_FLAGS`].
-pub const RUN_FLAGS: &[&str] = &[
+/// `run`'s flags.
+pub const RUN: Command = Command {
+    name: "run",
+    args: "[SCENE.json]",
+    flags: &[
+        flag("time", "S"),
+        flag("css", "MM"),
+        flag("speed", "RPM"),
+        flag("feed", "TPH"),
+        flag("seed", "N"),
+        flag("out", "DIR"),
+        flag("snapshots", "S"),
+        flag("backend", "cpu|gpu|auto"),
+        flag("cells-per-rock", "N"),
+        flag("material-scale", "S"),
+        flag("average-from", "S"),
+        flag("checkpoint", "WALL_S"),
+        flag("resume", "CHECKPOINT"),
+        switch("json"),
+    ],
+};
+
+/// The flags of [`RUN`] that do not set the scene: every other one does, and a resumed run,
+/// which takes its scene from the checkpoint, refuses it.
+const LEG_FLAGS: &[&str] = &[
     "time",
-    "css",
-    "speed",
-    "feed",
-    "seed",
     "out",
-    "snapshots",
     "backend",
-    "cells-per-rock",
-    "material-scale",
     "average-from",
+    "checkpoint",
+    "resume",
+    "json",
 ];
 
-/// Flags of `run` alone: `--checkpoint S` (wall s between checkpoints) and `--resume FILE`.
-const CHECKPOINT_FLAGS: &[&str] = &["checkpoint", "resume"];
-
-/// The flags of [`RUN_FLAGS`] that do not set the scene: every other one does, and a resumed
-/// run, which takes its scene from the checkpoint, refuses it.
-const LEG_FLAGS: &[&str] = &["time", "out", "backend", "average-from"];
+/// The usage line of a resumed run: `--resume` and the flags of a leg.
+pub fn resume_usage() -> String {
+    let leg = RUN
+        .flags
+        .iter()
+        .filter(|f| LEG_FLAGS.contains(&f.name) && !matches!(f.name, "resume" | "time"));
+    usage_line("run", "--resume CHECKPOINT --time S", leg)
+}
 
 /// Run the command.
 pub fn run(args: &[String]) -> Result<(), String> {
     let (scene_path, rest) = split_scene(args);
-    let f = Flags::parse(rest, &["json"])?;
-    let known: Vec<&str> = RUN_FLAGS.iter().chain(CHECKPOINT_FLAGS).copied().collect();
-    f.check_known(&known)?;
+    let f = RUN.parse(rest)?;
     let json = f.has("json");
     let time = positive("time", f.get::<f64>("time")?.unwrap_or(1.0))?;
     let out = PathBuf::from(f.get::<String>("out")?.unwrap_or_else(|| "out/run".into()));
@@ -82,8 +100,8 @@ fn resumed(file: &Path, scene: Option<&Path>, f: &Flags, time: f64) -> Result<St
             p.display()
         ));
     }
-    if let Some(flag) = RUN_FLAGS
-        .iter()
+    if let Some(flag) = RUN
+        .names()
         .filter(|k| !LEG_FLAGS.contains(k))
         .find(|k| f.get::<String>(k).ok().flatten().is_some())
     {

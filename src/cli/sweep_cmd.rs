@@ -3,12 +3,39 @@
 //! would run it, and the machine's responses are tabulated and charted against what each run
 //! cost.
 
-use crate::run_cmd::{
-    backend, material_scale, scene_with_overrides, simulate, split_scene, window, Start, RUN_FLAGS,
+use super::run_cmd::{
+    backend, material_scale, scene_with_overrides, simulate, split_scene, window, Start,
 };
-use crate::{emit, positive, Flags};
+use super::{emit, flag, positive, switch, Command, Flags};
 use conecrusher::crusher::report::Summary;
 use std::path::{Path, PathBuf};
+
+/// `sweep`'s flags: `run`'s that set the scene and its leg, with lists for the two fidelity
+/// settings, and no snapshots or checkpoints.
+pub const SWEEP: Command = Command {
+    name: "sweep",
+    args: "[SCENE.json]",
+    flags: &[
+        flag("cells-per-rock", "N1,N2,.."),
+        flag("material-scale", "S1,S2,.."),
+        flag("time", "S"),
+        flag("css", "MM"),
+        flag("speed", "RPM"),
+        flag("feed", "TPH"),
+        flag("seed", "N"),
+        flag("out", "DIR"),
+        flag("backend", "cpu|gpu|auto"),
+        flag("average-from", "S"),
+        switch("json"),
+    ],
+};
+
+/// `sweep-chart`'s flags.
+pub const CHART: Command = Command {
+    name: "sweep-chart",
+    args: "SWEEP.json [MORE.json ..]",
+    flags: &[flag("out", "FILE.png")],
+};
 
 /// Columns of `sweep.csv`, in the order of [`row`].
 const COLUMNS: &[&str] = &[
@@ -107,14 +134,7 @@ fn write_all(out: &Path, runs: &[Summary]) -> Result<(), String> {
 /// Run the command.
 pub fn run(args: &[String]) -> Result<(), String> {
     let (scene_path, rest) = split_scene(args);
-    let f = Flags::parse(rest, &["json"])?;
-    // `run`'s flags but its snapshots (a sweep writes none).
-    let known: Vec<&str> = RUN_FLAGS
-        .iter()
-        .copied()
-        .filter(|k| *k != "snapshots")
-        .collect();
-    f.check_known(&known)?;
+    let f = SWEEP.parse(rest)?;
     let json = f.has("json");
     let base = scene_with_overrides(scene_path.as_deref(), &f)?;
     let cells = list(&f, "cells-per-rock", |x| {
@@ -213,8 +233,7 @@ pub fn chart(args: &[String]) -> Result<(), String> {
         .position(|a| a.starts_with("--"))
         .unwrap_or(args.len());
     let (lists, rest) = args.split_at(split);
-    let f = Flags::parse(rest, &[])?;
-    f.check_known(&["out"])?;
+    let f = CHART.parse(rest)?;
     let first = lists
         .first()
         .ok_or("sweep-chart needs at least one sweep.json")?;
@@ -232,4 +251,21 @@ pub fn chart(args: &[String]) -> Result<(), String> {
     conecrusher::crusher::sweep_chart::write_sweep_chart(&runs, &out)?;
     println!("{} points charted in {}", runs.len(), out.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sweep_takes_the_flags_of_run_but_snapshots_and_checkpoints() {
+        let mut sweep: Vec<&str> = SWEEP.names().collect();
+        let mut run: Vec<&str> = super::super::run_cmd::RUN
+            .names()
+            .filter(|n| !matches!(*n, "snapshots" | "checkpoint" | "resume"))
+            .collect();
+        sweep.sort_unstable();
+        run.sort_unstable();
+        assert_eq!(sweep, run);
+    }
 }

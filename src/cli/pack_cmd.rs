@@ -1,0 +1,44 @@
+//! `conecrusher pack`: the FMU archive from modelDescription.xml, the built library and
+//! `resources/`.
+
+use super::{flag, Command};
+use std::path::PathBuf;
+
+/// `pack`'s flags.
+pub const PACK: Command = Command {
+    name: "pack",
+    args: "",
+    flags: &[
+        flag("lib", "target/release/libconecrusher.so"),
+        flag("out", "fmu/ConeCrusher.fmu"),
+    ],
+};
+
+/// `pack`: write the FMU from modelDescription.xml, the built cdylib and resources/ (paths
+/// relative to the working directory, the repository root).
+pub fn run(args: &[String]) -> Result<(), String> {
+    let f = PACK.parse(args)?;
+    let lib: PathBuf = f
+        .get("lib")?
+        .unwrap_or_else(|| PathBuf::from("target/release/libconecrusher.so"));
+    let out: PathBuf = f
+        .get("out")?
+        .unwrap_or_else(|| PathBuf::from("fmu/ConeCrusher.fmu"));
+    if !lib.is_file() {
+        return Err(format!(
+            "{} not found: build it first (cargo build --release --lib)",
+            lib.display()
+        ));
+    }
+    let names = conecrusher::fmi::pack::pack(
+        std::path::Path::new("modelDescription.xml"),
+        &lib,
+        std::path::Path::new("resources"),
+        &out,
+    )?;
+    println!("{}: {} files", out.display(), names.len());
+    for n in names {
+        println!("  {n}");
+    }
+    Ok(())
+}
