@@ -6,6 +6,7 @@
 //! all once per [`NodeBatch::step`], the engine's bond-law stage.
 
 use super::context::{f32_bytes, f32_values, Gpu};
+use super::layout::{records, State};
 use crate::dem::bondlaw::{device_law_id, wgsl_law_constants, BondInput, BondMaterial, BondOutput};
 use crate::dem::bonds::NodeState;
 
@@ -24,7 +25,7 @@ fn shader() -> String {
 }
 
 const INPUT_F32S: usize = 8;
-const STATE_WORDS: usize = 7;
+const STATE_WORDS: usize = std::mem::size_of::<State>() / 4;
 const OUT_F32S: usize = 3;
 const WORKGROUP: u32 = 64;
 
@@ -71,41 +72,47 @@ fn input_f32s(i: &BondInput) -> [f32; INPUT_F32S] {
 /// Flag of a node loaded past onset at least once (the CPU's `virgin == false`).
 const LOADED: u32 = 4;
 
-/// The device's 28 bytes of a node state (`loaded`: the node is no longer virgin).
-pub(crate) fn state_bytes(s: &NodeState, loaded: bool) -> Vec<u8> {
-    let mut b = f32_bytes(&[
-        s.damage as f32,
-        s.kappa as f32,
-        s.aux[0] as f32,
-        s.aux[1] as f32,
-        s.aux[2] as f32,
-        s.dissipated as f32,
-    ]);
+/// A node state as the device keeps it; `loaded`: the node was loaded past onset (the
+/// engine's not-virgin flag).
+pub(crate) fn device_state(s: &NodeState, loaded: bool) -> State {
     let flags = u32::from(s.broken) | (u32::from(s.coarse) << 1) | if loaded { LOADED } else { 0 };
-    b.extend_from_slice(&flags.to_le_bytes());
-    b
+    State {
+        damage: s.damage as f32,
+        kappa: s.kappa as f32,
+        a0: s.aux[0] as f32,
+        a1: s.aux[1] as f32,
+        a2: s.aux[2] as f32,
+        dissipated: s.dissipated as f32,
+        flags,
+    }
 }
 
-/// A node state from the device's bytes, and whether it was loaded past onset.
-pub(crate) fn state_from(c: &[u8]) -> (NodeState, bool) {
-    let f = f32_values(&c[..24]);
-    let flags = u32::from_le_bytes([c[24], c[25], c[26], c[27]]);
+/// A node state from the device's, and whether it was loaded past onset.
+pub(crate) fn host_state(d: &State) -> (NodeState, bool) {
     (
         NodeState {
-            damage: f[0] as f64,
-            kappa: f[1] as f64,
-            aux: [f[2] as f64, f[3] as f64, f[4] as f64],
-            dissipated: f[5] as f64,
-            broken: flags & 1 != 0,
-            coarse: flags & 2 != 0,
+            damage: d.damage as f64,
+            kappa: d.kappa as f64,
+            aux: [d.a0 as f64, d.a1 as f64, d.a2 as f64],
+            dissipated: d.dissipated as f64,
+            broken: d.flags & 1 != 0,
+            coarse: d.flags & 2 != 0,
         },
-        flags & LOADED != 0,
+        d.flags & LOADED != 0,
     )
 }
 
+/// The bytes of node states as the device keeps them.
+fn state_bytes(states: impl Iterator<Item = State>) -> Vec<u8> {
+    states
+        .flat_map(|s| bytemuck::bytes_of(&s).to_vec())
+        .collect()
+}
+
 fn states_from(b: &[u8]) -> Vec<NodeState> {
-    b.chunks_exact(4 * STATE_WORDS)
-        .map(|c| state_from(c).0)
+    records::<State>(b)
+        .iter()
+        .map(|d| host_state(d).0)
         .collect()
 }
 
@@ -231,9 +238,7 @@ impl BondLawKernel {
         }
         let n = inputs.len();
         let ib: Vec<f32> = inputs.iter().flat_map(input_f32s).collect();
-        let sb: Vec<u8> = (0..n)
-            .flat_map(|_| state_bytes(&NodeState::default(), false))
-            .collect();
+        let sb = state_bytes((0..n).map(|_| device_state(&NodeState::default(), false)));
         let pb: Vec<f32> = paths
             .iter()
             .flat_map(|p| p.iter().flat_map(|&(a, b)| [a as f32, b as f32]))
@@ -281,7 +286,7 @@ impl<'k> NodeBatch<'k> {
         }
         let n = inputs.len();
         let ib: Vec<f32> = inputs.iter().flat_map(input_f32s).collect();
-        let sb: Vec<u8> = states.iter().flat_map(|s| state_bytes(s, false)).collect();
+        let sb = state_bytes(states.iter().map(|s| device_state(s, false)));
         let buffers = kernel.buffers(
             gpu,
             &material_bytes(m, id, n as u32, 1),

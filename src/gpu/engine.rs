@@ -18,8 +18,9 @@
 //! back on the device with the compiled pipelines kept. The contact springs travel both ways,
 //! so friction carries across the hand-over.
 
-use super::bond_laws::{law_id, state_bytes, state_from};
-use super::context::{f32_bytes, f32_values, Gpu};
+use super::bond_laws::{device_state, host_state, law_id};
+use super::context::{f32_bytes, Gpu};
+use super::layout::{self, records};
 use super::walls::{self, Hydraulics, MachineState, MAX_WALLS};
 use crate::dem::contact::keys::{pair_key, wall_key, ContactKey};
 use crate::dem::contact::restitution::damping_ratio_for;
@@ -29,14 +30,31 @@ use crate::dem::Engine;
 use crate::geom::V3;
 use nalgebra::{Quaternion, UnitQuaternion};
 
-/// The step's shader: the registry's law constants, the bond laws, the step's kernels.
-fn shader() -> String {
-    [
+/// The step's shader files by stage (`shaders/step/`), in the order they are joined:
+/// declarations and bindings first, then the stages (WGSL takes module-scope items in any
+/// order, so the order only makes the joined source read as the step runs).
+const STEP_WGSL: [&str; 8] = [
+    include_str!("shaders/step/common.wgsl"),
+    include_str!("shaders/step/walls.wgsl"),
+    include_str!("shaders/step/integrate.wgsl"),
+    include_str!("shaders/step/grid.wgsl"),
+    include_str!("shaders/step/bonds.wgsl"),
+    include_str!("shaders/step/contact_law.wgsl"),
+    include_str!("shaders/step/pairs.wgsl"),
+    include_str!("shaders/step/gather.wgsl"),
+];
+
+/// The step's shader: the registry's law constants, the bond laws, the step's stages.
+pub(crate) fn shader() -> String {
+    let laws = [
         crate::dem::bondlaw::wgsl_law_constants().as_str(),
         super::bond_laws::LAWS_WGSL,
-        include_str!("shaders/step.wgsl"),
     ]
-    .concat()
+    .concat();
+    std::iter::once(laws.as_str())
+        .chain(STEP_WGSL)
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 const WORKGROUP: u32 = 64;
 /// The step's kernels, in the order they run.
@@ -53,37 +71,35 @@ const STAGES: [&str; 11] = [
     "gather",
     "walls_sum",
 ];
-const BODY_BYTES: usize = 336;
-const FACE_BYTES: usize = 96;
-const FACE_DYN_BYTES: usize = 80;
-const NODE_BYTES: usize = 24;
-const STATE_BYTES: usize = 28;
-const PARAMS_BYTES: usize = 128;
+const BODY_BYTES: usize = std::mem::size_of::<layout::Body>();
+const FACE_BYTES: usize = std::mem::size_of::<layout::Face>();
+const FACE_DYN_BYTES: usize = std::mem::size_of::<layout::FaceDyn>();
+const NODE_BYTES: usize = std::mem::size_of::<layout::Node>();
+const STATE_BYTES: usize = std::mem::size_of::<layout::State>();
 const MAX_PAIRS: usize = 12;
 /// Bytes of one cell-contact slot (spring and partner, force and volume, partner's torque).
-const SLOT_BYTES: usize = 48;
+const SLOT_BYTES: usize = std::mem::size_of::<layout::ContactSlot>();
 
-/// A body's orientation from its device record `b` (12 f32: q0 as x y z w; the vector part
-/// of the rotation since q0 in whole quanta, then the fine displacement z; the rest of that
-/// vector part below a quantum, then an unused scalar): `quat0`, the f64 orientation at
-/// upload, composed with that rotation; where the device has folded a rotation into q0 (past
-/// a quarter turn), its f32 q0 is the base instead.
-fn orientation(quat0: &UnitQuaternion<f64>, b: &[f32]) -> UnitQuaternion<f64> {
+/// A body's orientation from its device record `b` (q0: the base, x y z w; qacc: the vector
+/// part of the rotation since q0 in whole quanta; qfine: the rest of that vector part below a
+/// quantum): `quat0`, the f64 orientation at upload, composed with that rotation; where the
+/// device has folded a rotation into q0 (past a quarter turn), its f32 q0 is the base instead.
+fn orientation(quat0: &UnitQuaternion<f64>, b: &layout::Body) -> UnitQuaternion<f64> {
     let c = quat0.coords;
     let uploaded = [c.x as f32, c.y as f32, c.z as f32, c.w as f32];
-    let base = if b[..4] == uploaded {
+    let q0 = b.q0;
+    let base = if q0 == uploaded {
         *quat0
     } else {
         UnitQuaternion::from_quaternion(Quaternion::new(
-            b[3] as f64,
-            b[0] as f64,
-            b[1] as f64,
-            b[2] as f64,
+            q0[3] as f64,
+            q0[0] as f64,
+            q0[1] as f64,
+            q0[2] as f64,
         ))
     };
     // The vector part: its whole quanta and the rest below one.
-    let v = V3::new(b[4] as f64, b[5] as f64, b[6] as f64)
-        + V3::new(b[8] as f64, b[9] as f64, b[10] as f64);
+    let v = v3(&b.qacc) + v3(&b.qfine);
     // The scalar part from the unit norm (f32 keeps the vector part's digits, not those of
     // 1 − |v|²/2; it is positive: the device folds a turn past a quarter into q0).
     let w = (1.0 - v.norm_squared()).max(0.0).sqrt();
@@ -229,6 +245,11 @@ impl Ledger {
     }
 }
 
+/// The xyz of a device vector, widened to f64.
+fn v3(v: &[f32]) -> V3 {
+    V3::new(v[0] as f64, v[1] as f64, v[2] as f64)
+}
+
 fn v4(v: &V3, w: f64) -> [f32; 4] {
     [v.x as f32, v.y as f32, v.z as f32, w as f32]
 }
@@ -268,16 +289,33 @@ fn load(
     let n_faces = bonds.face_count();
     let n_nodes = bonds.len();
 
-    let mut params = Vec::with_capacity(PARAMS_BYTES);
-    push4(&mut params, v4(&g, dt));
-    params.extend_from_slice(&f32_bytes(&[
-        k_n as f32,
-        k_t as f32,
-        m.fracture_energy_i as f32,
-        m.g_ii() as f32,
-        m.viscosity as f32,
-        m.friction as f32,
-    ]));
+    let mut params = layout::Params {
+        gravity: v4(&g, dt),
+        k_n: k_n as f32,
+        k_t: k_t as f32,
+        g_i: m.fracture_energy_i as f32,
+        g_ii: m.g_ii() as f32,
+        viscosity: m.viscosity as f32,
+        friction: m.friction as f32,
+        law,
+        n_bodies: n_bodies as u32,
+        n_faces: n_faces as u32,
+        n_walls: engine.walls.len() as u32,
+        zeta: damping_ratio_for(m.restitution) as f32,
+        contact_kn: (m.contact_stiffness_scale * k_n) as f32,
+        poisson: m.poisson_ratio as f32,
+        bond_friction: m.bond_friction_tan() as f32,
+        watch: watch.map_or([0.0; 4], |w| {
+            [w.outlet_z, w.top_z, w.max_r, w.crumble].map(|x| x as f32)
+        }),
+        rates: [
+            m.fracture_viscosity as f32,
+            watch.map_or(0.0, |w| w.crumble_stress) as f32,
+            0.0,
+            0.0,
+        ],
+        ..layout::Params::default()
+    };
     let shapes = &engine.shapes.shapes;
     // Geometry as integers: shape table, face table, face vertex indices, incidence.
     let mut geom = Vec::new();
@@ -307,17 +345,7 @@ fn load(
     let geom_index = geom.len() as u32;
     geom.extend_from_slice(&idx);
     let geom_incidence = geom.len() as u32;
-    push_u32(
-        &mut params,
-        &[
-            law,
-            n_bodies as u32,
-            n_faces as u32,
-            engine.walls.len() as u32,
-        ],
-    );
-    params.extend_from_slice(&f32_bytes(&[damping_ratio_for(m.restitution) as f32]));
-    push_u32(&mut params, &[geom_faces]);
+    params.geom_faces = geom_faces;
     // Profiles after the vertices and the face planes (whose count is known).
     let n_planes: usize = shapes.iter().map(|sh| sh.poly.faces.len()).sum();
     let (machine_bytes, profile_rows) =
@@ -326,27 +354,11 @@ fn load(
         .map(|i| shapes[b.shape[i] as usize].radius * b.scale[i])
         .fold(0.0, f64::max);
     let buckets = (2 * n_bodies).next_power_of_two().max(1024);
-    push_u32(
-        &mut params,
-        &[
-            geom_index,
-            geom_incidence,
-            (buckets - 1) as u32,
-            (verts.len() / 16) as u32,
-        ],
-    );
-    params.extend_from_slice(&f32_bytes(&[
-        (2.0 * rmax).max(1e-6) as f32,
-        (m.contact_stiffness_scale * k_n) as f32,
-        m.poisson_ratio as f32,
-        m.bond_friction_tan() as f32,
-    ]));
-    let w = watch.map_or([0.0; 4], |w| {
-        [w.outlet_z, w.top_z, w.max_r, w.crumble].map(|x| x as f32)
-    });
-    params.extend_from_slice(&f32_bytes(&w));
-    let stress = watch.map_or(0.0, |w| w.crumble_stress) as f32;
-    params.extend_from_slice(&f32_bytes(&[m.fracture_viscosity as f32, stress, 0.0, 0.0]));
+    params.geom_index = geom_index;
+    params.geom_incidence = geom_incidence;
+    params.grid_mask = (buckets - 1) as u32;
+    params.geom_planes = (verts.len() / 16) as u32;
+    params.grid_cell = (2.0 * rmax).max(1e-6) as f32;
     // The cell face planes follow the vertices, in the faces' order, then the profiles.
     for sh in shapes {
         for f in &sh.poly.faces {
@@ -359,61 +371,52 @@ fn load(
 
     let history: std::collections::HashMap<u64, V3> =
         engine.contact_history().iter().copied().collect();
-    let mut bb = Vec::with_capacity(BODY_BYTES * n_bodies);
+    let q4 = |q: &UnitQuaternion<f64>| {
+        let c = q.coords;
+        [c.x as f32, c.y as f32, c.z as f32, c.w as f32]
+    };
+    let mut bb = Vec::with_capacity(n_bodies);
     for i in 0..n_bodies {
         let dynamic = b.motion[i] == Motion::Dynamic;
         let inv_m = if dynamic { 1.0 / b.mass[i] } else { 0.0 };
-        let q = b.quat[i].coords;
-        push4(&mut bb, v4(&b.pos[i], b.scale[i]));
-        push4(&mut bb, [0.0; 4]);
-        push4(&mut bb, v4(&b.vel[i], inv_m));
-        push4(&mut bb, v4(&b.angvel[i], 0.0));
-        push4(&mut bb, [q.x as f32, q.y as f32, q.z as f32, q.w as f32]);
-        push4(&mut bb, v4(&b.inertia[i], b.mass[i]));
-        push4(&mut bb, v4(&b.force[i], 0.0));
-        push4(&mut bb, v4(&b.torque[i], 0.0));
-        push4(&mut bb, [0.0; 4]);
         // What the contact constants need (as the CPU's contact_params).
         let sh = &shapes[b.shape[i] as usize];
         let lever = LEVER_RATIO * sh.r_eq * b.scale[i];
-        push4(
-            &mut bb,
-            [
+        // The springs held against the walls; the rest is the step's scratch.
+        let ft = |w: usize| {
+            let f = history
+                .get(&wall_key(w, i as u32))
+                .copied()
+                .unwrap_or_default();
+            v4(&f, 0.0)
+        };
+        bb.push(layout::Body {
+            pos: v4(&b.pos[i], b.scale[i]),
+            vel: v4(&b.vel[i], inv_m),
+            w: v4(&b.angvel[i], 0.0),
+            q: q4(&b.quat[i]),
+            inertia: v4(&b.inertia[i], b.mass[i]),
+            force: v4(&b.force[i], 0.0),
+            torque: v4(&b.torque[i], 0.0),
+            contact: [
                 lever as f32,
                 (sh.r_eq * b.scale[i]) as f32,
                 (sh.radius * b.scale[i]) as f32,
                 b.shape[i] as f32,
             ],
-        );
-        // The springs held against the walls, then cell-contact and wall scratch.
-        for w in 0..2 {
-            let ft = history
-                .get(&wall_key(w, i as u32))
-                .copied()
-                .unwrap_or_default();
-            push4(&mut bb, v4(&ft, 0.0));
-        }
-        for _ in 0..6 {
-            push4(&mut bb, [0.0; 4]);
-        }
-        // The orientation at upload and the rotation since (none yet).
-        push4(&mut bb, [q.x as f32, q.y as f32, q.z as f32, q.w as f32]);
-        push4(&mut bb, [0.0; 4]);
-        push4(&mut bb, [0.0; 4]);
+            ft: [ft(0), ft(1)],
+            // The orientation at upload and the rotation since (none yet).
+            q0: q4(&b.quat[i]),
+            ..layout::Body::default()
+        });
     }
 
     let zeta = m.bond_damping_ratio;
-    let mut fb = Vec::with_capacity(FACE_BYTES * n_faces);
-    let mut db = Vec::with_capacity(FACE_DYN_BYTES * n_faces);
+    let mut fb = Vec::with_capacity(n_faces);
+    let mut db = Vec::with_capacity(n_faces);
     for f in 0..n_faces {
         let (i, j) = bonds.face_bodies[f];
         let (start, count) = bonds.face_nodes[f];
-        push_u32(&mut fb, &[i, j, start, count]);
-        push4(&mut fb, v4(&bonds.face_normal_i[f], bonds.face_length[f]));
-        push4(
-            &mut fb,
-            v4(&bonds.face_normal_j[f], bonds.face_node_area[f]),
-        );
         let k_node = k_n * bonds.face_node_area[f] / bonds.face_length[f];
         let m_eff = b.effective_mass(i as usize, j as usize);
         let damping = if zeta > 0.0 && m_eff.is_finite() {
@@ -421,37 +424,39 @@ fn load(
         } else {
             0.0
         };
-        fb.extend_from_slice(&f32_bytes(&[
-            bonds.face_strength_n[f] as f32,
-            bonds.face_strength_t[f] as f32,
-            (0.25 * bonds.face_area[f].sqrt()) as f32,
-            damping as f32,
-        ]));
         let (qi, qj) = (b.quat[i as usize], b.quat[j as usize]);
-        let qref = (qi.inverse() * qj).coords;
-        push4(
-            &mut fb,
-            [qref.x as f32, qref.y as f32, qref.z as f32, qref.w as f32],
-        );
         let dx = b.pos[j as usize] - b.pos[i as usize];
-        push4(&mut fb, v4(&qi.inverse_transform_vector(&dx), 0.0));
-        // Δ and the intact count, δ and the contact flag, then forces and torques.
-        db.extend_from_slice(&f32_bytes(&[0.0; 3]));
-        push_u32(&mut db, &[bonds.face_intact[f]]);
-        db.extend_from_slice(&f32_bytes(&[0.0; 3]));
-        // The contact word: bit 0 contact, bit 1 torn (step.wgsl's FACE_CONTACT, FACE_TORN).
+        fb.push(layout::Face {
+            i,
+            j,
+            node_start: start,
+            node_count: count,
+            normal_i: v4(&bonds.face_normal_i[f], bonds.face_length[f]),
+            normal_j: v4(&bonds.face_normal_j[f], bonds.face_node_area[f]),
+            strength_n: bonds.face_strength_n[f] as f32,
+            strength_t: bonds.face_strength_t[f] as f32,
+            slide_limit: (0.25 * bonds.face_area[f].sqrt()) as f32,
+            damping: damping as f32,
+            qref: q4(&(qi.inverse() * qj)),
+            dxb0: v4(&qi.inverse_transform_vector(&dx), 0.0),
+        });
         let torn = bonds.face_torn.get(f).copied().unwrap_or(false);
-        push_u32(
-            &mut db,
-            &[u32::from(bonds.face_contact[f]) | (u32::from(torn) << 1)],
-        );
-        for _ in 0..3 {
-            push4(&mut db, [0.0; 4]);
+        let mut contact = 0;
+        if bonds.face_contact[f] {
+            contact |= layout::FACE_CONTACT;
         }
+        if torn {
+            contact |= layout::FACE_TORN;
+        }
+        db.push(layout::FaceDyn {
+            intact: bonds.face_intact[f],
+            contact,
+            ..layout::FaceDyn::default()
+        });
     }
 
-    let mut nb = Vec::with_capacity(NODE_BYTES * n_nodes);
-    let mut sb = Vec::with_capacity(STATE_BYTES * n_nodes);
+    let mut nb = Vec::with_capacity(n_nodes);
+    let mut sb = Vec::with_capacity(n_nodes);
     for k in 0..n_nodes {
         // The node's opening now, in f64, written in i's frame (small: it is what f32
         // must not compute from the O(1) quantities it comes from).
@@ -459,10 +464,12 @@ fn load(
         let d0 =
             (b.pos[j] - b.pos[i]) + b.quat[j] * bonds.anchor_j[k] - b.quat[i] * bonds.anchor_i[k];
         let s0 = b.quat[i].inverse_transform_vector(&d0);
-        for v in [&bonds.anchor_i[k], &s0] {
-            nb.extend_from_slice(&f32_bytes(&[v.x as f32, v.y as f32, v.z as f32]));
-        }
-        sb.extend_from_slice(&state_bytes(&bonds.state[k], !bonds.virgin[k]));
+        let v3 = |v: &V3| [v.x as f32, v.y as f32, v.z as f32];
+        nb.push(layout::Node {
+            anchor_i: v3(&bonds.anchor_i[k]),
+            s: v3(&s0),
+        });
+        sb.push(device_state(&bonds.state[k], !bonds.virgin[k]));
     }
 
     // CSR incidence: per body its faces, in face order, as the CPU gathers them.
@@ -473,23 +480,34 @@ fn load(
     push_u32(&mut ib, &geom);
 
     use wgpu::BufferUsages as U;
-    let p_buf = gpu.upload("params", &params, U::UNIFORM)?;
-    let bodies = gpu.upload("bodies", &bb, U::STORAGE | U::COPY_SRC)?;
+    let p_buf = gpu.upload("params", bytemuck::bytes_of(&params), U::UNIFORM)?;
+    let bodies = gpu.upload(
+        "bodies",
+        bytemuck::cast_slice(&bb),
+        U::STORAGE | U::COPY_SRC,
+    )?;
     // A scene without bonds still binds one (unused) element of each bond array.
-    for (b, size) in [
-        (&mut fb, FACE_BYTES),
-        (&mut db, FACE_DYN_BYTES),
-        (&mut nb, NODE_BYTES),
-        (&mut sb, STATE_BYTES),
-    ] {
-        if b.len() < size {
-            b.resize(size, 0);
+    fn one_at_least<T: Default>(v: &mut Vec<T>) {
+        if v.is_empty() {
+            v.push(T::default());
         }
     }
-    let faces = gpu.upload("faces", &fb, U::STORAGE)?;
-    let dyn_faces = gpu.upload("face state", &db, U::STORAGE | U::COPY_SRC)?;
-    let nodes = gpu.upload("nodes", &nb, U::STORAGE)?;
-    let states = gpu.upload("node states", &sb, U::STORAGE | U::COPY_SRC)?;
+    one_at_least(&mut fb);
+    one_at_least(&mut db);
+    one_at_least(&mut nb);
+    one_at_least(&mut sb);
+    let faces = gpu.upload("faces", bytemuck::cast_slice(&fb), U::STORAGE)?;
+    let dyn_faces = gpu.upload(
+        "face state",
+        bytemuck::cast_slice(&db),
+        U::STORAGE | U::COPY_SRC,
+    )?;
+    let nodes = gpu.upload("nodes", bytemuck::cast_slice(&nb), U::STORAGE)?;
+    let states = gpu.upload(
+        "node states",
+        bytemuck::cast_slice(&sb),
+        U::STORAGE | U::COPY_SRC,
+    )?;
     let incidence = gpu.upload("geometry integers", &ib, U::STORAGE)?;
     let guard = gpu.upload("guard", &[0u8; 16], U::STORAGE | U::COPY_SRC)?;
     let geom_verts = gpu.upload("cell vertices", &verts, U::STORAGE)?;
@@ -821,39 +839,60 @@ impl DeviceEngine {
         if body >= l.n_bodies {
             return Err(format!("no body {body} (the engine has {})", l.n_bodies));
         }
+        let inv_m = self.bodies()?[body].vel[3];
+        let at = BODY_BYTES * body + std::mem::offset_of!(layout::Body, vel);
+        let vel = [v.x as f32, v.y as f32, v.z as f32, inv_m];
+        self.gpu
+            .queue
+            .write_buffer(&l.bodies, at as u64, bytemuck::bytes_of(&vel));
+        Ok(())
+    }
+
+    /// The bodies' device records.
+    fn bodies(&self) -> Result<Vec<layout::Body>, String> {
+        let l = self.l()?;
         let raw = self
             .gpu
             .download(&l.bodies, (BODY_BYTES * l.n_bodies) as u64)?;
-        let at = BODY_BYTES * body + 32;
-        let inv_m = f32::from_le_bytes([raw[at + 12], raw[at + 13], raw[at + 14], raw[at + 15]]);
-        let bytes = f32_bytes(&[v.x as f32, v.y as f32, v.z as f32, inv_m]);
-        self.gpu.queue.write_buffer(&l.bodies, at as u64, &bytes);
-        Ok(())
+        Ok(records(&raw))
+    }
+
+    /// The bond nodes' device states.
+    fn node_states(&self) -> Result<Vec<layout::State>, String> {
+        let l = self.l()?;
+        let raw = self
+            .gpu
+            .download(&l.states, (STATE_BYTES * l.n_nodes) as u64)?;
+        Ok(records(&raw))
+    }
+
+    /// The bonded faces' device states.
+    fn face_states(&self) -> Result<Vec<layout::FaceDyn>, String> {
+        let l = self.l()?;
+        let raw = self
+            .gpu
+            .download(&l.dyn_faces, (FACE_DYN_BYTES * l.n_faces) as u64)?;
+        Ok(records(&raw))
     }
 
     /// Read the bodies back.
     pub fn read(&self) -> Result<DeviceBodies, String> {
         let l = self.l()?;
-        let raw = f32_values(
-            &self
-                .gpu
-                .download(&l.bodies, (BODY_BYTES * l.n_bodies) as u64)?,
-        );
         let mut out = DeviceBodies::default();
-        for (k, b) in raw.chunks_exact(BODY_BYTES / 4).enumerate() {
-            let v = |o: usize| V3::new(b[o] as f64, b[o + 1] as f64, b[o + 2] as f64);
+        for (k, b) in self.bodies()?.iter().enumerate() {
             // The f64 position at upload plus the device's accumulated change (whole quanta
             // and the rest below one).
-            let fine = V3::new(b[7] as f64, b[15] as f64, b[79] as f64);
-            out.pos.push(l.pos0[k] + (v(4) + fine));
-            out.vel.push(v(8));
-            out.angvel.push(v(12));
-            out.quat.push(orientation(&l.quat0[k], &b[72..84]));
-            out.force.push(v(24));
-            out.torque.push(v(28));
-            out.overlap.push(b[27] as f64);
-            out.cell_overlap.push(b[51] as f64);
-            out.wall_overlap.push([b[67] as f64, b[71] as f64]);
+            let fine = V3::new(b.dpos[3] as f64, b.w[3] as f64, b.qacc[3] as f64);
+            out.pos.push(l.pos0[k] + (v3(&b.dpos) + fine));
+            out.vel.push(v3(&b.vel));
+            out.angvel.push(v3(&b.w));
+            out.quat.push(orientation(&l.quat0[k], b));
+            out.force.push(v3(&b.force));
+            out.torque.push(v3(&b.torque));
+            out.overlap.push(b.force[3] as f64);
+            out.cell_overlap.push(b.cforce[3] as f64);
+            out.wall_overlap
+                .push([b.wt[0][3] as f64, b.wt[1][3] as f64]);
         }
         Ok(out)
     }
@@ -883,23 +922,16 @@ impl DeviceEngine {
         e.bodies.quat = d.quat;
         e.bodies.force = d.force;
         e.bodies.torque = d.torque;
-        let raw = self
-            .gpu
-            .download(&l.states, (STATE_BYTES * l.n_nodes) as u64)?;
-        for (k, c) in raw.chunks_exact(STATE_BYTES).enumerate() {
-            let (st, loaded) = state_from(c);
+        for (k, d) in self.node_states()?.iter().enumerate() {
+            let (st, loaded) = host_state(d);
             e.bonds.state[k] = st;
             e.bonds.virgin[k] = !loaded;
         }
-        let raw = self
-            .gpu
-            .download(&l.dyn_faces, (FACE_DYN_BYTES * l.n_faces) as u64)?;
-        for (f, c) in raw.chunks_exact(FACE_DYN_BYTES).enumerate() {
-            e.bonds.face_intact[f] = u32::from_le_bytes([c[12], c[13], c[14], c[15]]);
-            let word = u32::from_le_bytes([c[28], c[29], c[30], c[31]]);
-            e.bonds.face_contact[f] = word & 1 != 0;
+        for (f, d) in self.face_states()?.iter().enumerate() {
+            e.bonds.face_intact[f] = d.intact;
+            e.bonds.face_contact[f] = d.contact & layout::FACE_CONTACT != 0;
             if let Some(t) = e.bonds.face_torn.get_mut(f) {
-                *t = word & 2 != 0;
+                *t = d.contact & layout::FACE_TORN != 0;
             }
         }
         let contacts = self.springs()?;
@@ -939,31 +971,23 @@ impl DeviceEngine {
     fn springs(&self) -> Result<Vec<(u64, V3)>, String> {
         let l = self.l()?;
         let mut out = Vec::new();
-        let hist = f32_values(
+        let hist: Vec<layout::ContactSlot> = records(
             &self
                 .gpu
                 .download(&l.hist, (SLOT_BYTES * MAX_PAIRS * l.n_bodies) as u64)?,
         );
-        for (k, s) in hist.chunks_exact(SLOT_BYTES / 4).enumerate() {
-            let (body, partner) = ((k / MAX_PAIRS) as u32, s[3].to_bits());
+        for (k, s) in hist.iter().enumerate() {
+            let (body, partner) = ((k / MAX_PAIRS) as u32, s.spring[3].to_bits());
             // Each pair is held by its smaller index.
             if partner != 0 && body < partner - 1 {
-                let ft = V3::new(s[0] as f64, s[1] as f64, s[2] as f64);
-                out.push((pair_key(body, partner - 1), ft));
+                out.push((pair_key(body, partner - 1), v3(&s.spring)));
             }
         }
-        let bodies = f32_values(
-            &self
-                .gpu
-                .download(&l.bodies, (BODY_BYTES * l.n_bodies) as u64)?,
-        );
-        for (k, b) in bodies.chunks_exact(BODY_BYTES / 4).enumerate() {
+        for (k, b) in self.bodies()?.iter().enumerate() {
             for w in 0..l.n_walls {
-                let o = 40 + 4 * w;
                 // Touching (overlap in wt[w].w) keeps the spring, zero or not, as the CPU.
-                if b[64 + 4 * w + 3] > 0.0 {
-                    let ft = V3::new(b[o] as f64, b[o + 1] as f64, b[o + 2] as f64);
-                    out.push((wall_key(w, k as u32), ft));
+                if b.wt[w][3] > 0.0 {
+                    out.push((wall_key(w, k as u32), v3(&b.ft[w])));
                 }
             }
         }
@@ -972,25 +996,19 @@ impl DeviceEngine {
 
     /// Bond nodes broken so far.
     pub fn broken_nodes(&self) -> Result<usize, String> {
-        let l = self.l()?;
-        let raw = self
-            .gpu
-            .download(&l.states, (STATE_BYTES * l.n_nodes) as u64)?;
-        Ok(raw
-            .chunks_exact(STATE_BYTES)
-            .filter(|c| c[24] & 1 != 0)
+        Ok(self
+            .node_states()?
+            .iter()
+            .filter(|d| d.flags & 1 != 0)
             .count())
     }
 
     /// Faces whose nodes have all failed and opened (where contact would act).
     pub fn faces_in_contact(&self) -> Result<usize, String> {
-        let l = self.l()?;
-        let raw = self
-            .gpu
-            .download(&l.dyn_faces, (FACE_DYN_BYTES * l.n_faces) as u64)?;
-        Ok(raw
-            .chunks_exact(FACE_DYN_BYTES)
-            .filter(|c| c[28] & 1 != 0)
+        Ok(self
+            .face_states()?
+            .iter()
+            .filter(|d| d.contact & layout::FACE_CONTACT != 0)
             .count())
     }
 

@@ -5,5 +5,6 @@
 pub mod bond_laws;
 pub mod context;
 pub mod engine;
+pub mod layout;
 pub mod select;
 pub mod walls;

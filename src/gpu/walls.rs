@@ -1,4 +1,4 @@
-//! The device's machine buffer (`Machine` in `shaders/step.wgsl`): the walls with their pose
+//! The device's machine buffer (`Machine` in `shaders/step/common.wgsl`): the walls with their pose
 //! and motion, the hydraulics that carry one of them (the crusher's mantle), and a record per
 //! step of that wall's sensors. Packing on upload, unpacking on read-back.
 //!

@@ -3,8 +3,8 @@
 // effective (mixed-mode) opening. Openings come in as small relative quantities (u_n, u_t in
 // metres, never absolute positions), so f32 keeps about 7 significant digits of each.
 //
-// Functions only, no bindings: `bond_laws.wgsl` (the law stage on its own) and `step.wgsl`
-// (the engine step) are each compiled after this file.
+// Functions only, no bindings: `bond_laws.wgsl` (the law stage on its own) and the files of
+// `step/` (the engine step) are each compiled after this file.
 
 // The law ids `LAW_BRITTLE`, `LAW_LINEAR_SOFTENING`, ... are not written here: they are
 // generated from the Rust registry (src/dem/bondlaw/mod.rs, `wgsl_law_constants`) and put
