@@ -200,6 +200,92 @@ pub struct ContactSlot {
     pub torque: [f32; 4],
 }
 
+/// `Wall` of shaders/step/common.wgsl: a plane or a surface of revolution, its pose and what
+/// the bodies did to it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct Wall {
+    /// Plane: a point; revolution: the frame's origin at upload (m); w: kind (0 plane).
+    pub point: [f32; 4],
+    /// Plane: the unit normal into the domain; revolution: profile start, count, solid sign.
+    pub normal: [f32; 4],
+    /// The frame's rotation now (wall → world), x y z w.
+    pub q: [f32; 4],
+    /// The origin's shift since upload (m); w: φ − φ₀ (rad).
+    pub shift: [f32; 4],
+    /// The origin's velocity (m/s); w: 1 when the wall gyrates.
+    pub vel: [f32; 4],
+    /// φ₀ (rad), nutation θ (rad), φ̇ and ψ̇ (rad/s).
+    pub gyr: [f32; 4],
+    /// Force of the bodies on the wall (N); w: the power the wall put in (W).
+    pub force: [f32; 4],
+    /// Their torque about the origin (N·m); w: the contact forces along the normal (N).
+    pub torque: [f32; 4],
+}
+
+/// `Hydraulics` of shaders/step/common.wgsl: the hydraulics that carry one wall.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct Hydraulics {
+    /// The wall carried (≥ the walls' count: none).
+    pub wall: u32,
+    /// 1 while in relief.
+    pub relieving: u32,
+    /// Steps recorded since upload.
+    pub steps: u32,
+    /// 1: free spin.
+    pub free_spin: u32,
+    /// The wall's offset above mid travel at upload, m.
+    pub h0: f32,
+    /// Offset of the CSS setpoint, m.
+    pub h_target: f32,
+    /// Setting rate, m/s.
+    pub setting_rate: f32,
+    /// Relief rate, m/s.
+    pub relief_rate: f32,
+    /// Relief pressure, Pa.
+    pub relief_pressure: f32,
+    /// Half travel, m.
+    pub travel: f32,
+    /// The shaft's weight, N.
+    pub weight: f32,
+    /// Piston area, m².
+    pub piston_area: f32,
+    /// Spin inertia, kg·m².
+    pub spin_inertia: f32,
+    /// Bearing friction torque, N·m.
+    pub spin_friction: f32,
+    /// Padding.
+    pub pad0: f32,
+    /// Padding.
+    pub pad1: f32,
+}
+
+/// The fixed part of `Machine` of shaders/step/common.wgsl (the per-step records follow it).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct MachineHeader {
+    /// The walls.
+    pub walls: [Wall; 2],
+    /// The hydraulics.
+    pub hyd: Hydraulics,
+}
+
+/// One step's record in `Machine::record` (three vec4): the carried wall's power (W), force z
+/// (N), φ − φ₀ (rad), offset (m); relieving, ψ̇ (rad/s), the bodies' energy (J), every wall's
+/// power (W); the energy's magnitude (J), the rocks' torque about the wall's axis (N·m), its
+/// normal force (N), unused.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct Record {
+    /// Power, force z, φ − φ₀, offset.
+    pub wall: [f32; 4],
+    /// Relieving, ψ̇, energy, every wall's power.
+    pub state: [f32; 4],
+    /// Energy magnitude, axial torque, normal force, unused.
+    pub sums: [f32; 4],
+}
+
 /// Records from device bytes (which need not be aligned for the type).
 pub fn records<T: Pod>(bytes: &[u8]) -> Vec<T> {
     bytes
@@ -328,6 +414,17 @@ mod tests {
                 rust.into_iter().map(|(n, o)| (n.to_string(), o)).collect();
             assert_eq!(rust, wgsl, "{name}: fields and offsets");
         }
+        // The machine: its header, then the runtime-sized records (three vec4 each).
+        let (_, machine) = reflected(&module, "Machine").ok_or("no struct Machine")?;
+        let header = fields!(MachineHeader { walls, hyd });
+        let mut expected: Vec<(String, usize)> = header
+            .2
+            .into_iter()
+            .map(|(n, o)| (n.to_string(), o))
+            .collect();
+        expected.push(("record".into(), header.1));
+        assert_eq!(machine, expected, "Machine: fields and offsets");
+        assert_eq!(size_of::<Record>(), 48);
         // The contact slots are a vec4 array in the shader: three vec4 a slot.
         assert_eq!(size_of::<ContactSlot>(), 48);
         Ok(())

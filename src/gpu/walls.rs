@@ -7,30 +7,30 @@
 //! so f32 resolves each step's motion (a mantle moves ~0.1 µm per step, below f32's
 //! resolution of an absolute position in a 0.5 m machine).
 
-use super::context::{f32_bytes, f32_values};
+use super::layout::{self, records, MachineHeader, Record};
 use crate::dem::walls::{Wall, WallShape};
 use crate::geom::profile::{Profile, Solid};
 use crate::geom::V3;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use std::f64::consts::PI;
+use std::mem::{offset_of, size_of};
 
 /// Walls the device step takes.
 pub const MAX_WALLS: usize = 2;
-const WALL_BYTES: usize = 128;
-const HYDRAULICS_BYTES: usize = 64;
 /// Bytes before the per-step records.
-pub const HEADER_BYTES: usize = MAX_WALLS * WALL_BYTES + HYDRAULICS_BYTES;
+pub const HEADER_BYTES: usize = size_of::<MachineHeader>();
 /// Byte offset of the hydraulics' setpoint in the machine buffer.
-pub const TARGET_OFFSET: usize = MAX_WALLS * WALL_BYTES + 20;
+pub const TARGET_OFFSET: usize =
+    offset_of!(MachineHeader, hyd) + offset_of!(layout::Hydraulics, h_target);
 
 /// Byte offset of wall `k`'s gyration row (φ₀, θ, φ̇, ψ̇) in the machine buffer.
 pub fn gyration_offset(k: usize) -> usize {
-    k * WALL_BYTES + 80
+    offset_of!(MachineHeader, walls) + k * size_of::<layout::Wall>() + offset_of!(layout::Wall, gyr)
 }
 /// Steps the ring of records holds: the last ones taken.
 pub const RECORD_STEPS: usize = 4096;
 /// Bytes of one step's record.
-pub const RECORD_BYTES: usize = 48;
+pub const RECORD_BYTES: usize = size_of::<Record>();
 /// Bytes of the whole machine buffer.
 pub const MACHINE_BYTES: usize = HEADER_BYTES + RECORD_STEPS * RECORD_BYTES;
 
@@ -154,23 +154,22 @@ pub fn pack(
             walls.len()
         ));
     }
-    let mut out = Vec::with_capacity(MACHINE_BYTES);
+    let mut header = MachineHeader::default();
     let mut rows = Vec::new();
-    for k in 0..MAX_WALLS {
-        let mut w4: [[f32; 4]; 8] = [[0.0; 4]; 8];
-        w4[1] = [0.0, 0.0, 1.0, 0.0];
-        w4[2] = [0.0, 0.0, 0.0, 1.0];
+    for (k, d) in header.walls.iter_mut().enumerate() {
+        d.normal = [0.0, 0.0, 1.0, 0.0];
+        d.q = [0.0, 0.0, 0.0, 1.0];
         if let Some(w) = walls.get(k) {
             supported(w)?;
             match &w.shape {
                 WallShape::HalfSpace { point, normal } => {
-                    w4[0] = v4(&(w.origin + w.rotation * point), 0.0);
-                    w4[1] = v4(&(w.rotation * normal), 0.0);
+                    d.point = v4(&(w.origin + w.rotation * point), 0.0);
+                    d.normal = v4(&(w.rotation * normal), 0.0);
                 }
                 WallShape::Revolution(p) => {
                     let start = first_profile_row + rows.len();
-                    w4[0] = v4(&w.origin, 1.0);
-                    w4[1] = [
+                    d.point = v4(&w.origin, 1.0);
+                    d.normal = [
                         start as f32,
                         p.points.len() as f32,
                         solid_sign(p) as f32,
@@ -191,28 +190,23 @@ pub fn pack(
                         None => w.rotation,
                     };
                     let q = UnitQuaternion::from_matrix(&rot).coords;
-                    w4[2] = [q.x as f32, q.y as f32, q.z as f32, q.w as f32];
+                    d.q = [q.x as f32, q.y as f32, q.z as f32, q.w as f32];
                 }
             }
-            w4[4] = v4(&w.velocity, if w.gyration.is_some() { 1.0 } else { 0.0 });
+            d.vel = v4(&w.velocity, if w.gyration.is_some() { 1.0 } else { 0.0 });
             if let Some(g) = &w.gyration {
-                w4[5] = [
+                d.gyr = [
                     wrapped(g.phase) as f32,
                     g.nutation as f32,
                     g.eccentric_speed as f32,
                     g.spin_speed as f32,
                 ];
             }
-            w4[6] = v4(&w.force, w.power);
-            w4[7] = v4(&w.torque, w.normal_force);
-        }
-        for r in w4 {
-            out.extend_from_slice(&f32_bytes(&r));
+            d.force = v4(&w.force, w.power);
+            d.torque = v4(&w.torque, w.normal_force);
         }
     }
-    let mut words = [0u32; 4];
-    let mut vals = [0f32; 12];
-    match hyd {
+    header.hyd = match hyd {
         Some(h) => {
             if h.wall >= walls.len() {
                 return Err(format!(
@@ -220,35 +214,32 @@ pub fn pack(
                     h.wall
                 ));
             }
-            words = [
-                h.wall as u32,
-                u32::from(h.relieving),
-                0,
-                u32::from(h.free_spin.is_some()),
-            ];
             let (inertia, friction) = h.free_spin.unwrap_or((1.0, 0.0));
-            vals = [
-                h.offset,
-                h.target,
-                h.setting_rate,
-                h.relief_rate,
-                h.relief_pressure,
-                h.travel,
-                h.weight,
-                h.piston_area,
-                inertia,
-                friction,
-                0.0,
-                0.0,
-            ]
-            .map(|x| x as f32);
+            layout::Hydraulics {
+                wall: h.wall as u32,
+                relieving: u32::from(h.relieving),
+                steps: 0,
+                free_spin: u32::from(h.free_spin.is_some()),
+                h0: h.offset as f32,
+                h_target: h.target as f32,
+                setting_rate: h.setting_rate as f32,
+                relief_rate: h.relief_rate as f32,
+                relief_pressure: h.relief_pressure as f32,
+                travel: h.travel as f32,
+                weight: h.weight as f32,
+                piston_area: h.piston_area as f32,
+                spin_inertia: inertia as f32,
+                spin_friction: friction as f32,
+                pad0: 0.0,
+                pad1: 0.0,
+            }
         }
-        None => words[0] = u32::MAX,
-    }
-    for x in words {
-        out.extend_from_slice(&x.to_le_bytes());
-    }
-    out.extend_from_slice(&f32_bytes(&vals));
+        None => layout::Hydraulics {
+            wall: u32::MAX,
+            ..layout::Hydraulics::default()
+        },
+    };
+    let mut out = bytemuck::bytes_of(&header).to_vec();
     out.resize(MACHINE_BYTES, 0);
     Ok((out, rows))
 }
@@ -258,43 +249,39 @@ pub fn unpack(raw: &[u8], n_walls: usize) -> Result<MachineState, String> {
     if raw.len() < HEADER_BYTES {
         return Err("the machine buffer came back short".into());
     }
-    let f = f32_values(&raw[..MAX_WALLS * WALL_BYTES]);
-    let v = |o: usize| V3::new(f[o] as f64, f[o + 1] as f64, f[o + 2] as f64);
+    let header: MachineHeader = bytemuck::pod_read_unaligned(&raw[..HEADER_BYTES]);
+    let v = |x: &[f32; 4]| V3::new(x[0] as f64, x[1] as f64, x[2] as f64);
     let mut s = MachineState::default();
-    for k in 0..n_walls.min(MAX_WALLS) {
-        let o = 32 * k;
-        s.shift.push(v(o + 12));
-        s.velocity.push(v(o + 16));
-        s.spin_speed.push(f[o + 23] as f64);
-        s.force.push(v(o + 24));
-        s.power.push(f[o + 27] as f64);
-        s.torque.push(v(o + 28));
-        s.normal_force.push(f[o + 31] as f64);
+    for w in header.walls.iter().take(n_walls.min(MAX_WALLS)) {
+        s.shift.push(v(&w.shift));
+        s.velocity.push(v(&w.vel));
+        s.spin_speed.push(w.gyr[3] as f64);
+        s.force.push(v(&w.force));
+        s.power.push(w.force[3] as f64);
+        s.torque.push(v(&w.torque));
+        s.normal_force.push(w.torque[3] as f64);
     }
-    let word = |o: usize| u32::from_le_bytes([raw[o], raw[o + 1], raw[o + 2], raw[o + 3]]);
-    let h = MAX_WALLS * WALL_BYTES;
-    s.relieving = word(h + 4) != 0;
-    s.steps = word(h + 8) as u64;
+    s.relieving = header.hyd.relieving != 0;
+    s.steps = header.hyd.steps as u64;
     let kept = (s.steps as usize).min(RECORD_STEPS);
-    if raw.len() < HEADER_BYTES + RECORD_BYTES * RECORD_STEPS.min(s.steps as usize) {
+    if raw.len() < HEADER_BYTES + RECORD_BYTES * kept {
         return Err("the machine buffer's records came back short".into());
     }
-    let ring = f32_values(&raw[HEADER_BYTES..]);
+    let ring: Vec<Record> = records(&raw[HEADER_BYTES..]);
     let first = s.steps as usize - kept;
     for k in first..s.steps as usize {
-        let o = 12 * (k % RECORD_STEPS);
-        let r = &ring[o..o + 12];
+        let r = &ring[k % RECORD_STEPS];
         s.records.push(StepRecord {
-            power: r[0] as f64,
-            force_z: r[1] as f64,
-            offset: r[3] as f64,
-            relieving: r[4] != 0.0,
-            spin_speed: r[5] as f64,
-            energy: r[6] as f64,
-            wall_power: r[7] as f64,
-            energy_scale: r[8] as f64,
-            axial_torque: r[9] as f64,
-            normal_force: r[10] as f64,
+            power: r.wall[0] as f64,
+            force_z: r.wall[1] as f64,
+            offset: r.wall[3] as f64,
+            relieving: r.state[0] != 0.0,
+            spin_speed: r.state[1] as f64,
+            energy: r.state[2] as f64,
+            wall_power: r.state[3] as f64,
+            energy_scale: r.sums[0] as f64,
+            axial_torque: r.sums[1] as f64,
+            normal_force: r.sums[2] as f64,
         });
     }
     Ok(s)
