@@ -1,6 +1,7 @@
 //! `conecrusher`: the command-line front end. It only dispatches: each command parses its
 //! own flags in its module under [`cli`], and the usage text is made from their declarations.
 
+use std::io::Write;
 use std::process::ExitCode;
 
 mod cli;
@@ -15,7 +16,8 @@ fn main() -> ExitCode {
         Some("sweep-chart") => cli::sweep_cmd::chart(rest),
         Some("pack") => cli::pack_cmd::run(rest),
         Some("--help") | Some("-h") | Some("help") => {
-            println!("{}", cli::usage());
+            // A closed pipe (`conecrusher --help | head`) is no error.
+            let _ = writeln!(std::io::stdout(), "{}", cli::usage());
             Ok(())
         }
         Some(other) => Err(format!("unknown command '{other}'\n{}", cli::usage())),

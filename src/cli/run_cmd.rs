@@ -1,6 +1,6 @@
 //! `conecrusher run [SCENE.json] [flags]`: simulate a crusher scene and write its responses.
 
-use super::{emit, flag, positive, switch, usage_line, Command, Flags};
+use super::{emit, flag, positive, switch, usage_line, Command, Flag, Flags};
 use conecrusher::crusher::checkpoint::{self, RunProgress};
 use conecrusher::crusher::report::{Summary, Window};
 use conecrusher::crusher::{BackendChoice, Crusher, Scene};
@@ -8,25 +8,51 @@ use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// The flags `run` and `sweep` share: simulated time (s), CSS (mm), eccentric speed (rpm),
+/// feed (t/h), seed, output folder, backend, the averaging window's start (s), JSON output.
+pub mod shared {
+    use super::{flag, switch, Flag};
+    /// `--time S`.
+    pub const TIME: Flag = flag("time", "S");
+    /// `--css MM`.
+    pub const CSS: Flag = flag("css", "MM");
+    /// `--speed RPM`.
+    pub const SPEED: Flag = flag("speed", "RPM");
+    /// `--feed TPH`.
+    pub const FEED: Flag = flag("feed", "TPH");
+    /// `--seed N`.
+    pub const SEED: Flag = flag("seed", "N");
+    /// `--out DIR`.
+    pub const OUT: Flag = flag("out", "DIR");
+    /// `--backend cpu|gpu|auto`.
+    pub const BACKEND: Flag = flag("backend", "cpu|gpu|auto");
+    /// `--average-from S`.
+    pub const AVERAGE_FROM: Flag = flag("average-from", "S");
+    /// `--json`.
+    pub const JSON: Flag = switch("json");
+}
+
+use shared::*;
+
 /// `run`'s flags.
 pub const RUN: Command = Command {
     name: "run",
     args: "[SCENE.json]",
     flags: &[
-        flag("time", "S"),
-        flag("css", "MM"),
-        flag("speed", "RPM"),
-        flag("feed", "TPH"),
-        flag("seed", "N"),
-        flag("out", "DIR"),
+        TIME,
+        CSS,
+        SPEED,
+        FEED,
+        SEED,
+        OUT,
         flag("snapshots", "S"),
-        flag("backend", "cpu|gpu|auto"),
+        BACKEND,
         flag("cells-per-rock", "N"),
         flag("material-scale", "S"),
-        flag("average-from", "S"),
+        AVERAGE_FROM,
         flag("checkpoint", "WALL_S"),
         flag("resume", "CHECKPOINT"),
-        switch("json"),
+        JSON,
     ],
 };
 

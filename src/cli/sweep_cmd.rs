@@ -3,10 +3,11 @@
 //! would run it, and the machine's responses are tabulated and charted against what each run
 //! cost.
 
+use super::run_cmd::shared::*;
 use super::run_cmd::{
     backend, material_scale, scene_with_overrides, simulate, split_scene, window, Start,
 };
-use super::{emit, flag, positive, switch, Command, Flags};
+use super::{emit, flag, positive, Command, Flags};
 use conecrusher::crusher::report::Summary;
 use std::path::{Path, PathBuf};
 
@@ -18,15 +19,15 @@ pub const SWEEP: Command = Command {
     flags: &[
         flag("cells-per-rock", "N1,N2,.."),
         flag("material-scale", "S1,S2,.."),
-        flag("time", "S"),
-        flag("css", "MM"),
-        flag("speed", "RPM"),
-        flag("feed", "TPH"),
-        flag("seed", "N"),
-        flag("out", "DIR"),
-        flag("backend", "cpu|gpu|auto"),
-        flag("average-from", "S"),
-        switch("json"),
+        TIME,
+        CSS,
+        SPEED,
+        FEED,
+        SEED,
+        OUT,
+        BACKEND,
+        AVERAGE_FROM,
+        JSON,
     ],
 };
 
