@@ -7,4 +7,5 @@ pub mod context;
 pub mod engine;
 pub mod layout;
 pub mod select;
+mod upload;
 pub mod walls;
