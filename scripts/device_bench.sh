@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The device benchmark, prepared for a session that is lent a GPU machine (issue: GPU backend;
-# BENCHMARKS.md records what it prints). The machine has no Rust toolchain and fetches
-# nothing, so the binary and the Vulkan loader travel with the working tree:
+# The device benchmark, prepared for a GPU machine (BENCHMARKS.md records what it prints).
+# The machine has no Rust toolchain and fetches nothing, so the binary and the Vulkan loader
+# travel with the working tree:
 #
 #   here, once:   cargo build --release
 #                 bash scripts/device_bench.sh --prepare      # stripped binary into .devbin/,
