@@ -172,12 +172,11 @@ pub fn run_impact_on(
     }))
 }
 
+/// Run the impact bench on the CPU.
 pub fn run_impact(o: &ImpactOptions) -> Result<ImpactReport, String> {
     run_impact_with_fragments(o).map(|r| r.0)
 }
 
-/// Run the impact bench; also returns the fragments at the end and the rock's sieve size
-/// before impact (m).
 /// The prepared impact engine (rock just above the plate), its end time (s) and the kinetic
 /// energy brought in (J).
 fn impact_scene(o: &ImpactOptions) -> Result<(Engine, f64, f64), String> {
