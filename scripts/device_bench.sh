@@ -3,11 +3,12 @@
 # The machine has no Rust toolchain and fetches nothing, so the binary and the Vulkan loader
 # travel with the working tree:
 #
-#   here, once:   cargo build --release
+#   on the build machine, once:
+#                 cargo build --release
 #                 bash scripts/device_bench.sh --prepare      # stripped binary into .devbin/,
 #                                                             # loader packages into .gl/
-#   there:        run(command="bash scripts/device_bench.sh", carry=[".devbin", ".gl"],
-#                     timeout_s=420)
+#   then copy the repository with .devbin/ and .gl/ to the GPU machine and run there:
+#                 bash scripts/device_bench.sh                # about 7 minutes at most
 #
 # On the device it prints the adapter, then per scene one JSON line (also written to $OUT, 5
 # files): the engine step for one 2000-cell rock (the lavapipe figure's scene) and for 100 and
