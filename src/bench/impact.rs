@@ -119,8 +119,8 @@ pub struct StageSeconds {
     pub guard: f64,
 }
 
-/// The impact bench on the backend `choice` (the device where it can run it, chosen by the
-/// crusher's helper [`open_device`]), as JSON: the CPU report, or the device's, which has no energy
+/// The impact bench on the backend `choice` (the device where it can run it, chosen by
+/// [`open_device`], the selection the crusher uses too), as JSON: the CPU report, or the device's, which has no energy
 /// ledger (the device does not keep one yet).
 pub fn run_impact_on(
     o: &ImpactOptions,

@@ -64,34 +64,29 @@ impl Command {
         usage_line(self.name, self.args, self.flags.iter())
     }
 
-    /// Parse `args` (after the positional ones) against the declared flags: an undeclared
-    /// flag, or a flag without its value, is an error.
+    /// Parse `args` (after the positional ones) against the declared flags: a bare argument,
+    /// an undeclared flag, or a flag without its value, is an error.
     pub fn parse(&self, args: &[String]) -> Result<Flags, String> {
-        let switches: Vec<&str> = self
-            .flags
-            .iter()
-            .filter(|f| f.value.is_empty())
-            .map(|f| f.name)
-            .collect();
-        let valued: Vec<&str> = self
-            .flags
-            .iter()
-            .filter(|f| !f.value.is_empty())
-            .map(|f| f.name)
-            .collect();
-        // A flag the command does not declare is named as unknown, not read as wanting a value.
+        let mut f = Flags {
+            pairs: Vec::new(),
+            switches: Vec::new(),
+        };
         let mut it = args.iter();
         while let Some(a) = it.next() {
-            if let Some(name) = a.strip_prefix("--") {
-                if valued.contains(&name) {
-                    it.next();
-                } else if !switches.contains(&name) {
-                    return Err(format!("unknown flag --{name}"));
+            let Some(name) = a.strip_prefix("--") else {
+                return Err(format!("unexpected argument '{a}'"));
+            };
+            match self.flags.iter().find(|d| d.name == name) {
+                None => return Err(format!("unknown flag --{name}")),
+                Some(d) if d.value.is_empty() => f.switches.push(name.to_string()),
+                Some(_) => {
+                    let v = it
+                        .next()
+                        .ok_or_else(|| format!("flag --{name} needs a value"))?;
+                    f.pairs.push((name.to_string(), v.clone()));
                 }
             }
         }
-        let f = Flags::parse(args, &switches)?;
-        f.check_known(&valued)?;
         Ok(f)
     }
 
@@ -134,46 +129,13 @@ pub fn usage() -> String {
     lines.join("\n")
 }
 
-/// Parsed flags: `--name value` pairs and bare `--switch`es.
+/// Parsed flags: `--name value` pairs and bare `--switch`es ([`Command::parse`]).
 pub struct Flags {
     pairs: Vec<(String, String)>,
     switches: Vec<String>,
 }
 
 impl Flags {
-    /// `--name value` pairs and the `switches` among `args`; anything else is an error.
-    pub fn parse(args: &[String], switches: &[&str]) -> Result<Self, String> {
-        let mut f = Flags {
-            pairs: Vec::new(),
-            switches: Vec::new(),
-        };
-        let mut it = args.iter();
-        while let Some(a) = it.next() {
-            let Some(name) = a.strip_prefix("--") else {
-                return Err(format!("unexpected argument '{a}'"));
-            };
-            if switches.contains(&name) {
-                f.switches.push(name.to_string());
-            } else {
-                let v = it
-                    .next()
-                    .ok_or_else(|| format!("flag --{name} needs a value"))?;
-                f.pairs.push((name.to_string(), v.clone()));
-            }
-        }
-        Ok(f)
-    }
-
-    /// An error naming the first flag not in `known`.
-    pub fn check_known(&self, known: &[&str]) -> Result<(), String> {
-        for (k, _) in &self.pairs {
-            if !known.contains(&k.as_str()) {
-                return Err(format!("unknown flag --{k}"));
-            }
-        }
-        Ok(())
-    }
-
     /// The value of flag `name` (the last one given), read as a `T`.
     pub fn get<T: std::str::FromStr>(&self, name: &str) -> Result<Option<T>, String> {
         match self.pairs.iter().rev().find(|(k, _)| k == name) {

@@ -449,75 +449,87 @@ impl<M: Model> Fmu<M> {
         Ok(())
     }
 
+    /// One value a variable, each read by `get` (Boolean, UInt64, Int32 and String variables
+    /// are scalars here).
+    fn get_each<T>(
+        &self,
+        vrs: &[u32],
+        kind: Kind,
+        n: usize,
+        get: impl Fn(&M, &VariableInfo) -> Outcome<T>,
+    ) -> Outcome<Vec<T>> {
+        self.require_readable()?;
+        let vars = values_expected(vrs, kind, n)?;
+        vars.iter().map(|v| get(&self.state.model, v)).collect()
+    }
+
+    /// One value a variable, each settable in this mode, within its declared range (`as_f64`,
+    /// for the numeric kinds) and then set by `set`.
+    fn set_each<T: Copy>(
+        &mut self,
+        vrs: &[u32],
+        kind: Kind,
+        vals: &[T],
+        as_f64: impl Fn(T) -> Option<f64>,
+        set: impl Fn(&mut M, &VariableInfo, T) -> Result<(), String>,
+    ) -> Outcome<()> {
+        let vars = values_expected(vrs, kind, vals.len())?;
+        for (&x, v) in vals.iter().zip(vars) {
+            require_settable(self.state.mode, v)?;
+            if let Some(f) = as_f64(x) {
+                check_declared_range(v, &[f]).map_err(Failure::error)?;
+            }
+            set(&mut self.state.model, v, x).map_err(Failure::error)?;
+        }
+        Ok(())
+    }
+
     /// fmi3GetBoolean.
     pub fn get_bool(&self, vrs: &[u32], out: &mut [bool]) -> Outcome<()> {
-        self.require_readable()?;
-        let vars = values_expected(vrs, Kind::Boolean, out.len())?;
-        for (o, v) in out.iter_mut().zip(vars) {
-            *o = self.state.model.get_bool(v)?;
-        }
+        let vals = self.get_each(vrs, Kind::Boolean, out.len(), M::get_bool)?;
+        out.copy_from_slice(&vals);
         Ok(())
     }
 
     /// fmi3GetUInt64.
     pub fn get_u64(&self, vrs: &[u32], out: &mut [u64]) -> Outcome<()> {
-        self.require_readable()?;
-        let vars = values_expected(vrs, Kind::UInt64, out.len())?;
-        for (o, v) in out.iter_mut().zip(vars) {
-            *o = self.state.model.get_u64(v)?;
-        }
+        let vals = self.get_each(vrs, Kind::UInt64, out.len(), M::get_u64)?;
+        out.copy_from_slice(&vals);
         Ok(())
     }
 
     /// fmi3SetUInt64.
     pub fn set_u64(&mut self, vrs: &[u32], vals: &[u64]) -> Outcome<()> {
-        let vars = values_expected(vrs, Kind::UInt64, vals.len())?;
-        for (x, v) in vals.iter().zip(vars) {
-            require_settable(self.state.mode, v)?;
-            check_declared_range(v, &[*x as f64]).map_err(Failure::error)?;
-            self.state.model.set_u64(v, *x).map_err(Failure::error)?;
-        }
-        Ok(())
+        self.set_each(vrs, Kind::UInt64, vals, |x| Some(x as f64), M::set_u64)
     }
 
     /// fmi3GetInt32.
     pub fn get_i32(&self, vrs: &[u32], out: &mut [i32]) -> Outcome<()> {
-        self.require_readable()?;
-        let vars = values_expected(vrs, Kind::Int32, out.len())?;
-        for (o, v) in out.iter_mut().zip(vars) {
-            *o = self.state.model.get_i32(v)?;
-        }
+        let vals = self.get_each(vrs, Kind::Int32, out.len(), M::get_i32)?;
+        out.copy_from_slice(&vals);
         Ok(())
     }
 
     /// fmi3SetInt32.
     pub fn set_i32(&mut self, vrs: &[u32], vals: &[i32]) -> Outcome<()> {
-        let vars = values_expected(vrs, Kind::Int32, vals.len())?;
-        for (x, v) in vals.iter().zip(vars) {
-            require_settable(self.state.mode, v)?;
-            check_declared_range(v, &[*x as f64]).map_err(Failure::error)?;
-            self.state.model.set_i32(v, *x).map_err(Failure::error)?;
-        }
-        Ok(())
+        self.set_each(vrs, Kind::Int32, vals, |x| Some(x as f64), M::set_i32)
     }
 
     /// fmi3GetString.
     pub fn get_string(&self, vrs: &[u32]) -> Outcome<Vec<String>> {
-        self.require_readable()?;
-        let vars = values_expected(vrs, Kind::String, vrs.len())?;
-        vars.iter()
-            .map(|v| self.state.model.get_string(v))
-            .collect()
+        self.get_each(vrs, Kind::String, vrs.len(), M::get_string)
     }
 
     /// fmi3SetString.
     pub fn set_string(&mut self, vrs: &[u32], vals: &[String]) -> Outcome<()> {
-        let vars = values_expected(vrs, Kind::String, vals.len())?;
-        for (x, v) in vals.iter().zip(vars) {
-            require_settable(self.state.mode, v)?;
-            self.state.model.set_string(v, x).map_err(Failure::error)?;
-        }
-        Ok(())
+        let refs: Vec<&str> = vals.iter().map(String::as_str).collect();
+        self.set_each(
+            vrs,
+            Kind::String,
+            &refs,
+            |_| None,
+            |m, v, x| m.set_string(v, x),
+        )
     }
 
     /// fmi3GetFMUState: a complete copy.

@@ -29,11 +29,6 @@ const STATE_WORDS: usize = std::mem::size_of::<State>() / 4;
 const OUT_F32S: usize = 3;
 const WORKGROUP: u32 = 64;
 
-/// The shader's id of the law called `name` (the registry's, [`device_law_id`]).
-pub fn law_id(name: &str) -> Result<u32, String> {
-    device_law_id(name)
-}
-
 /// Compiled pipelines of the bond-law shader.
 pub struct BondLawKernel {
     layout: wgpu::BindGroupLayout,
@@ -231,7 +226,7 @@ impl BondLawKernel {
         inputs: &[BondInput],
         paths: &[Vec<(f64, f64)>],
     ) -> Result<(Vec<Vec<BondOutput>>, Vec<NodeState>), String> {
-        let id = law_id(law)?;
+        let id = device_law_id(law)?;
         let steps = paths.first().map_or(0, Vec::len);
         if inputs.len() != paths.len() || paths.iter().any(|p| p.len() != steps) {
             return Err("one input and one path of equal length per curve".into());
@@ -280,7 +275,7 @@ impl<'k> NodeBatch<'k> {
         inputs: &[BondInput],
         states: &[NodeState],
     ) -> Result<Self, String> {
-        let id = law_id(law)?;
+        let id = device_law_id(law)?;
         if inputs.len() != states.len() {
             return Err("one state per input".into());
         }
@@ -436,7 +431,7 @@ mod tests {
 
     #[test]
     fn a_law_without_a_device_version_is_refused_by_name() {
-        let e = law_id("glue").err().unwrap_or_default();
+        let e = device_law_id("glue").err().unwrap_or_default();
         assert!(e.contains("glue") && e.contains("linear-softening"), "{e}");
     }
 }

@@ -18,11 +18,12 @@
 //! back on the device with the compiled pipelines kept. The contact springs travel both ways,
 //! so friction carries across the hand-over.
 
-use super::bond_laws::{host_state, law_id};
+use super::bond_laws::host_state;
 use super::context::{f32_bytes, Gpu};
 use super::layout::{self, records};
 use super::upload::{load, Loaded};
 use super::walls::{self, Hydraulics, MachineState, MAX_WALLS};
+use crate::dem::bondlaw::device_law_id;
 use crate::dem::contact::keys::{pair_key, wall_key};
 use crate::dem::state::Motion;
 use crate::dem::Engine;
@@ -238,7 +239,7 @@ impl DeviceEngine {
         if engine.bodies.motion.contains(&Motion::Kinematic) {
             return Err("the device step has no kinematic bodies yet".into());
         }
-        law_id(&engine.config.law).map(|_| ())
+        device_law_id(&engine.config.law).map(|_| ())
     }
 
     /// Compile the step on `gpu`; nothing is on the device until [`DeviceEngine::reload`].

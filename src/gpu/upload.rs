@@ -2,11 +2,12 @@
 //! as the typed records of [`super::layout`], the cell geometry as integers and vertices, the
 //! machine buffer, the contact springs, and the bind group over them all.
 
-use super::bond_laws::{device_state, law_id};
+use super::bond_laws::device_state;
 use super::context::{f32_bytes, Gpu};
 use super::engine::{Watch, MAX_PAIRS};
 use super::layout;
 use super::walls::{self, Hydraulics};
+use crate::dem::bondlaw::device_law_id;
 use crate::dem::contact::keys::{wall_key, ContactKey};
 use crate::dem::contact::restitution::damping_ratio_for;
 use crate::dem::contact::LEVER_RATIO;
@@ -71,7 +72,7 @@ pub(super) fn load(
         engine.prepare().map_err(|e| e.to_string())?;
     }
     let b = &engine.bodies;
-    let law = law_id(&engine.config.law)?;
+    let law = device_law_id(&engine.config.law)?;
     let m = &engine.material;
     let (k_n, k_t) = m.bond_stiffness();
     let dt = engine.dt();
