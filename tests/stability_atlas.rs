@@ -1,11 +1,12 @@
 //! A corner of the stability atlas (`conecrusher bench stability` runs all of it): one law at
-//! 50 cells at the default step and at four times the critical estimate, the most violent
+//! 50 cells at the default step and at four times the critical estimate (refused, and past the
+//! refusal stopped by the energy guard), the most violent
 //! impact, the device 100 km from the origin (lavapipe in CI, as for the other device tests),
 //! cells too coarse for the softening laws, the CSS at and beyond the ends of the mantle's
 //! travel, and a choked feed. No case may panic, end in a non-finite number or lose
 //! mass; each must end the way the atlas says it does.
 
-use conecrusher::bench::stability::{run_atlas, AtlasOptions, Case, Outcome, ENERGY_BOUND};
+use conecrusher::bench::stability::{run_atlas, AtlasOptions, Case, Outcome, ENERGY_BOUND, GUARD};
 
 fn find<'a>(cases: &'a [Case], group: &str, name_has: &str) -> &'a Case {
     cases
@@ -39,10 +40,18 @@ fn a_corner_of_the_atlas_ends_as_each_case_should() {
     let safe = find(c, "time step", "safety 0.5,");
     assert_eq!(safe.outcome, Outcome::Finished, "{:?}", safe.message);
     assert!(safe.energy_error_rel.unwrap() <= ENERGY_BOUND);
-    // Four times the critical estimate: the energy guard stops it and says why.
+    // Four times the critical estimate: refused before the first step, with the ratio.
     let fast = find(c, "time step", "safety 4,");
     assert_eq!(fast.outcome, Outcome::Stopped);
     let why = fast.message.as_deref().unwrap_or("");
+    assert!(
+        why.contains("exceeds the estimated critical") && why.contains("4.00×"),
+        "{why}"
+    );
+    // Past the refusal, the runtime energy guard stops it and says why.
+    let probe = find(c, GUARD, "safety 4,");
+    assert_eq!(probe.outcome, Outcome::Stopped);
+    let why = probe.message.as_deref().unwrap_or("");
     assert!(
         why.contains("energy grew") && why.contains("critical"),
         "{why}"

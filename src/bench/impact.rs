@@ -38,6 +38,9 @@ pub struct ImpactOptions {
     /// Distance of the rock and the plate from the origin along x, m (the device's f32
     /// positions lose precision far out; the CPU's f64 ones do not).
     pub origin_m: f64,
+    /// Run a `safety` above 1 instead of refusing it, to see what the runtime guard alone
+    /// catches (the stability atlas's guard cases).
+    pub probe_guard: bool,
 }
 
 impl Default for ImpactOptions {
@@ -53,6 +56,7 @@ impl Default for ImpactOptions {
             safety: 0.5,
             out: None,
             origin_m: 0.0,
+            probe_guard: false,
         }
     }
 }
@@ -206,6 +210,7 @@ fn impact_engine(o: &ImpactOptions) -> Result<(Engine, crate::rock::RockTemplate
     let cfg = EngineConfig {
         law: o.law.clone(),
         safety: o.safety,
+        allow_unstable_dt: o.probe_guard,
         ..EngineConfig::default()
     };
     let mut e = Engine::new(o.material.clone(), cfg).map_err(dem_err)?;

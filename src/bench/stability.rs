@@ -1,5 +1,5 @@
 //! The stability atlas: where each method fails. A matrix of runs at the edges (time steps up
-//! to twice the critical one for every bond law and three resolutions, violent impacts, cells
+//! to four times the critical one for every bond law and three resolutions, violent impacts, cells
 //! too coarse for their softening law, the CSS at the ends of the mantle's travel, a choked
 //! feed), each ending as
 //!
@@ -10,6 +10,10 @@
 //! - **wrong**: it ran to its end but the energy error is above the bound, mass changed or an
 //!   output is not finite: the failure the program did not catch;
 //! - **panicked**: a panic, caught here so that the atlas can say so (none is expected).
+//!
+//! A safety above 1 is refused by the engine; each such case is run once as a user gets it
+//! (refused) and once in group [`GUARD`] past the refusal, which maps what the runtime
+//! energy guard alone would catch.
 //!
 //! The energy error's order of convergence in the time step is fitted per law and resolution
 //! over the finished runs at safety ≤ 0.5, where the error is the integration's own.
@@ -33,6 +37,11 @@ pub const ENERGY_BOUND: f64 = 0.05;
 /// f64 arithmetic.
 pub const DEVICE_BOUND: f64 = 0.01;
 
+/// The group of the cases past the refusal: a safety above 1 run with the engine's
+/// `allow_unstable_dt` (no scene, flag or FMU parameter reaches it), to map what the runtime
+/// energy guard alone catches.
+pub const GUARD: &str = "guard";
+
 /// How a case ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -51,7 +60,8 @@ pub enum Outcome {
 /// One case of the atlas.
 #[derive(Clone, Debug, Serialize)]
 pub struct Case {
-    /// Which part of the matrix: "time step", "impact", "f32", "snap-back", "CSS", "feed".
+    /// Which part of the matrix: "time step", [`GUARD`], "impact", "f32", "snap-back", "CSS",
+    /// "feed".
     pub group: &'static str,
     /// The case in words.
     pub name: String,
@@ -204,6 +214,8 @@ impl Case {
 }
 
 /// One impact: a `cells`-cell granite rock of `size_m` onto a plate at `speed` m/s.
+/// Group [`GUARD`] runs it with the engine's `allow_unstable_dt`, past the refusal of a
+/// safety above 1.
 fn impact_case(
     group: &'static str,
     law: &str,
@@ -220,6 +232,7 @@ fn impact_case(
         law: law.to_string(),
         size: size_m,
         safety,
+        probe_guard: group == GUARD,
         ..ImpactOptions::default()
     };
     let name = format!("{law}, {cells} cells, safety {safety}, {speed} m/s, {size_m} m rock");
@@ -440,18 +453,26 @@ pub fn run_atlas(o: &AtlasOptions) -> Atlas {
         for &cells in &o.cells {
             let from = cases.len();
             for &safety in &o.safeties {
-                cases.push(impact_case(
-                    "time step",
-                    law,
-                    cells,
-                    safety,
-                    o.matrix_speed,
-                    0.1,
-                    o.seed,
-                ));
+                let groups: &[&'static str] = if safety > 1.0 {
+                    &["time step", GUARD]
+                } else {
+                    &["time step"]
+                };
+                for g in groups {
+                    cases.push(impact_case(
+                        g,
+                        law,
+                        cells,
+                        safety,
+                        o.matrix_speed,
+                        0.1,
+                        o.seed,
+                    ));
+                }
             }
             let pts: Vec<(f64, f64)> = cases[from..]
                 .iter()
+                .filter(|c| c.group == "time step")
                 .filter(|c| c.outcome == Outcome::Finished && c.safety <= 0.5)
                 .filter_map(|c| c.energy_error_rel.map(|e| (c.safety, e)))
                 .collect();

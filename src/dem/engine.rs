@@ -29,7 +29,8 @@ use std::time::Instant;
 pub struct EngineConfig {
     /// Fixed time step, s; `None` runs at `safety` × the critical estimate.
     pub dt: Option<f64>,
-    /// Fraction of the critical time step used when `dt` is `None`.
+    /// Fraction of the critical time step used when `dt` is `None`; above 1 it is refused
+    /// unless `allow_unstable_dt` is set.
     pub safety: f64,
     /// Gravitational acceleration, m/s².
     pub gravity: V3,
@@ -41,7 +42,8 @@ pub struct EngineConfig {
     /// suddenly applied to a rock at rest), whereas an unstable step grows without bound. A
     /// gain of half the run's energy scale separates the two.
     pub energy_tolerance: f64,
-    /// Accept a `dt` above the critical estimate (only for testing the runtime guard).
+    /// Accept a `dt` or a `safety` above the critical estimate (only for testing the runtime
+    /// guard: no scene, CLI flag or FMU parameter sets it).
     pub allow_unstable_dt: bool,
 }
 
@@ -314,7 +316,15 @@ impl Engine {
                         "no dynamic bodies: cannot choose a time step".into(),
                     ));
                 }
-                self.config.safety * crit
+                let dt = self.config.safety * crit;
+                // The runtime energy guard does not catch every step in 1–4× the estimate
+                // (the stability atlas: runs at 2–3× end with 5–53 % of their energy made up
+                // and no message), so a safety above 1 is refused as a fixed step above the
+                // estimate is.
+                if self.config.safety > 1.0 && !self.config.allow_unstable_dt {
+                    return Err(DemError::UnstableTimeStep { dt, dt_crit: crit });
+                }
+                dt
             }
         };
         self.compute_forces()?;
