@@ -13,3 +13,4 @@ pub mod io;
 pub mod rng;
 pub mod rock;
 pub mod stats;
+pub mod surrogate;
