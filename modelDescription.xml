@@ -86,6 +86,9 @@
       <Start value="lab-crusher.json"/>
     </String>
     <UInt64 name="seed" valueReference="22" causality="parameter" variability="fixed" start="0" description="Seed of every random choice (0: the scene's seed)"/>
+    <String name="fidelityPreset" valueReference="27" causality="parameter" variability="fixed" description="One of the scene's fidelity presets (the shipped scenes: coarse, medium, fine), setting cells per rock, softened-rock factor and time-step safety; cellsPerRock and timeStepSafety, when not 0, override it (empty: the scene's fidelity)">
+      <Start value=""/>
+    </String>
     <Int32 name="cellsPerRock" valueReference="23" causality="parameter" variability="fixed" start="0" min="0" max="2000" description="Voronoi cells per feed rock (0: the scene's)"/>
     <Float64 name="timeStepSafety" valueReference="24" causality="parameter" variability="fixed" start="0" min="0" max="0.9" description="Time step as a fraction of the critical one (0: the scene's)"/>
     <String name="bondLaw" valueReference="25" causality="parameter" variability="fixed" description="Bond law: brittle, linear-softening, sda-linear, sda-exponential or viscoplastic (empty: the scene's)">

@@ -14,6 +14,7 @@ fn main() -> ExitCode {
         Some("run") => cli::run_cmd::run(rest),
         Some("sweep") => cli::sweep_cmd::run(rest),
         Some("sweep-chart") => cli::sweep_cmd::chart(rest),
+        Some("presets") => cli::presets_cmd::run(rest),
         Some("pack") => cli::pack_cmd::run(rest),
         Some("--help") | Some("-h") | Some("help") => {
             // A closed pipe (`conecrusher --help | head`) is no error.

@@ -451,7 +451,7 @@ fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
 }
 
 /// `conecrusher sweep` runs each point as `conecrusher run` would: its 8-cells-per-rock point
-/// must give that run's responses, time step and mass to the last digit (only the wall time
+/// must give that run's (a preset overridden field by field) responses, time step and mass to the last digit (only the wall time
 /// may differ), its table must hold the same numbers as its JSON, its chart must be a PNG, and
 /// a bad point must be refused before anything runs.
 #[test]
@@ -471,7 +471,22 @@ fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
         serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
     };
     let sweep = run(&["sweep", "--cells-per-rock", "4,8"], &dir.join("sweep"));
-    let single = run(&["run", "--cells-per-rock", "8"], &dir.join("run"));
+    // The single run names a preset and overrides each of its three fields with the sweep's
+    // point: the flags beside a preset win.
+    let single = run(
+        &[
+            "run",
+            "--preset",
+            "coarse",
+            "--cells-per-rock",
+            "8",
+            "--material-scale",
+            "0.001",
+            "--time-step-safety",
+            "0.5",
+        ],
+        &dir.join("run"),
+    );
     let points = sweep.as_array().unwrap();
     assert_eq!(points.len(), 2);
     assert_eq!(points[0]["cells_per_rock"], 4);
@@ -493,6 +508,7 @@ fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
         "cells_max",
         "revolutions",
         "material_scale",
+        "time_step_safety",
     ] {
         assert_eq!(points[1][k], single[k], "{k}");
     }
@@ -515,6 +531,7 @@ fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
             .collect();
         for key in [
             "cells_per_rock",
+            "time_step_safety",
             "dt_s",
             "power_kw",
             "power_kw_se",
@@ -549,6 +566,8 @@ fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
         vec!["sweep", "--cells-per-rock", "8,0"],
         vec!["sweep", "--cells-per-rock", "8,x"],
         vec!["sweep", "--material-scale", "0.001,2"],
+        vec!["sweep", "--time-step-safety", "0.5,1.5"],
+        vec!["sweep", "--preset", "ultra"],
         vec!["sweep", "--snapshots", "0.1"],
         vec!["sweep", "--reference", "/nonexistent/summary.json"],
     ] {

@@ -6,6 +6,7 @@
 pub mod bench_cmd;
 pub mod feed_arg;
 pub mod pack_cmd;
+pub mod presets_cmd;
 pub mod run_cmd;
 pub mod stability_cmd;
 pub mod sweep_cmd;
@@ -125,6 +126,7 @@ pub fn usage() -> String {
     lines.push(run_cmd::resume_usage());
     lines.push(sweep_cmd::SWEEP.usage());
     lines.push(sweep_cmd::CHART.usage());
+    lines.push(presets_cmd::PRESETS.usage());
     lines.push(pack_cmd::PACK.usage());
     lines.extend(bench_cmd::BENCHES.iter().map(|c| c.usage()));
     lines.push(format!("laws: {}", conecrusher::dem::bondlaw::law_names()));
@@ -190,11 +192,12 @@ mod tests {
     #[test]
     fn the_usage_lists_each_command_with_exactly_the_flags_it_parses() {
         let text = usage();
-        for c in
-            bench_cmd::BENCHES
-                .iter()
-                .chain([&run_cmd::RUN, &sweep_cmd::SWEEP, &pack_cmd::PACK])
-        {
+        for c in bench_cmd::BENCHES.iter().chain([
+            &run_cmd::RUN,
+            &sweep_cmd::SWEEP,
+            &pack_cmd::PACK,
+            &presets_cmd::PRESETS,
+        ]) {
             let line = text
                 .lines()
                 .find(|l| l.starts_with(&format!("  conecrusher {} ", c.name)))

@@ -32,6 +32,8 @@ pub mod shared {
     pub const JSON: Flag = switch("json");
     /// `--feed-psd SIEVE:PASSING,..|FILE`.
     pub const FEED_PSD: Flag = flag("feed-psd", "MM:PASSING,..|FILE");
+    /// `--preset NAME`: one of the scene's fidelity presets.
+    pub const PRESET: Flag = flag("preset", "coarse|medium|fine");
 }
 
 use shared::*;
@@ -50,8 +52,10 @@ pub const RUN: Command = Command {
         OUT,
         flag("snapshots", "S"),
         BACKEND,
+        PRESET,
         flag("cells-per-rock", "N"),
         flag("material-scale", "S"),
+        flag("time-step-safety", "F"),
         AVERAGE_FROM,
         flag("checkpoint", "WALL_S"),
         flag("resume", "CHECKPOINT"),
@@ -97,6 +101,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
             if let Some(v) = f.get::<f64>("material-scale")? {
                 scene.fidelity.material_scale = material_scale(v)?;
+            }
+            if let Some(v) = f.get::<f64>("time-step-safety")? {
+                scene.fidelity.time_step_safety = v;
+                scene.validate()?;
             }
             Start::Scene(Box::new(scene))
         }
@@ -183,6 +191,12 @@ pub fn scene_with_overrides(path: Option<&Path>, f: &Flags) -> Result<Scene, Str
         Some(p) => Scene::from_file(p)?,
         None => Scene::lab(),
     };
+    // The preset first, so that a fidelity flag beside it overrides its field.
+    if let Some(name) = f.get::<String>("preset")? {
+        scene
+            .apply_preset(&name)
+            .map_err(|e| format!("--preset: {e}"))?;
+    }
     if let Some(v) = f.get::<f64>("css")? {
         scene.css_mm = positive("css", v)?;
     }

@@ -1,5 +1,6 @@
 //! `conecrusher sweep [SCENE.json] [flags]`: the fidelity trade-off. The scene is run once per
-//! cells-per-rock count and softened-rock factor asked for, each exactly as `conecrusher run`
+//! cells-per-rock count, softened-rock factor and time-step safety asked for, each exactly as
+//! `conecrusher run`
 //! would run it, and the machine's responses are tabulated and charted against what each run
 //! cost.
 
@@ -19,12 +20,14 @@ pub const SWEEP: Command = Command {
     flags: &[
         flag("cells-per-rock", "N1,N2,.."),
         flag("material-scale", "S1,S2,.."),
+        flag("time-step-safety", "F1,F2,.."),
         TIME,
         CSS,
         SPEED,
         FEED,
         FEED_PSD,
         SEED,
+        PRESET,
         OUT,
         BACKEND,
         AVERAGE_FROM,
@@ -88,6 +91,7 @@ fn draw_chart(runs: &[Summary], reference: &Reference, path: &Path) -> Result<()
 const COLUMNS: &[&str] = &[
     "cells_per_rock",
     "material_scale",
+    "time_step_safety",
     "dt_s",
     "sim_s",
     "wall_s",
@@ -129,6 +133,7 @@ fn row(s: &Summary) -> Vec<f64> {
     vec![
         s.cells_per_rock as f64,
         s.material_scale,
+        s.time_step_safety,
         s.dt_s,
         s.sim_s,
         s.wall_s,
@@ -174,9 +179,32 @@ fn list<T>(
     Ok(Some(v))
 }
 
-/// The folder of one run inside the sweep's `out`.
-fn point_dir(out: &Path, cells: usize, scale: f64) -> PathBuf {
-    out.join(format!("cells-{cells}_scale-{scale}"))
+/// One design point: cells per rock, material scale, time-step safety.
+#[derive(Clone, Copy)]
+struct Point {
+    cells: usize,
+    scale: f64,
+    safety: f64,
+}
+
+impl Point {
+    /// The point in words, for progress and errors.
+    fn words(&self) -> String {
+        format!(
+            "{} cells per rock, material scale {}, time-step safety {}",
+            self.cells, self.scale, self.safety
+        )
+    }
+
+    /// Its folder inside the sweep's `out`; the safety is named only when the sweep was given
+    /// a list of them.
+    fn dir(&self, out: &Path, safety_listed: bool) -> PathBuf {
+        let mut name = format!("cells-{}_scale-{}", self.cells, self.scale);
+        if safety_listed {
+            name += &format!("_safety-{}", self.safety);
+        }
+        out.join(name)
+    }
 }
 
 /// Write the table, the JSON list and the chart of the runs so far.
@@ -209,6 +237,12 @@ pub fn run(args: &[String]) -> Result<(), String> {
             .and_then(material_scale)
     })?
     .unwrap_or_else(|| vec![base.fidelity.material_scale]);
+    let safeties = list(&f, "time-step-safety", |x| {
+        x.parse::<f64>()
+            .map_err(|_| format!("--time-step-safety: cannot read '{x}'"))
+    })?;
+    let safety_listed = safeties.is_some();
+    let safeties = safeties.unwrap_or_else(|| vec![base.fidelity.time_step_safety]);
     let time = positive("time", f.get::<f64>("time")?.unwrap_or(1.0))?;
     let out = PathBuf::from(
         f.get::<String>("out")?
@@ -220,44 +254,50 @@ pub fn run(args: &[String]) -> Result<(), String> {
     // Every point's scene is checked before the first one runs, so a bad count fails at once
     // rather than hours into a sweep.
     let mut scenes = Vec::new();
-    for &s in &scales {
-        for &n in &cells {
-            let mut scene = base.clone();
-            scene.fidelity.cells_per_rock = n;
-            scene.fidelity.material_scale = s;
-            scene.output.snapshot_interval_s = 0.0;
-            scene
-                .validate()
-                .map_err(|e| format!("{n} cells per rock, material scale {s}: {e}"))?;
-            scenes.push((n, s, scene));
+    for &safety in &safeties {
+        for &scale in &scales {
+            for &cells in &cells {
+                let p = Point {
+                    cells,
+                    scale,
+                    safety,
+                };
+                let mut scene = base.clone();
+                scene.fidelity.cells_per_rock = cells;
+                scene.fidelity.material_scale = scale;
+                scene.fidelity.time_step_safety = safety;
+                scene.output.snapshot_interval_s = 0.0;
+                scene
+                    .validate()
+                    .map_err(|e| format!("{}: {e}", p.words()))?;
+                scenes.push((p, scene));
+            }
         }
     }
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let total = scenes.len();
     let mut runs: Vec<Summary> = Vec::new();
-    for (k, (n, s, scene)) in scenes.into_iter().enumerate() {
-        eprintln!(
-            "sweep {}/{total}: {n} cells per rock, material scale {s}",
-            k + 1
-        );
+    for (k, (p, scene)) in scenes.into_iter().enumerate() {
+        eprintln!("sweep {}/{total}: {}", k + 1, p.words());
         let summary = simulate(
             Start::Scene(Box::new(scene)),
             time,
             window,
             choice,
-            &point_dir(&out, n, s),
+            &p.dir(&out, safety_listed),
             None,
         )
-        .map_err(|e| format!("{n} cells per rock, material scale {s}: {e}"))?;
+        .map_err(|e| format!("{}: {e}", p.words()))?;
         runs.push(summary);
         // The table grows as the runs end, so a long sweep that is stopped keeps its points.
         write_all(&out, &runs, &reference)?;
     }
     emit(json, &runs, || {
         println!(
-            "{:>6} {:>9} {:>10} {:>12} {:>18} {:>18} {:>18} {:>18} {:>14} {:>7}",
+            "{:>6} {:>9} {:>7} {:>10} {:>12} {:>18} {:>18} {:>18} {:>18} {:>14} {:>7}",
             "cells",
             "scale",
+            "safety",
             "dt s",
             "wall s/sim s",
             "power kW",
@@ -269,9 +309,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
         );
         for r in &runs {
             println!(
-                "{:>6} {:>9} {:>10.3e} {:>12.1} {:>18} {:>18} {:>18} {:>18} {:>14} {:>7}",
+                "{:>6} {:>9} {:>7} {:>10.3e} {:>12.1} {:>18} {:>18} {:>18} {:>18} {:>14} {:>7}",
                 r.cells_per_rock,
                 r.material_scale,
+                r.time_step_safety,
                 r.dt_s,
                 r.wall_s / r.sim_s.max(1e-12),
                 pm(r.power_kw, r.power_kw_se, 4),

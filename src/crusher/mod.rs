@@ -12,6 +12,7 @@ pub mod feed;
 pub mod feed_psd;
 pub mod machine;
 pub mod on_device;
+pub mod preset;
 pub mod psd;
 pub mod report;
 pub mod scene;

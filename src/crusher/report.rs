@@ -155,10 +155,19 @@ pub struct Summary {
     pub cells_per_rock: usize,
     /// Similitude factor on the rock's stiffness and strength.
     pub material_scale: f64,
+    /// Time step as a fraction of the critical estimate (summaries written before this
+    /// field ran at the scenes' 0.5).
+    #[serde(default = "half")]
+    pub time_step_safety: f64,
     /// Rocks fed.
     pub rocks_fed: u64,
     /// Product particles.
     pub product_particles: usize,
+}
+
+/// The time-step safety of a summary that does not say.
+fn half() -> f64 {
+    0.5
 }
 
 /// The standard errors of a window's responses, in the summary's units.
@@ -277,6 +286,7 @@ impl Crusher {
             law: self.engine.law_name().to_string(),
             cells_per_rock: self.scene.fidelity.cells_per_rock,
             material_scale: self.scene.fidelity.material_scale,
+            time_step_safety: self.scene.fidelity.time_step_safety,
             rocks_fed: self.feeder.rocks,
             product_particles: self.products.len(),
         }

@@ -3,8 +3,10 @@
 //! checks it; everything past this module is SI.
 
 use super::feed_psd;
+use super::preset::Preset;
 use crate::dem::Material;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// How the mantle spins about its own axis.
@@ -223,6 +225,10 @@ pub struct Scene {
     /// Seed of every random choice (feed sizes, templates, orientations, strengths).
     #[serde(default = "d_seed")]
     pub seed: u64,
+    /// Named fidelity presets (coarse, medium, fine) read off the scene's sweep; none by
+    /// default. See [`super::preset`].
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub presets: BTreeMap<String, Preset>,
     /// Directory the scene was read from, for relative paths.
     #[serde(skip)]
     pub base_dir: Option<PathBuf>,
@@ -452,7 +458,7 @@ impl Scene {
             self.output.snapshot_interval_s,
         )?;
         self.material()?;
-        Ok(())
+        self.check_presets()
     }
 
     /// Smallest feed rock simulated, mm: `fidelity.min_rock_mm`, or the smallest size of the

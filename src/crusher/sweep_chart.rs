@@ -3,7 +3,7 @@
 //! sweep's finest, or one the user names) with an error bar of one standard error of the
 //! difference (both runs' errors), against the run's cost in wall seconds per simulated second
 //! on a log axis. Points are labelled with their cells per rock, one colour per softened-rock
-//! factor; the Pareto front (no run cheaper and closer) is ringed. The last panel is the
+//! factor and time-step safety; the Pareto front (no run cheaper and closer) is ringed. The last panel is the
 //! largest of the five differences, with its front joined: the presets are read off it.
 
 use super::accuracy::{cost, pareto, relative, Difference, RESPONSES};
@@ -14,16 +14,30 @@ use std::path::Path;
 
 const COLOURS: [RGBColor; 6] = [BLUE, RED, GREEN, MAGENTA, BLACK, CYAN];
 
-/// The runs grouped by softened-rock factor, in the order first met.
-fn groups(rows: &[Summary]) -> Vec<(f64, Vec<usize>)> {
-    let mut g: Vec<(f64, Vec<usize>)> = Vec::new();
+/// The runs grouped by softened-rock factor and time-step safety, in the order first met,
+/// each with its legend (the safety named only where the runs differ in it).
+fn groups(rows: &[Summary]) -> Vec<(String, Vec<usize>)> {
+    let one_safety = rows
+        .iter()
+        .all(|r| r.time_step_safety == rows[0].time_step_safety);
+    let mut g: Vec<((f64, f64), Vec<usize>)> = Vec::new();
     for (i, r) in rows.iter().enumerate() {
-        match g.iter_mut().find(|(s, _)| *s == r.material_scale) {
+        let key = (r.material_scale, r.time_step_safety);
+        match g.iter_mut().find(|(k, _)| *k == key) {
             Some((_, v)) => v.push(i),
-            None => g.push((r.material_scale, vec![i])),
+            None => g.push((key, vec![i])),
         }
     }
-    g
+    g.into_iter()
+        .map(|((s, f), v)| {
+            let name = if one_safety {
+                format!("s = {s}")
+            } else {
+                format!("s = {s}, safety {f}")
+            };
+            (name, v)
+        })
+        .collect()
 }
 
 /// A log range around positive values (a decade each way for a single one).
@@ -94,7 +108,7 @@ fn panel(
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
         c.draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
             .map_err(err)?
-            .label(format!("s = {s}"))
+            .label(s.clone())
             .legend(move |(px, py)| {
                 PathElement::new(vec![(px, py), (px + 20, py)], colour.stroke_width(2))
             });

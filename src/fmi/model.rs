@@ -40,6 +40,9 @@ pub struct Settings {
     pub scene: String,
     /// Seed (0: the scene's).
     pub seed: u64,
+    /// Fidelity preset of the scene (empty: the scene's fidelity).
+    #[serde(default)]
+    pub fidelity_preset: String,
     /// Cells per rock (0: the scene's).
     pub cells_per_rock: i32,
     /// Time-step safety (0: the scene's).
@@ -62,6 +65,7 @@ impl Settings {
             feed_psd: var::float_start("feedPsd").to_vec(),
             scene: var::string_start("scene").to_string(),
             seed: 0,
+            fidelity_preset: var::string_start("fidelityPreset").to_string(),
             cells_per_rock: 0,
             time_step_safety: f("timeStepSafety").unwrap_or(0.0),
             bond_law: var::string_start("bondLaw").to_string(),
@@ -191,6 +195,11 @@ impl CrusherModel {
         }
         if set.seed != 0 {
             s.seed = set.seed;
+        }
+        // The preset first: cellsPerRock and timeStepSafety beside it override its fields.
+        if !set.fidelity_preset.is_empty() {
+            s.apply_preset(&set.fidelity_preset)
+                .map_err(|e| format!("fidelityPreset: {e}"))?;
         }
         if set.cells_per_rock > 0 {
             s.fidelity.cells_per_rock = set.cells_per_rock as usize;
@@ -481,6 +490,7 @@ impl Model for CrusherModel {
         match v.vr {
             var::VR_SCENE => Ok(self.settings.scene.clone()),
             var::VR_BOND_LAW => Ok(self.settings.bond_law.clone()),
+            var::VR_FIDELITY_PRESET => Ok(self.settings.fidelity_preset.clone()),
             var::VR_BACKEND => Ok(self.settings.backend.clone()),
             _ => unreadable(v),
         }
@@ -501,6 +511,17 @@ impl Model for CrusherModel {
                     law_by_name(x).map_err(|e| format!("bondLaw: {e}"))?;
                 }
                 self.settings.bond_law = x.to_string();
+            }
+            var::VR_FIDELITY_PRESET => {
+                // Checked against the scene loaded now; a scene set later is checked again
+                // when the instance leaves initialization.
+                if !x.is_empty() {
+                    self.scene
+                        .clone()
+                        .apply_preset(x)
+                        .map_err(|e| format!("fidelityPreset: {e}"))?;
+                }
+                self.settings.fidelity_preset = x.to_string();
             }
             var::VR_BACKEND => {
                 if !BACKEND_NAMES.contains(&x) {

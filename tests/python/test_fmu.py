@@ -232,6 +232,56 @@ def test_scene_parameter_errors_name_the_reason(md, unzipped, vr, tmp_path):
     s.freeInstance()
 
 
+def test_fidelity_preset_is_its_three_fields_and_an_unknown_one_is_refused(md, unzipped, vr):
+    """`fidelityPreset` sets the scene's preset: a preset with the scene's own softened-rock
+    factor must step exactly as the same cells per rock and time-step safety set one by one
+    (an independent path through the FMU's parameters), and differ from the scene's own
+    fidelity. A name the scene does not have is an error listing the names it has."""
+    import json
+
+    scene = json.loads((Path(unzipped) / "resources" / "lab-crusher.json").read_text())
+    fid = scene["fidelity"]
+    name, p = next(
+        (n, p)
+        for n, p in scene["presets"].items()
+        if p["material_scale"] == fid["material_scale"]
+        and (p["cells_per_rock"], p["time_step_safety"])
+        != (fid["cells_per_rock"], fid["time_step_safety"])
+    )
+
+    def by_preset(s):
+        s.setString([vr["fidelityPreset"]], [name])
+
+    def by_fields(s):
+        s.setInt32([vr["cellsPerRock"]], [p["cells_per_rock"]])
+        s.setFloat64([vr["timeStepSafety"]], [p["time_step_safety"]])
+
+    keys = ("power", "pressure", "crushingForce", "mantlePower", "holdup", "productMass")
+    runs = []
+    for setup in (by_preset, by_fields, None):
+        s = started(md, unzipped, setup=setup)
+        t = 0.0
+        rows = []
+        for _ in range(6):
+            s.doStep(currentCommunicationPoint=t, communicationStepSize=0.1)
+            t += 0.1
+            rows.append(s.getFloat64([vr[k] for k in keys]))
+        if setup is by_preset:
+            assert s.getString([vr["fidelityPreset"]]) == [name]
+        s.terminate()
+        s.freeInstance()
+        runs.append(rows)
+    assert runs[0] == runs[1]
+    assert runs[0] != runs[2], f"preset {name} steps as the scene's own fidelity"
+
+    log = Log()
+    s = make(md, unzipped, log=log)
+    with pytest.raises(FMICallException):
+        s.setString([vr["fidelityPreset"]], ["ultra"])
+    assert all(n in log.text() for n in scene["presets"]), log.text()
+    s.freeInstance()
+
+
 def test_backend_gpu_runs_the_crusher_on_the_device_and_says_so(md, unzipped, vr):
     """Asking for the GPU puts the crusher's engine on the device (lavapipe here); the FMU
     logs which backend runs, with the adapter, and the step works as on the CPU (an empty
