@@ -14,6 +14,8 @@ fn main() -> ExitCode {
         Some("run") => cli::run_cmd::run(rest),
         Some("sweep") => cli::sweep_cmd::run(rest),
         Some("sweep-chart") => cli::sweep_cmd::chart(rest),
+        Some("calibrate-surrogate") => cli::calibrate_cmd::run(rest),
+        Some("surrogate") => cli::surrogate_cmd::run(rest),
         Some("presets") => cli::presets_cmd::run(rest),
         Some("pack") => cli::pack_cmd::run(rest),
         Some("--help") | Some("-h") | Some("help") => {

@@ -4,11 +4,13 @@
 //! modules: [`run_cmd`], [`sweep_cmd`], [`bench_cmd`], [`pack_cmd`].
 
 pub mod bench_cmd;
+pub mod calibrate_cmd;
 pub mod feed_arg;
 pub mod pack_cmd;
 pub mod presets_cmd;
 pub mod run_cmd;
 pub mod stability_cmd;
+pub mod surrogate_cmd;
 pub mod sweep_cmd;
 
 use conecrusher::dem::Material;
@@ -127,6 +129,8 @@ pub fn usage() -> String {
     lines.push(sweep_cmd::SWEEP.usage());
     lines.push(sweep_cmd::CHART.usage());
     lines.push(presets_cmd::PRESETS.usage());
+    lines.push(calibrate_cmd::CALIBRATE.usage());
+    lines.push(surrogate_cmd::SURROGATE.usage());
     lines.push(pack_cmd::PACK.usage());
     lines.extend(bench_cmd::BENCHES.iter().map(|c| c.usage()));
     lines.push(format!("laws: {}", conecrusher::dem::bondlaw::law_names()));
@@ -154,6 +158,19 @@ impl Flags {
     /// Whether the switch `name` was given.
     pub fn has(&self, name: &str) -> bool {
         self.switches.iter().any(|s| s == name)
+    }
+
+    /// These flags without the flags `names` (a command that reads them its own way).
+    pub fn without(&self, names: &[&str]) -> Flags {
+        Flags {
+            pairs: self
+                .pairs
+                .iter()
+                .filter(|(k, _)| !names.contains(&k.as_str()))
+                .cloned()
+                .collect(),
+            switches: self.switches.clone(),
+        }
     }
 }
 
@@ -197,6 +214,8 @@ mod tests {
             &sweep_cmd::SWEEP,
             &pack_cmd::PACK,
             &presets_cmd::PRESETS,
+            &calibrate_cmd::CALIBRATE,
+            &surrogate_cmd::SURROGATE,
         ]) {
             let line = text
                 .lines()

@@ -36,17 +36,29 @@ pub fn chamber_volume(concave: &Profile, mantle: &Profile, mantle_z: f64, z0: f6
         .sum()
 }
 
-/// Cells in the chamber of `machine` (mantle at offset `h`, m) when the feed of `scene` fills
-/// it.
-pub fn cells_when_full(scene: &Scene, machine: &Machine, h: f64) -> usize {
-    let volume = chamber_volume(
+/// The chamber's volume from the outlet to the feed's release height, m³ (mantle at offset
+/// `h`, m).
+fn full_volume(scene: &Scene, machine: &Machine, h: f64) -> f64 {
+    chamber_volume(
         &machine.concave,
         &machine.mantle,
         machine.pivot_z + h,
         machine.discharge_z,
         scene.feed.release_z_mm * MM,
-    );
-    let solid = SOLID_FRACTION * volume;
+    )
+}
+
+/// The rock the chamber holds when full, kg: its volume from the outlet to the release
+/// height at [`SOLID_FRACTION`] and the rock's density (the same estimate as
+/// [`cells_when_full`]).
+pub fn full_holdup_kg(scene: &Scene, machine: &Machine, h: f64) -> Result<f64, String> {
+    Ok(SOLID_FRACTION * full_volume(scene, machine, h) * scene.material()?.density)
+}
+
+/// Cells in the chamber of `machine` (mantle at offset `h`, m) when the feed of `scene` fills
+/// it.
+pub fn cells_when_full(scene: &Scene, machine: &Machine, h: f64) -> usize {
+    let solid = SOLID_FRACTION * full_volume(scene, machine, h);
     let sizes = &scene.feed.sizes_mm;
     let total: f64 = scene.feed.mass_fractions.iter().sum();
     let mut cells = 0.0;

@@ -130,15 +130,31 @@ pub fn nelder_mead(
     simplex.swap_remove(0)
 }
 
-/// The breakage parameters of the unconstrained vector θ = (ln K1/CSS, ln(K2/CSS − K1/CSS),
-/// ln K3, logit t10).
+/// The bounds the breakage fit keeps to, each (low, high): K1/CSS, K2/CSS − K1/CSS, K3 and
+/// t10. They widen the data sheet's ranges for cone crushers (K1 0.5–0.95 CSS, K2 1.7–3.5
+/// CSS, K3 about 2.3) by about half a range each way, so that a sparse or bimodal DEM PSD
+/// (a few fragments and the fines of crumbled cells) cannot pull the fit to a degenerate
+/// curve (K3 in the thousands, t10 of 0).
+pub const BREAKAGE_BOUNDS: [(f64, f64); 4] = [(0.3, 1.5), (0.2, 4.0), (0.5, 8.0), (0.02, 0.9)];
+
+/// `x` in (lo, hi) from the unbounded `t` (a logistic map), and back.
+fn bounded(t: f64, (lo, hi): (f64, f64)) -> f64 {
+    lo + (hi - lo) / (1.0 + (-t).exp())
+}
+fn unbounded(x: f64, (lo, hi): (f64, f64)) -> f64 {
+    let u = (x - lo) / (hi - lo);
+    (u / (1.0 - u)).ln()
+}
+
+/// The breakage parameters of the unbounded vector θ, each within [`BREAKAGE_BOUNDS`].
 fn breakage_of(t: &[f64]) -> BreakageParams {
-    let k1 = t[0].exp();
+    let b = BREAKAGE_BOUNDS;
+    let k1 = bounded(t[0], b[0]);
     BreakageParams {
         k1_per_css: k1,
-        k2_per_css: k1 + t[1].exp(),
-        k3: t[2].exp(),
-        t10: 1.0 / (1.0 + (-t[3]).exp()),
+        k2_per_css: k1 + bounded(t[1], b[1]),
+        k3: bounded(t[2], b[2]),
+        t10: bounded(t[3], b[3]),
     }
 }
 
@@ -253,8 +269,14 @@ pub fn fit(
             .sum()
     };
     // From the middle of the data sheet's ranges: K1 0.8 CSS, K2 2.2 CSS, K3 2.3, t10 0.2.
-    let start = [0.8f64.ln(), 1.4f64.ln(), 2.3f64.ln(), (0.2f64 / 0.8).ln()];
-    let (t, _) = nelder_mead(misfit, &start, 0.3, 1e-14, 4000);
+    let b = BREAKAGE_BOUNDS;
+    let start = [
+        unbounded(0.8, b[0]),
+        unbounded(1.4, b[1]),
+        unbounded(2.3, b[2]),
+        unbounded(0.2, b[3]),
+    ];
+    let (t, _) = nelder_mead(misfit, &start, 0.5, 1e-14, 4000);
     let breakage = breakage_of(&t);
     let range = |f: &dyn Fn(&DemPoint) -> f64| Range {
         min: points.iter().map(f).fold(f64::INFINITY, f64::min),

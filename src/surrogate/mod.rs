@@ -6,6 +6,7 @@
 //! hold-up or queue to the rounding of a few subtractions.
 
 pub mod breakage;
+pub mod calibration;
 pub mod chamber;
 pub mod fit;
 pub mod model;

@@ -1,0 +1,238 @@
+//! `conecrusher calibrate-surrogate [SCENE.json] --css MM1,.. --speed RPM1,.. --feed TPH1,..`:
+//! runs the scene's DEM at every combination of the three lists, each exactly as
+//! `conecrusher run` would run it, and fits the reduced-order crusher to the runs
+//! (`conecrusher::surrogate`), writing `calibration.json` with its provenance and residuals.
+
+use super::run_cmd::shared::*;
+use super::run_cmd::{
+    backend, material_scale, scene_with_overrides, simulate, split_scene, window, Start,
+};
+use super::{emit, flag, positive, Command, Flags};
+use conecrusher::crusher::capacity::full_holdup_kg;
+use conecrusher::crusher::report::Window;
+use conecrusher::crusher::Machine;
+use conecrusher::surrogate::calibration::{
+    calibrate, fnv1a_hex, iso_utc, Calibration, DesignPoint, Provenance,
+};
+use std::path::PathBuf;
+
+/// `calibrate-surrogate`'s flags.
+pub const CALIBRATE: Command = Command {
+    name: "calibrate-surrogate",
+    args: "[SCENE.json]",
+    flags: &[
+        flag("css", "MM1,MM2,.."),
+        flag("speed", "RPM1,RPM2,.."),
+        flag("feed", "TPH1,TPH2,.."),
+        TIME,
+        AVERAGE_FROM,
+        FEED_PSD,
+        SEED,
+        PRESET,
+        flag("cells-per-rock", "N"),
+        flag("material-scale", "S"),
+        OUT,
+        BACKEND,
+        JSON,
+    ],
+};
+
+/// A comma-separated list of numbers from flag `name`, or the scene's value alone.
+fn numbers(f: &Flags, name: &str, default: f64) -> Result<Vec<f64>, String> {
+    let Some(text) = f.get::<String>(name)? else {
+        return Ok(vec![default]);
+    };
+    text.split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("--{name}: cannot read '{x}'"))
+        })
+        .collect()
+}
+
+/// The program that runs: the crate's version and, in a git checkout, its commit.
+fn build() -> String {
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let version = format!("conecrusher {}", env!("CARGO_PKG_VERSION"));
+    match git(&["rev-parse", "--short=12", "HEAD"]) {
+        Some(c) => {
+            let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
+                .is_some_and(|s| !s.is_empty());
+            format!("{version}, commit {c}{}", if dirty { "+dirty" } else { "" })
+        }
+        None => format!("{version} (no git checkout)"),
+    }
+}
+
+/// Run the command.
+pub fn run(args: &[String]) -> Result<(), String> {
+    let (scene_path, rest) = split_scene(args);
+    let f = CALIBRATE.parse(rest)?;
+    // The lists are the design; `scene_with_overrides` must not read them as one value.
+    let mut base = scene_with_overrides(scene_path.as_deref(), &without_lists(&f))?;
+    if let Some(v) = f.get::<usize>("cells-per-rock")? {
+        base.fidelity.cells_per_rock = v;
+    }
+    if let Some(v) = f.get::<f64>("material-scale")? {
+        base.fidelity.material_scale = material_scale(v)?;
+    }
+    base.output.snapshot_interval_s = 0.0;
+    base.validate()?;
+    let css = numbers(&f, "css", base.css_mm)?;
+    let speed = numbers(&f, "speed", base.eccentric_speed_rpm)?;
+    let feed = numbers(&f, "feed", base.feed.rate_tph)?;
+    let time = positive("time", f.get::<f64>("time")?.unwrap_or(4.0))?;
+    let window = window(&f)?;
+    let choice = backend(&f)?;
+    let out = PathBuf::from(
+        f.get::<String>("out")?
+            .unwrap_or_else(|| "out/calibration".into()),
+    );
+    let digest = fnv1a_hex(
+        serde_json::to_string(&base)
+            .map_err(|e| e.to_string())?
+            .as_bytes(),
+    );
+    // Every point is checked before the first runs.
+    let mut scenes = Vec::new();
+    for &c in &css {
+        for &n in &speed {
+            for &q in &feed {
+                let mut s = base.clone();
+                s.css_mm = c;
+                s.eccentric_speed_rpm = n;
+                s.feed.rate_tph = q;
+                s.validate()
+                    .and_then(|_| {
+                        Machine::from_spec(&s.machine)?
+                            .offset_for_css(c * 1e-3)
+                            .map(|_| ())
+                    })
+                    .map_err(|e| format!("CSS {c} mm, {n} rpm, {q} t/h: {e}"))?;
+                scenes.push((c, n, q, s));
+            }
+        }
+    }
+    // The power laws fit a coefficient, the hold-up's exponent and one exponent per input
+    // that varies.
+    let varied = [&css, &speed, &feed].iter().filter(|l| l.len() > 1).count();
+    if scenes.len() < varied + 2 {
+        return Err(format!(
+            "{} design points cannot fit the power laws in the hold-up and {varied} varied              input(s): give at least {} (more values in --css, --speed or --feed)",
+            scenes.len(),
+            varied + 2
+        ));
+    }
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let total = scenes.len();
+    let mut points = Vec::new();
+    for (k, (c, n, q, s)) in scenes.into_iter().enumerate() {
+        eprintln!(
+            "calibration {}/{total}: CSS {c} mm, {n} rpm, {q} t/h",
+            k + 1
+        );
+        let dir = out.join(format!("css-{c}_speed-{n}_feed-{q}"));
+        let summary = simulate(Start::Scene(Box::new(s)), time, window, choice, &dir, None)
+            .map_err(|e| format!("CSS {c} mm, {n} rpm, {q} t/h: {e}"))?;
+        points.push(DesignPoint {
+            css_mm: c,
+            speed_rpm: n,
+            feed_tph: q,
+            summary,
+        });
+    }
+    let machine = Machine::from_spec(&base.machine)?;
+    let full = full_holdup_kg(&base, &machine, machine.offset_for_css(base.css_mm * 1e-3)?)?;
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let provenance = Provenance {
+        scene: base.name.clone(),
+        scene_digest: digest,
+        fidelity: base.fidelity.clone(),
+        build: build(),
+        date_utc: iso_utc(now),
+        run_time_s: time,
+        average_from_s: match window {
+            Window::From(t) => Some(t),
+            Window::LastHalf => None,
+        },
+        points,
+    };
+    let cal = calibrate(&base, provenance, full)?;
+    let path = out.join("calibration.json");
+    write(&cal, &path)?;
+    emit(f.has("json"), &cal, || print(&cal, &path))
+}
+
+/// `f` without the three design lists.
+fn without_lists(f: &Flags) -> Flags {
+    f.without(&["css", "speed", "feed"])
+}
+
+/// Write the calibration as pretty JSON.
+fn write(c: &Calibration, path: &std::path::Path) -> Result<(), String> {
+    let text = serde_json::to_string_pretty(c).map_err(|e| e.to_string())?;
+    std::fs::write(path, text + "\n").map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// The calibration for a person: the fitted parameters and the largest residuals.
+fn print(c: &Calibration, path: &std::path::Path) {
+    let m = &c.model;
+    let b = &m.breakage;
+    println!(
+        "{} design points of scene '{}' ({} cells per rock, s = {})",
+        c.provenance.points.len(),
+        c.provenance.scene,
+        c.provenance.fidelity.cells_per_rock,
+        c.provenance.fidelity.material_scale
+    );
+    println!(
+        "residence time {:.3} s at the reference (speed exponent {:.2}, CSS exponent {:.2}); \
+         chamber full at {:.3} kg",
+        m.residence_s.coefficient,
+        m.residence_s.speed_exponent,
+        m.residence_s.css_exponent,
+        m.max_holdup_kg
+    );
+    println!(
+        "classification K1 {:.2} CSS, K2 {:.2} CSS, K3 {:.2}; breakage t10 {:.3}",
+        b.k1_per_css, b.k2_per_css, b.k3, b.t10
+    );
+    let worst = |f: &dyn Fn(&conecrusher::surrogate::fit::Residual) -> f64| {
+        c.residuals
+            .iter()
+            .map(f)
+            .fold(0.0, |a: f64, x| a.max(x.abs()))
+    };
+    println!(
+        "largest residuals: residence {:.1} %, power {:.1} %, pressure {:.1} %, force {:.1} %, \
+         PSD {:.3}",
+        100.0 * worst(&|r| r.residence_rel),
+        100.0 * worst(&|r| r.mantle_power_rel),
+        100.0 * worst(&|r| r.pressure_rel),
+        100.0 * worst(&|r| r.crushing_force_rel),
+        worst(&|r| r.psd_max_abs)
+    );
+    let unsteady = c
+        .provenance
+        .points
+        .iter()
+        .filter(|p| !p.summary.steady)
+        .count();
+    if unsteady > 0 {
+        println!(
+            "warning: {unsteady} of the design points were not steady: run them longer \
+             (--time) or average later (--average-from)"
+        );
+    }
+    println!("calibration in {}", path.display());
+}

@@ -1,0 +1,248 @@
+//! A calibration file: the fitted reduced-order crusher with its provenance (the scene and
+//! its digest, the DEM's fidelity, every design point's summary with its standard errors, the
+//! build and the date) and the fit's residuals. Written by `conecrusher calibrate-surrogate`,
+//! read by the FMU's surrogate fidelity.
+
+use super::fit::{fit, DemPoint, EmptyMachine, Residual};
+use super::model::Model;
+use crate::crusher::report::Summary;
+use crate::crusher::scene::{FidelitySpec, Scene};
+use serde::{Deserialize, Serialize};
+
+/// The format version this build writes and reads.
+pub const FORMAT: u32 = 1;
+
+/// One design point: the inputs the DEM ran at and its summary.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DesignPoint {
+    /// CSS, mm.
+    pub css_mm: f64,
+    /// Eccentric speed, rpm.
+    pub speed_rpm: f64,
+    /// Feed rate, t/h.
+    pub feed_tph: f64,
+    /// The DEM run's summary (`run --json`'s keys), with its standard errors.
+    pub summary: Summary,
+}
+
+/// Where a calibration came from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// The scene's name.
+    pub scene: String,
+    /// FNV-1a 64-bit digest of the scene as the DEM ran it (its JSON, before the design
+    /// points' CSS, speed and feed), in hex.
+    pub scene_digest: String,
+    /// The DEM's fidelity (cells per rock, softened-rock factor, time-step safety, law …).
+    pub fidelity: FidelitySpec,
+    /// The program that ran the DEM: crate version and, where the run was made in a git
+    /// checkout, its commit (`+dirty` with uncommitted changes), as read at run time.
+    pub build: String,
+    /// When the calibration was written, UTC (ISO 8601).
+    pub date_utc: String,
+    /// Simulated time of each DEM run, s.
+    pub run_time_s: f64,
+    /// Start of each run's averaging window, s (`null`: the last half of the revolutions).
+    pub average_from_s: Option<f64>,
+    /// Every design point.
+    pub points: Vec<DesignPoint>,
+}
+
+/// A calibration file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Format version ([`FORMAT`]).
+    pub format: u32,
+    /// The fitted model.
+    pub model: Model,
+    /// Sieves the DEM's PSDs were taken at, mm.
+    pub sieves_mm: Vec<f64>,
+    /// Top size of the classes, mm.
+    pub top_mm: f64,
+    /// The design points' feed: its cumulative passing at `sieves_mm` (the feed the surrogate
+    /// takes when it is given none).
+    pub feed_passing: Vec<f64>,
+    /// Where it came from.
+    pub provenance: Provenance,
+    /// Each design point's residual (model − DEM), in the order of the points.
+    pub residuals: Vec<Residual>,
+}
+
+impl Calibration {
+    /// An empty reduced-order crusher of this calibration at its own sieves.
+    pub fn surrogate(&self) -> Result<super::Surrogate, String> {
+        let sieves: Vec<f64> = self.sieves_mm.iter().map(|x| x * 1e-3).collect();
+        super::Surrogate::new(self.model.clone(), &sieves, self.top_mm * 1e-3)
+    }
+
+    /// Read and check a calibration file.
+    pub fn from_json(text: &str) -> Result<Self, String> {
+        let c: Calibration =
+            serde_json::from_str(text).map_err(|e| format!("not a calibration file: {e}"))?;
+        if c.format != FORMAT {
+            return Err(format!(
+                "calibration format {} is not this build's {FORMAT}",
+                c.format
+            ));
+        }
+        c.model.validate()?;
+        Ok(c)
+    }
+}
+
+/// FNV-1a, 64 bits, of `bytes`, in hex: a digest that tells two scene files apart (not a
+/// cryptographic one).
+pub fn fnv1a_hex(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The date of `unix_s` seconds since 1970 as ISO 8601 UTC (days to civil date by the
+/// proleptic Gregorian calendar's 400-year cycle).
+pub fn iso_utc(unix_s: u64) -> String {
+    let days = (unix_s / 86_400) as i64;
+    let secs = unix_s % 86_400;
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        secs / 3600,
+        secs / 60 % 60,
+        secs % 60
+    )
+}
+
+/// The feed's cumulative passing at `sieves_mm` of `scene`'s feed classes. Approximation,
+/// named: the mass of a class is spread uniformly in log size between its bounds (the feeder
+/// draws sizes log-uniformly by number, which puts a little more mass near the top).
+pub fn feed_passing(scene: &Scene, sieves_mm: &[f64]) -> Vec<f64> {
+    let sizes = &scene.feed.sizes_mm;
+    let fr = &scene.feed.mass_fractions;
+    let total: f64 = fr.iter().sum();
+    sieves_mm
+        .iter()
+        .map(|&x| {
+            let mut below = 0.0;
+            for (k, f) in fr.iter().enumerate() {
+                let (a, b) = (sizes[k], sizes[k + 1]);
+                let share = if x >= b {
+                    1.0
+                } else if x <= a {
+                    0.0
+                } else {
+                    (x / a).ln() / (b / a).ln()
+                };
+                below += f * share;
+            }
+            if total > 0.0 {
+                (below / total).min(1.0)
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// A design point's DEM summary as the fit reads it (SI), with `feed_passing` at its sieves.
+pub fn dem_point(s: &Summary, feed_passing: Vec<f64>) -> DemPoint {
+    DemPoint {
+        css_m: s.css_mm * 1e-3,
+        speed_rpm: s.speed_rpm,
+        feed_kg_s: s.feed_tph / 3.6,
+        feed_passing,
+        holdup_kg: s.holdup_kg,
+        throughput_kg_s: s.throughput_tph / 3.6,
+        mantle_power_w: s.power_kw * 1e3,
+        pressure_pa: s.pressure_mpa * 1e6,
+        crushing_force_n: s.crushing_force_kn * 1e3,
+        product_passing: s.psd.passing.clone(),
+    }
+}
+
+/// Fit a calibration to `provenance`'s design points for `scene` (the empty machine's
+/// pressure is the shaft's weight on the piston, its power and force 0) with the chamber's
+/// capacity `max_holdup_kg`.
+pub fn calibrate(
+    scene: &Scene,
+    provenance: Provenance,
+    max_holdup_kg: f64,
+) -> Result<Calibration, String> {
+    let first = provenance
+        .points
+        .first()
+        .ok_or("no design points to calibrate from")?;
+    let sieves_mm = first.summary.psd.sieves_mm.clone();
+    if provenance
+        .points
+        .iter()
+        .any(|p| p.summary.psd.sieves_mm != sieves_mm)
+    {
+        return Err("the design points' PSDs are on different sieves".into());
+    }
+    let feed = feed_passing(scene, &sieves_mm);
+    let points: Vec<DemPoint> = provenance
+        .points
+        .iter()
+        .map(|p| dem_point(&p.summary, feed.clone()))
+        .collect();
+    // The design points' feed sizes are the scene's: a `--feed-psd` changed the scene before
+    // it reached here.
+    let machine = crate::crusher::Machine::from_spec(&scene.machine)?;
+    let empty = EmptyMachine {
+        mantle_power_w: 0.0,
+        pressure_pa: machine.pressure(0.0, crate::dem::EngineConfig::default().gravity.norm()),
+        crushing_force_n: 0.0,
+    };
+    let last = *sieves_mm.last().ok_or("no sieves")?;
+    let feed_top = scene.feed.sizes_mm.last().copied().unwrap_or(last);
+    let top_mm = feed_top.max(last * std::f64::consts::SQRT_2);
+    let sieves_m: Vec<f64> = sieves_mm.iter().map(|x| x * 1e-3).collect();
+    let (model, residuals) = fit(&points, &empty, &sieves_m, top_mm * 1e-3, max_holdup_kg)?;
+    Ok(Calibration {
+        format: FORMAT,
+        model,
+        sieves_mm,
+        top_mm,
+        feed_passing: feed,
+        provenance,
+        residuals,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_date_and_the_digest_are_the_known_ones() {
+        assert_eq!(iso_utc(0), "1970-01-01T00:00:00Z");
+        // 2000-02-29 12:34:56 UTC, a leap day of a 400-year leap year.
+        assert_eq!(iso_utc(951_827_696), "2000-02-29T12:34:56Z");
+        assert_eq!(iso_utc(1_798_761_600), "2027-01-01T00:00:00Z");
+        // FNV-1a's published test vectors.
+        assert_eq!(fnv1a_hex(b""), "cbf29ce484222325");
+        assert_eq!(fnv1a_hex(b"a"), "af63dc4c8601ec8c");
+    }
+
+    #[test]
+    fn the_lab_feed_passes_nothing_below_its_smallest_size_and_all_above_its_largest() {
+        let s = Scene::lab();
+        let sizes = &s.feed.sizes_mm;
+        let (lo, hi) = (sizes[0], sizes[sizes.len() - 1]);
+        let p = feed_passing(&s, &[lo * 0.9, (lo * hi).sqrt(), hi * 1.1]);
+        assert_eq!(p[0], 0.0);
+        assert!(p[1] > 0.0 && p[1] < 1.0);
+        assert!((p[2] - 1.0).abs() < 1e-12);
+    }
+}

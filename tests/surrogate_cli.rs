@@ -1,0 +1,111 @@
+//! `conecrusher calibrate-surrogate` and `conecrusher surrogate` as a user runs them: each
+//! design point is the DEM run `conecrusher run` gives at that point to the last digit, a
+//! design too small for the fit is refused before anything runs, and the calibrated
+//! surrogate keeps its mass over an hour of plant time and names an input outside the
+//! calibrated range.
+
+use std::path::Path;
+use std::process::Command;
+
+const EXE: &str = env!("CARGO_BIN_EXE_conecrusher");
+
+fn run_json(args: &[&str], out: &Path) -> serde_json::Value {
+    let o = Command::new(EXE)
+        .args(args)
+        .arg("--json")
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
+    let dir = std::env::temp_dir().join(format!("conecrusher-surrogate-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    // Two points cannot fit power laws in the hold-up and the CSS: refused, nothing run.
+    let o = Command::new(EXE)
+        .args([
+            "calibrate-surrogate",
+            "--css",
+            "6,8",
+            "--time",
+            "0.5",
+            "--out",
+        ])
+        .arg(dir.join("small"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot fit"));
+    assert!(!dir.join("small").exists(), "ran before refusing");
+
+    let cal = run_json(
+        &[
+            "calibrate-surrogate",
+            "--css",
+            "6,8",
+            "--feed",
+            "0.1,0.2",
+            "--time",
+            "1.5",
+        ],
+        &dir.join("cal"),
+    );
+    let single = run_json(
+        &["run", "--css", "8", "--feed", "0.2", "--time", "1.5"],
+        &dir.join("run"),
+    );
+    let points = cal["provenance"]["points"].as_array().unwrap();
+    assert_eq!(points.len(), 4);
+    let p = points
+        .iter()
+        .find(|p| p["css_mm"] == 8.0 && p["feed_tph"] == 0.2)
+        .unwrap();
+    for k in [
+        "power_kw",
+        "pressure_mpa",
+        "throughput_tph",
+        "holdup_kg",
+        "psd",
+        "dt_s",
+    ] {
+        assert_eq!(p["summary"][k], single[k], "{k}");
+    }
+    assert_eq!(cal["residuals"].as_array().unwrap().len(), 4);
+    let file = dir.join("cal/calibration.json");
+    assert!(file.exists());
+    let digest = cal["provenance"]["scene_digest"].as_str().unwrap();
+    assert_eq!(digest.len(), 16);
+
+    // An hour of plant time at the middle of the range: every kilogram fed is product or
+    // hold-up.
+    let o = Command::new(EXE)
+        .arg("surrogate")
+        .arg(&file)
+        .args(["--css", "7", "--feed", "0.15", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let fed = r["fed_kg"].as_f64().unwrap();
+    assert!((fed - 0.15 / 3.6 * 3600.0).abs() < 1e-9 * fed, "{fed}");
+    assert!(r["mass_balance_error_kg"].as_f64().unwrap().abs() < 1e-9 * fed);
+    assert!(r["outside_calibration"].as_array().unwrap().is_empty());
+    // Outside the calibrated CSS: said, with the range.
+    let o = Command::new(EXE)
+        .arg("surrogate")
+        .arg(&file)
+        .args(["--css", "10", "--time", "10", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("css 10 mm is outside the calibrated 6 to 8 mm"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
