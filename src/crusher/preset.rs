@@ -33,7 +33,7 @@ impl Scene {
                 format!("preset '{name}': scene '{}' names no presets", self.name)
             } else {
                 format!(
-                    "preset '{name}' is not one of scene '{}''s: {}",
+                    "preset '{name}' is not one of the presets of scene '{}': {}",
                     self.name,
                     known.join(", ")
                 )
