@@ -107,6 +107,30 @@ impl Classes {
     }
 }
 
+/// The mass fraction per class (coarsest first) of a cumulative passing curve at the grid's
+/// sieves (increasing): the share above the largest sieve, then each sieve's step down.
+pub fn fractions_of_passing(passing: &[f64]) -> Vec<f64> {
+    let n = passing.len();
+    let mut f = Vec::with_capacity(n + 1);
+    f.push(1.0 - passing.last().copied().unwrap_or(0.0));
+    for k in (0..n).rev() {
+        f.push(passing[k] - if k == 0 { 0.0 } else { passing[k - 1] });
+    }
+    f
+}
+
+/// The mass (kg) passing each of the `n` sieves (increasing) of masses per class (coarsest
+/// first, `n + 1` of them): the classes below each sieve summed.
+pub fn passing_masses(per_class: &[f64], n: usize) -> Vec<f64> {
+    let mut below = 0.0;
+    (0..n)
+        .map(|k| {
+            below += per_class[n - k];
+            below
+        })
+        .collect()
+}
+
 /// C(d): the probability that a particle of size `d` is broken again (`k1`, `k2` in m).
 pub fn classification(d: f64, k1: f64, k2: f64, k3: f64) -> f64 {
     if d <= k1 {

@@ -11,7 +11,9 @@
 //!
 //! Sizes in m, masses in kg, rates in kg/s, power in W, pressure in Pa, force in N.
 
-use super::breakage::{breakage_matrix, crush, BreakageParams, Classes};
+use super::breakage::{
+    breakage_matrix, crush, fractions_of_passing, passing_masses, BreakageParams, Classes,
+};
 use super::model::{Model, Range, Ranges};
 use super::response::{Observation, PowerLaw, Reference};
 use serde::{Deserialize, Serialize};
@@ -158,30 +160,12 @@ fn breakage_of(t: &[f64]) -> BreakageParams {
     }
 }
 
-/// The feed's mass per class (coarsest first) of a passing curve at the sieves.
-fn classes_of(passing: &[f64]) -> Vec<f64> {
-    let n = passing.len();
-    let mut f = vec![1.0 - passing[n - 1]];
-    for k in (0..n).rev() {
-        f.push(passing[k] - if k == 0 { 0.0 } else { passing[k - 1] });
-    }
-    f
-}
-
 /// The product's passing at the sieves predicted for `p`'s feed with breakage `b`.
 fn predicted_psd(classes: &Classes, p: &DemPoint, b: &BreakageParams) -> Option<Vec<f64>> {
     let m = breakage_matrix(classes, b.t10);
-    let prod = crush(classes, &m, b, p.css_m, &classes_of(&p.feed_passing)).ok()?;
-    let n = p.feed_passing.len();
-    let mut below = 0.0;
-    Some(
-        (0..n)
-            .map(|k| {
-                below += prod[n - k];
-                below
-            })
-            .collect(),
-    )
+    let feed = fractions_of_passing(&p.feed_passing);
+    let prod = crush(classes, &m, b, p.css_m, &feed).ok()?;
+    Some(passing_masses(&prod, p.feed_passing.len()))
 }
 
 /// Fit the whole model to `points` (each steady, with product) with the empty machine

@@ -3,7 +3,9 @@
 //! that is cloned, serialized and restored whole. [`Surrogate::step`] advances it by one
 //! communication step with the inputs held. Inside SI; speed in rpm as at the FMU.
 
-use super::breakage::{breakage_matrix, crush, BreakageParams, Classes};
+use super::breakage::{
+    breakage_matrix, crush, fractions_of_passing, passing_masses, BreakageParams, Classes,
+};
 use super::chamber::Chamber;
 use super::response::{PowerLaw, Reference};
 use serde::{Deserialize, Serialize};
@@ -188,13 +190,7 @@ impl Surrogate {
             ));
         }
         crate::crusher::feed_psd::check_passing(passing)?;
-        let mut f = Vec::with_capacity(n + 1);
-        f.push(1.0 - passing[n - 1]);
-        for k in (0..n).rev() {
-            let below = if k == 0 { 0.0 } else { passing[k - 1] };
-            f.push(passing[k] - below);
-        }
-        Ok(f)
+        Ok(fractions_of_passing(passing))
     }
 
     /// Advance by `h` s with `inputs` held.
@@ -226,13 +222,7 @@ impl Surrogate {
         )?;
         // Cumulative passing at the sieves, finest class upward.
         let n = self.sieves_m.len();
-        let mut below = 0.0;
-        let passing_kg: Vec<f64> = (0..n)
-            .map(|k| {
-                below += product[n - k];
-                below
-            })
-            .collect();
+        let passing_kg = passing_masses(&product, n);
         let st = &mut self.state;
         st.time_s += h;
         st.fed_kg += inputs.feed_kg_s * h;
