@@ -51,7 +51,9 @@ fn numbers(f: &Flags, name: &str, default: f64) -> Result<Vec<f64>, String> {
         .collect()
 }
 
-/// The program that runs: the crate's version and, in a git checkout, its commit.
+/// The program that runs: the crate's version and, in a git checkout, the checkout's commit
+/// (read from git when the command starts: a binary built from other sources would not show
+/// it).
 fn build() -> String {
     let git = |args: &[&str]| {
         std::process::Command::new("git")
@@ -132,6 +134,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
         ));
     }
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    // Read before the runs: the checkout the run began in.
+    let build = build();
     let total = scenes.len();
     let mut points = Vec::new();
     for (k, (c, n, q, s)) in scenes.into_iter().enumerate() {
@@ -158,7 +162,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         scene: base.name.clone(),
         scene_digest: digest,
         fidelity: base.fidelity.clone(),
-        build: build(),
+        build,
         date_utc: iso_utc(now),
         run_time_s: time,
         average_from_s: match window {

@@ -36,7 +36,8 @@ pub struct Provenance {
     /// The DEM's fidelity (cells per rock, softened-rock factor, time-step safety, law …).
     pub fidelity: FidelitySpec,
     /// The program that ran the DEM: crate version and, where the run was made in a git
-    /// checkout, its commit (`+dirty` with uncommitted changes), as read at run time.
+    /// checkout, the checkout's commit when it began (`+dirty` with uncommitted changes), read
+    /// from git at run time, not built into the binary.
     pub build: String,
     /// When the calibration was written, UTC (ISO 8601).
     pub date_utc: String,
@@ -244,5 +245,27 @@ mod tests {
         assert_eq!(p[0], 0.0);
         assert!(p[1] > 0.0 && p[1] < 1.0);
         assert!((p[2] - 1.0).abs() < 1e-12);
+    }
+}
+
+#[cfg(test)]
+mod shipped {
+    use super::*;
+
+    /// The shipped lab calibration reads, and it was fitted to today's lab scene: its digest
+    /// is that of the embedded scene without its presets (which the DEM does not read). A
+    /// change to the scene that the DEM reads makes this fail, and the calibration must be
+    /// run again (`conecrusher calibrate-surrogate`, VALIDATION.md).
+    #[test]
+    fn the_shipped_lab_calibration_reads_and_belongs_to_the_lab_scene() {
+        let text = include_str!("../../resources/lab-crusher.calibration.json");
+        let c = Calibration::from_json(text).unwrap();
+        let mut s = Scene::lab();
+        s.presets.clear();
+        s.output.snapshot_interval_s = 0.0;
+        let digest = fnv1a_hex(serde_json::to_string(&s).unwrap().as_bytes());
+        assert_eq!(c.provenance.scene_digest, digest);
+        assert_eq!(c.provenance.points.len(), c.residuals.len());
+        assert_eq!(c.feed_passing, feed_passing(&s, &c.sieves_mm));
     }
 }
