@@ -94,6 +94,12 @@
     <String name="bondLaw" valueReference="25" causality="parameter" variability="fixed" description="Bond law: brittle, linear-softening, sda-linear, sda-exponential or viscoplastic (empty: the scene's)">
       <Start value=""/>
     </String>
+    <String name="fidelity" valueReference="28" causality="parameter" variability="fixed" description="dem (the DEM crusher, default) or surrogate (the reduced-order crusher of calibration, fitted to the scene's DEM runs: an hour of plant time in milliseconds; an input outside its calibrated range is a warning)">
+      <Start value="dem"/>
+    </String>
+    <String name="calibration" valueReference="29" causality="parameter" variability="fixed" description="Calibration file of fidelity surrogate (conecrusher calibrate-surrogate): a path, absolute or relative to the resources folder (empty: the scene's NAME.calibration.json)">
+      <Start value=""/>
+    </String>
     <String name="backend" valueReference="26" causality="parameter" variability="fixed" description="Engine backend: cpu (the CPU reference engine, f64), gpu (the device, falling back to the CPU with a logged reason where no adapter opens or its step does not cover the scene) or auto (a hardware GPU for scenes of 20,000 cells or more, counted as the chamber holds them when full; the CPU otherwise)">
       <Start value="auto"/>
     </String>

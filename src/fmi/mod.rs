@@ -7,9 +7,12 @@
 //! `catch_unwind`), and [`pack`] writes the archive.
 
 pub mod exports;
+pub mod fast;
 pub mod framework;
 pub mod logger;
 pub mod model;
 pub mod pack;
+pub mod plant;
+pub mod settings;
 pub mod state;
 pub mod variables;

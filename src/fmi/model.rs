@@ -5,7 +5,10 @@
 //! that reaches it; what is checked here is what only the model knows (the scene's CSS range,
 //! increasing sieves, a scene that loads, a known bond law or backend).
 
+use super::fast::{default_calibration, FastPlant};
 use super::framework::{self, Failure, Fmu, Model, Outcome};
+use super::plant::Plant;
+use super::settings::{Settings, FIDELITIES};
 use super::variables::{self as var, VariableInfo};
 use crate::crusher::backend::{BackendChoice, BACKEND_NAMES};
 use crate::crusher::feed_psd::check_passing;
@@ -21,59 +24,6 @@ pub type Instance = Fmu<CrusherModel>;
 /// Everything an FMU state holds (get/set FMU state; [`super::state`] serializes it).
 pub type Core = framework::FmuState<CrusherModel>;
 
-/// What the importer has set, in the units of modelDescription.xml. `None` and 0 / empty mean
-/// "the scene's value".
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Settings {
-    /// CSS, mm.
-    pub css_mm: Option<f64>,
-    /// Eccentric speed, rpm.
-    pub speed_rpm: Option<f64>,
-    /// Feed rate, t/h.
-    pub feed_tph: Option<f64>,
-    /// Sieves of the `psd` output and of `feedPsd`, mm.
-    pub sieves_mm: Vec<f64>,
-    /// Cumulative passing of the feed at the sieves (all zeros: the scene's feed).
-    #[serde(default)]
-    pub feed_psd: Vec<f64>,
-    /// Scene file as given (absolute or relative to the resources folder).
-    pub scene: String,
-    /// Seed (0: the scene's).
-    pub seed: u64,
-    /// Fidelity preset of the scene (empty: the scene's fidelity).
-    #[serde(default)]
-    pub fidelity_preset: String,
-    /// Cells per rock (0: the scene's).
-    pub cells_per_rock: i32,
-    /// Time-step safety (0: the scene's).
-    pub time_step_safety: f64,
-    /// Bond law name (empty: the scene's).
-    pub bond_law: String,
-    /// Backend name.
-    pub backend: String,
-}
-
-impl Settings {
-    /// The start values of modelDescription.xml.
-    pub fn start() -> Self {
-        let f = |n: &str| var::float_start(n).first().copied();
-        Settings {
-            css_mm: None,
-            speed_rpm: None,
-            feed_tph: None,
-            sieves_mm: var::float_start("sieveSizes").to_vec(),
-            feed_psd: var::float_start("feedPsd").to_vec(),
-            scene: var::string_start("scene").to_string(),
-            seed: 0,
-            fidelity_preset: var::string_start("fidelityPreset").to_string(),
-            cells_per_rock: 0,
-            time_step_safety: f("timeStepSafety").unwrap_or(0.0),
-            bond_law: var::string_start("bondLaw").to_string(),
-            backend: var::string_start("backend").to_string(),
-        }
-    }
-}
-
 /// The model's state: settings, scene, simulation and the last outputs. A clone is a complete
 /// copy; the simulation in it owns the backend that steps it.
 #[derive(Clone, serde::Serialize, serde::Deserialize)]
@@ -84,8 +34,9 @@ pub struct CrusherModel {
     pub scene: Scene,
     /// The scene's machine, to check a CSS before the simulation exists.
     pub machine: Machine,
-    /// The simulation (from exit initialization mode on).
-    pub sim: Option<Crusher>,
+    /// The simulation (from exit initialization mode on): the DEM or the reduced-order
+    /// crusher.
+    pub sim: Option<Plant>,
     /// Outputs of the last step (`power_kw` the motor's).
     pub outputs: Outputs,
     /// Power the mantle put into the rock over the last whole revolution, kW (the motor's
@@ -133,17 +84,16 @@ fn zero_outputs(n: usize) -> Outputs {
 /// The outputs of modelDescription.xml: the crusher's, averaged over the last whole
 /// revolution, with the power drawn by the motor (mantle power over the drive efficiency plus
 /// the no-load power); and the power at the mantle, kW.
-fn fmu_outputs(sim: &Crusher) -> (Outputs, f64) {
-    let mut o = sim.outputs();
+fn fmu_outputs(sim: &Plant) -> (Outputs, f64) {
+    let (mut o, mantle) = sim.outputs();
     // `+ 0.0` turns the −0.0 of an empty sum into +0.0.
-    let mantle = o.power_kw + 0.0;
-    o.power_kw = sim.motor_power_kw(o.power_kw) + 0.0;
+    let mantle = mantle + 0.0;
+    o.power_kw += 0.0;
     o.pressure_mpa += 0.0;
     o.crushing_force_kn += 0.0;
     o.throughput_tph += 0.0;
     o.p80_mm += 0.0;
-    // The hold-up is the chamber's at the end of the step (as declared), not the revolution's.
-    o.holdup_kg = sim.holdup_kg() + 0.0;
+    o.holdup_kg += 0.0;
     for p in &mut o.passing {
         *p += 0.0;
     }
@@ -218,10 +168,35 @@ impl CrusherModel {
         Ok(s)
     }
 
-    /// Which engine steps the crusher: "gpu on <adapter>" or "cpu".
+    /// Exit initialization into the reduced-order crusher of the calibration file.
+    fn exit_to_surrogate(&mut self) -> Outcome<Option<String>> {
+        let fail = |e: String| Failure::error(format!("the surrogate cannot be built: {e}"));
+        let scene = self.effective_scene().map_err(fail)?;
+        let file = match self.settings.calibration.as_str() {
+            "" => default_calibration(&self.settings.scene),
+            f => f.to_string(),
+        };
+        let path = resolve(&self.resources, &file);
+        let plant = FastPlant::new(
+            &path,
+            &scene,
+            &self.settings.sieves_mm,
+            &self.settings.feed_psd,
+        )
+        .map_err(fail)?;
+        let sim = Plant::Fast(plant);
+        (self.outputs, self.mantle_power_kw) = fmu_outputs(&sim);
+        self.sim = Some(sim);
+        self.broken = None;
+        Ok(None)
+    }
+
+    /// Which engine steps the crusher: "gpu on <adapter>" or "cpu" (the reduced-order
+    /// crusher runs on the CPU).
     pub fn backend_in_use(&self) -> String {
         self.sim
             .as_ref()
+            .and_then(Plant::dem)
             .map_or_else(|| "cpu".into(), |s| s.backend().describe())
     }
 
@@ -284,6 +259,9 @@ impl Model for CrusherModel {
     /// Builds the crusher and chooses its backend; a warning when `gpu` was asked for and
     /// the CPU runs it.
     fn exit_initialization(&mut self) -> Outcome<Option<String>> {
+        if self.settings.fidelity == "surrogate" {
+            return self.exit_to_surrogate();
+        }
         let built = self
             .effective_scene()
             .and_then(|scene| Ok((Crusher::new(scene.clone())?, scene)));
@@ -300,6 +278,7 @@ impl Model for CrusherModel {
             .parse()
             .map_err(|e: String| Failure::error(format!("backend: {e}")))?;
         let note = sim.choose_backend(choice).note.clone();
+        let sim = Plant::Dem(sim);
         (self.outputs, self.mantle_power_kw) = fmu_outputs(&sim);
         self.sim = Some(sim);
         self.broken = None;
@@ -326,10 +305,13 @@ impl Model for CrusherModel {
             None => return Err(Failure::error("no simulation: exit initialization first")),
         };
         let was_choked = sim.choked();
-        if let Err(e) = sim.advance_to(end - start_time) {
-            self.broken = Some(e.clone());
-            return Err(Failure::error(format!("step to {end} s failed: {e}")));
-        }
+        let said = match sim.advance_to(end - start_time) {
+            Ok(said) => said,
+            Err(e) => {
+                self.broken = Some(e.clone());
+                return Err(Failure::error(format!("step to {end} s failed: {e}")));
+            }
+        };
         let (out, mantle) = fmu_outputs(sim);
         let finite = [
             out.power_kw,
@@ -351,7 +333,13 @@ impl Model for CrusherModel {
         let choked_now = sim.choked() && !was_choked;
         self.outputs = out;
         self.mantle_power_kw = mantle;
-        Ok(choked_now.then(|| format!("the feed is choked at {end} s: no room for the next rock")))
+        let mut warnings = said;
+        if choked_now {
+            warnings.push(format!(
+                "the feed is choked at {end} s: no room for the next rock"
+            ));
+        }
+        Ok((!warnings.is_empty()).then(|| warnings.join("; ")))
     }
 
     fn get_f64(&self, v: &VariableInfo) -> Outcome<Vec<f64>> {
@@ -369,7 +357,7 @@ impl Model for CrusherModel {
             var::VR_HOLDUP => vec![o.holdup_kg],
             var::VR_PSD => o.passing.clone(),
             var::VR_FEED_PSD => self.settings.feed_psd.clone(),
-            var::VR_PRODUCT_MASS => vec![self.sim.as_ref().map_or(0.0, |s| s.product_kg) + 0.0],
+            var::VR_PRODUCT_MASS => vec![self.sim.as_ref().map_or(0.0, |s| s.product_kg()) + 0.0],
             var::VR_PRODUCT_PASSING_MASS => match &self.sim {
                 Some(s) => s.product_passing_kg(),
                 None => vec![0.0; self.settings.sieves_mm.len()],
@@ -377,7 +365,7 @@ impl Model for CrusherModel {
             var::VR_FEED_QUEUED => {
                 vec![self.sim.as_ref().map_or(0.0, |s| s.feed_queued_kg()) + 0.0]
             }
-            var::VR_LOST_MASS => vec![self.sim.as_ref().map_or(0.0, |s| s.lost_kg) + 0.0],
+            var::VR_LOST_MASS => vec![self.sim.as_ref().map_or(0.0, |s| s.lost_kg()) + 0.0],
             var::VR_SIEVE_SIZES => self.settings.sieves_mm.clone(),
             var::VR_TIME_STEP_SAFETY => vec![self.settings.time_step_safety],
             _ => {
@@ -399,11 +387,9 @@ impl Model for CrusherModel {
                 if !(x0.is_finite() && x0 > 0.0) {
                     return Err(bad(format!("must be a number in {range}, got {x0}")));
                 }
-                match self.sim.as_mut() {
-                    Some(s) => s.set_css_mm(x0).map_err(bad)?,
-                    None => {
-                        self.machine.offset_for_css(x0 * 1e-3).map_err(bad)?;
-                    }
+                self.machine.offset_for_css(x0 * 1e-3).map_err(bad)?;
+                if let Some(s) = self.sim.as_mut() {
+                    s.set_css_mm(x0).map_err(bad)?;
                 }
                 self.settings.css_mm = Some(x0);
             }
@@ -425,8 +411,7 @@ impl Model for CrusherModel {
             var::VR_FEED_PSD => {
                 let bad = |e: String| format!("feedPsd: {e}");
                 match (self.sim.as_mut(), scene_feed(x)) {
-                    (Some(sim), true) => sim.reset_feed_sizes(),
-                    (Some(sim), false) => sim
+                    (Some(sim), _) => sim
                         .set_feed_passing(&self.settings.sieves_mm, x)
                         .map_err(bad)?,
                     (None, true) => {}
@@ -491,6 +476,8 @@ impl Model for CrusherModel {
             var::VR_SCENE => Ok(self.settings.scene.clone()),
             var::VR_BOND_LAW => Ok(self.settings.bond_law.clone()),
             var::VR_FIDELITY_PRESET => Ok(self.settings.fidelity_preset.clone()),
+            var::VR_FIDELITY => Ok(self.settings.fidelity.clone()),
+            var::VR_CALIBRATION => Ok(self.settings.calibration.clone()),
             var::VR_BACKEND => Ok(self.settings.backend.clone()),
             _ => unreadable(v),
         }
@@ -523,6 +510,17 @@ impl Model for CrusherModel {
                 }
                 self.settings.fidelity_preset = x.to_string();
             }
+            var::VR_FIDELITY => {
+                if !FIDELITIES.contains(&x) {
+                    return Err(format!(
+                        "fidelity: '{x}' is not one of {}",
+                        FIDELITIES.join(", ")
+                    ));
+                }
+                self.settings.fidelity = x.to_string();
+            }
+            // Read and checked when the instance leaves initialization, against its scene.
+            var::VR_CALIBRATION => self.settings.calibration = x.to_string(),
             var::VR_BACKEND => {
                 if !BACKEND_NAMES.contains(&x) {
                     return Err(format!(
@@ -544,12 +542,13 @@ impl Model for CrusherModel {
         let backend = self
             .sim
             .as_ref()
+            .and_then(Plant::dem)
             .map(|s| s.backend().clone())
             .unwrap_or_default();
         let resources = std::mem::take(&mut self.resources);
         *self = saved.clone();
         self.resources = resources;
-        if let Some(sim) = self.sim.as_mut() {
+        if let Some(sim) = self.sim.as_mut().and_then(Plant::dem_mut) {
             sim.set_backend(backend);
         }
     }

@@ -32,6 +32,7 @@ pub fn to_bytes(core: &Core) -> Result<Vec<u8>, String> {
             .model
             .sim
             .as_ref()
+            .and_then(|s| s.dem())
             .and_then(|s| s.scene.base_dir.clone()),
         core: core.clone(),
     };
@@ -57,7 +58,7 @@ pub fn from_bytes(b: &[u8]) -> Result<Core, String> {
     }
     let mut core = env.core;
     core.model.scene.base_dir = env.scene_dir;
-    if let Some(sim) = core.model.sim.as_mut() {
+    if let Some(sim) = core.model.sim.as_mut().and_then(|s| s.dem_mut()) {
         sim.relink(env.sim_scene_dir)
             .map_err(|e| format!("reading the state: {e}"))?;
     }
@@ -94,8 +95,16 @@ mod tests {
         a.do_step(t, 0.05).map_err(|e| format!("a: {e:?}"))?;
         b.do_step(t, 0.05).map_err(|e| format!("b: {e:?}"))?;
         let (sa, sb) = (
-            a.model().sim.as_ref().ok_or("no simulation")?,
-            b.model().sim.as_ref().ok_or("no simulation")?,
+            a.model()
+                .sim
+                .as_ref()
+                .and_then(|s| s.dem())
+                .ok_or("no DEM")?,
+            b.model()
+                .sim
+                .as_ref()
+                .and_then(|s| s.dem())
+                .ok_or("no DEM")?,
         );
         assert!(!sa.engine.bodies.is_empty(), "rocks are in the machine");
         assert_eq!(sa.engine.bodies.pos, sb.engine.bodies.pos);

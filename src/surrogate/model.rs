@@ -87,7 +87,7 @@ impl Model {
 }
 
 /// The inputs over one step.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Inputs {
     /// CSS, m.
     pub css_m: f64,
