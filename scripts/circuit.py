@@ -97,7 +97,11 @@ class Config:
     seed: int = 1
     sieves: list[float] = field(default_factory=lambda: list(LAB_SIEVES))
     fresh_psd: list[float] = field(default_factory=lambda: list(LAB_FEED))
+    # A feed-size disturbance: from this time on (s) the fresh feed has this passing curve.
+    fresh_psd_step: tuple[float, list[float]] | None = None
     scene: str = ""
+    # The FMU's fidelity: "dem" (the DEM crusher) or "surrogate" (its reduced-order crusher).
+    fidelity: str = "dem"
 
     def check(self) -> None:
         """Refuse settings that no circuit runs on, naming the setting."""
@@ -116,6 +120,10 @@ class Config:
         if self.feeder_tph > self.feeder_max_tph:
             raise ValueError("the feeder's start rate is above its top rate")
         cu.check_psd(np.asarray(self.sieves, float), np.asarray(self.fresh_psd, float))
+        if self.fresh_psd_step is not None:
+            cu.check_psd(np.asarray(self.sieves, float), np.asarray(self.fresh_psd_step[1], float))
+        if self.fidelity not in ("dem", "surrogate"):
+            raise ValueError(f"fidelity must be dem or surrogate, got {self.fidelity!r}")
 
 
 @dataclass
@@ -167,6 +175,8 @@ class Crusher:
         self.s.instantiate(logMessage=lambda env, status, cat, msg: self.messages.append(msg.decode()))
         if cfg.scene:
             self.s.setString([self.vr["scene"]], [cfg.scene])
+        if cfg.fidelity != "dem":
+            self.s.setString([self.vr["fidelity"]], [cfg.fidelity])
         self.s.setFloat64([self.vr["sieveSizes"]], list(cfg.sieves))
         self.s.setUInt64([self.vr["seed"]], [cfg.seed])
         self.s.setFloat64([self.vr["css"]], [cfg.css_mm])
@@ -223,6 +233,7 @@ def run(cfg: Config, fmu: str = str(ROOT / "fmu" / "ConeCrusher.fmu"), progress=
     level_pi = PI(cfg.level_gains[0], cfg.level_gains[1], cfg.feeder_tph, 0.0, cfg.feeder_max_tph)
     t, h = 0.0, cfg.step_s
     steps = int(round(cfg.time_s / h))
+    size_step = cfg.fresh_psd_step
     # The power loop acts on a first-order filter of the measured power: the revolution
     # means of a chamber that holds a few rocks jump from one revolution to the next.
     filtered = None
@@ -234,6 +245,9 @@ def run(cfg: Config, fmu: str = str(ROOT / "fmu" / "ConeCrusher.fmu"), progress=
     try:
         for k in range(steps):
             sp = setpoint(cfg, t)
+            if size_step and t >= size_step[0]:
+                fresh = cu.Stream(cfg.fresh_tph, sieves, size_step[1])
+                size_step = None
             # The feeder draws from the bin; the conveyor's return joins it at the crusher.
             drawn = surge.step(h, fresh, feeder)
             fresh_in += fresh.rate_tph * h / HOUR * 1e3
@@ -402,14 +416,26 @@ def parse(argv: list[str]) -> tuple[Config, str, Path]:
     p.add_argument("--power-setpoint", type=float, default=0.053, help="kW")
     p.add_argument("--power-filter", type=float, default=0.3, help="the power loop's measurement filter, s")
     p.add_argument("--level-setpoint", type=float, default=0.015, help="hold-up set point, kg")
+    p.add_argument("--level-gains", default="20:60",
+                   help="KP:KI of the level loop, t/h per kg and t/h per kg s (tuned for the "
+                   "DEM at a 0.05 s step; a step longer than the chamber's residence time needs "
+                   "smaller ones)")
     p.add_argument("--setpoint-step", default=None, help="T:VALUE, the set point from T s on")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--scene", default="", help="the FMU's scene parameter (default: its own)")
+    p.add_argument("--fidelity", choices=["dem", "surrogate"], default="dem",
+                   help="the FMU's fidelity: the DEM or its reduced-order crusher")
+    p.add_argument("--feed-size-step", default=None,
+                   help="T:P1,..,P10, the fresh feed's passing at the sieves from T s on")
     a = p.parse_args(argv)
     step = None
     if a.setpoint_step:
         when, value = a.setpoint_step.split(":")
         step = (float(when), float(value))
+    size_step = None
+    if a.feed_size_step:
+        when, curve = a.feed_size_step.split(":")
+        size_step = (float(when), [float(x) for x in curve.split(",")])
     cfg = Config(
         time_s=a.time,
         step_s=a.step,
@@ -429,6 +455,9 @@ def parse(argv: list[str]) -> tuple[Config, str, Path]:
         setpoint_step=step,
         seed=a.seed,
         scene=a.scene,
+        fidelity=a.fidelity,
+        fresh_psd_step=size_step,
+        level_gains=tuple(float(x) for x in a.level_gains.split(":")),
     )
     return cfg, a.fmu, Path(a.out)
 

@@ -109,3 +109,32 @@ def test_the_level_controller_follows_a_set_point_step():
     assert all(abs(x - 0.020) <= 0.007 for x in after), after
     assert abs(np.mean(after) - 0.020) <= 0.003, after
     assert all(0.0 <= r.feeder_tph <= cfg.feeder_max_tph + 1e-12 for r in rows)
+
+
+def test_a_half_hour_loop_study_on_the_surrogate_follows_its_set_point_and_keeps_the_mass():
+    """The FMU's fast fidelity in the loop: 30 minutes of plant time in steps of 1 s with a
+    30 s conveyor, a level set point stepped from 20 to 30 g at 600 s and a coarser fresh feed
+    from 1200 s (all of it 13-16 mm). The balance closes at every step to 1e-9 of the fresh
+    feed; 150 s after the step the hold-up is at the new set point within 0.1 g (the
+    surrogate's hold-up moves continuously, unlike the DEM's rock by rock), and it held the
+    old one as closely before the step."""
+    cfg = circuit.Config(
+        time_s=1800.0,
+        step_s=1.0,
+        control="level",
+        level_setpoint_kg=0.020,
+        setpoint_step=(600.0, 0.030),
+        level_gains=(1.0, 1.0),
+        conveyor_s=30.0,
+        fidelity="surrogate",
+        fresh_psd_step=(1200.0, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0]),
+    )
+    rows = circuit.run(cfg, str(FMU))
+    assert len(rows) == 1800
+    for r in rows:
+        assert abs(r.balance_error_kg) <= 1e-9 * max(r.fresh_in_kg, 1e-12), r.time_s
+    before = [r.holdup_kg for r in rows if 450.0 < r.time_s <= 600.0]
+    after = [r.holdup_kg for r in rows if 750.0 <= r.time_s <= 1200.0]
+    assert all(abs(x - 0.020) <= 1e-4 for x in before), before[:5]
+    assert all(abs(x - 0.030) <= 1e-4 for x in after), after[:5]
+    assert all(0.0 <= r.feeder_tph <= cfg.feeder_max_tph + 1e-12 for r in rows)
