@@ -470,7 +470,20 @@ fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
     };
-    let sweep = run(&["sweep", "--cells-per-rock", "4,8"], &dir.join("sweep"));
+    let calibration = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/resources/lab-crusher.calibration.json"
+    );
+    let sweep = run(
+        &[
+            "sweep",
+            "--cells-per-rock",
+            "4,8",
+            "--surrogate",
+            calibration,
+        ],
+        &dir.join("sweep"),
+    );
     // The single run names a preset and overrides each of its three fields with the sweep's
     // point: the flags beside a preset win.
     let single = run(
@@ -488,7 +501,14 @@ fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
         &dir.join("run"),
     );
     let points = sweep.as_array().unwrap();
-    assert_eq!(points.len(), 2);
+    assert_eq!(points.len(), 3);
+    // The surrogate joins as the last point, marked by its law, keeping its mass.
+    let s = &points[2];
+    assert_eq!(s["law"], "surrogate");
+    assert_eq!(s["cells_per_rock"], 0);
+    let fed = s["fed_kg"].as_f64().unwrap();
+    assert!(fed > 0.0 && s["mass_balance_error_kg"].as_f64().unwrap().abs() <= 1e-12 * fed);
+    let points = &points[..2];
     assert_eq!(points[0]["cells_per_rock"], 4);
     assert_eq!(points[1]["cells_per_rock"], 8);
     for k in [
@@ -585,7 +605,8 @@ fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
         );
         assert!(!out.exists(), "{bad:?} ran before refusing");
     }
-    // `sweep-chart` draws the chart anew from sweep lists, joined: the list twice is 4 points.
+    // `sweep-chart` draws the chart anew from sweep lists, joined: the list (two runs and the
+    // surrogate) twice is 6 points.
     let list = dir.join("sweep/sweep.json");
     let again = dir.join("again.png");
     let o = Command::new(exe)
@@ -596,7 +617,7 @@ fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stdout).starts_with("4 points"));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("6 points"));
     assert_eq!(&std::fs::read(&again).unwrap()[..8], b"\x89PNG\r\n\x1a\n");
     let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/resources/lab-crusher.json");
     let o = Command::new(exe)

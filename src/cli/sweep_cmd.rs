@@ -32,9 +32,13 @@ pub const SWEEP: Command = Command {
         BACKEND,
         AVERAGE_FROM,
         REFERENCE,
+        SURROGATE,
         JSON,
     ],
 };
+
+/// `--surrogate`: a calibration whose reduced-order crusher joins the sweep as a point.
+const SURROGATE: super::Flag = flag("surrogate", "CALIBRATION.json");
 
 /// `--reference`: the run the chart measures differences from.
 const REFERENCE: super::Flag = flag("reference", "SUMMARY.json");
@@ -292,6 +296,18 @@ pub fn run(args: &[String]) -> Result<(), String> {
         // The table grows as the runs end, so a long sweep that is stopped keeps its points.
         write_all(&out, &runs, &reference)?;
     }
+    if let Some(path) = f.get::<String>("surrogate")? {
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| format!("cannot read {path}: {e}"))?;
+        let cal = conecrusher::surrogate::calibration::Calibration::from_json(&text)
+            .map_err(|e| format!("--surrogate {path}: {e}"))?;
+        eprintln!("sweep: the surrogate of {path}");
+        let mut scene = base.clone();
+        scene.output.snapshot_interval_s = 0.0;
+        let s = conecrusher::surrogate::summary::surrogate_summary(&cal, &scene, time, 0.01)?;
+        runs.push(s);
+        write_all(&out, &runs, &reference)?;
+    }
     emit(json, &runs, || {
         println!(
             "{:>6} {:>9} {:>7} {:>10} {:>12} {:>18} {:>18} {:>18} {:>18} {:>14} {:>7}",
@@ -363,8 +379,11 @@ mod tests {
 
     #[test]
     fn a_sweep_takes_the_flags_of_run_but_snapshots_and_checkpoints() {
-        // ... and adds its chart's `--reference`.
-        let mut sweep: Vec<&str> = SWEEP.names().filter(|n| *n != "reference").collect();
+        // ... and adds its chart's `--reference` and the `--surrogate` point.
+        let mut sweep: Vec<&str> = SWEEP
+            .names()
+            .filter(|n| !matches!(*n, "reference" | "surrogate"))
+            .collect();
         let mut run: Vec<&str> = super::super::run_cmd::RUN
             .names()
             .filter(|n| !matches!(*n, "snapshots" | "checkpoint" | "resume"))

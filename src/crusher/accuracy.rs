@@ -50,7 +50,8 @@ pub fn relative(x: (f64, Option<f64>), reference: (f64, Option<f64>)) -> Option<
 /// scale nearest 1 (real rock; compared in log), then the smallest time step.
 pub fn finest(runs: &[Summary]) -> Option<&Summary> {
     let softening = |r: &Summary| r.material_scale.ln().abs();
-    runs.iter().min_by(|a, b| {
+    let dem = |r: &&Summary| r.law != crate::surrogate::summary::SURROGATE;
+    runs.iter().filter(dem).min_by(|a, b| {
         b.cells_per_rock
             .cmp(&a.cells_per_rock)
             .then(softening(a).total_cmp(&softening(b)))

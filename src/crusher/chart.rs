@@ -41,18 +41,20 @@ pub(crate) fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("chart: {e:?}")
 }
 
-/// A log axis over `lo..hi` labelled at 1, 2 and 5 of each decade, with light grid lines at
+/// A log axis over `lo..hi` labelled at 1, 2 and 5 of each decade (at the decades alone over
+/// more than three, where the labels would run into each other), with light grid lines at
 /// every integer multiple (plotters' own log axis labels only the decades, which a narrow
 /// range seldom spans).
 pub(super) fn log_axis(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
     let (mut bold, mut light) = (Vec::new(), Vec::new());
+    let wide = (hi / lo).log10() > 3.0;
     let mut decade = 10f64.powf(lo.log10().floor());
     while decade <= hi {
         for m in 1..10 {
             let v = decade * m as f64;
             if v >= lo && v <= hi {
                 light.push(v);
-                if matches!(m, 1 | 2 | 5) {
+                if m == 1 || (!wide && matches!(m, 2 | 5)) {
                     bold.push(v);
                 }
             }

@@ -9,6 +9,7 @@
 use super::accuracy::{cost, pareto, relative, Difference, RESPONSES};
 use super::chart::{err, font, log_axis};
 use super::report::Summary;
+use crate::surrogate::summary::SURROGATE;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -21,14 +22,20 @@ fn groups(rows: &[Summary]) -> Vec<(String, Vec<usize>)> {
         .iter()
         .all(|r| r.time_step_safety == rows[0].time_step_safety);
     let mut g: Vec<((f64, f64), Vec<usize>)> = Vec::new();
+    let mut surrogate = Vec::new();
     for (i, r) in rows.iter().enumerate() {
+        if r.law == SURROGATE {
+            surrogate.push(i);
+            continue;
+        }
         let key = (r.material_scale, r.time_step_safety);
         match g.iter_mut().find(|(k, _)| *k == key) {
             Some((_, v)) => v.push(i),
             None => g.push((key, vec![i])),
         }
     }
-    g.into_iter()
+    let mut named: Vec<(String, Vec<usize>)> = g
+        .into_iter()
         .map(|((s, f), v)| {
             let name = if one_safety {
                 format!("s = {s}")
@@ -37,7 +44,11 @@ fn groups(rows: &[Summary]) -> Vec<(String, Vec<usize>)> {
             };
             (name, v)
         })
-        .collect()
+        .collect();
+    if !surrogate.is_empty() {
+        named.push(("reduced-order crusher (S)".into(), surrogate));
+    }
+    named
 }
 
 /// A log range around positive values (a decade each way for a single one).
@@ -130,7 +141,11 @@ fn panel(
         c.draw_series(members.iter().filter_map(|&i| {
             let p = points[i]?;
             Some(Text::new(
-                format!(" {}", rows[i].cells_per_rock),
+                if rows[i].law == SURROGATE {
+                    " S".to_string()
+                } else {
+                    format!(" {}", rows[i].cells_per_rock)
+                },
                 (p.cost, p.y),
                 ("sans-serif", 15).into_font().color(&colour),
             ))

@@ -11,6 +11,7 @@ pub mod chamber;
 pub mod fit;
 pub mod model;
 pub mod response;
+pub mod summary;
 
 pub use model::{Inputs, Model, Outputs, Surrogate};
 
