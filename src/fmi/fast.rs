@@ -6,7 +6,7 @@
 
 use crate::crusher::scene::Scene;
 use crate::crusher::sim::Outputs;
-use crate::surrogate::calibration::{feed_passing, Calibration};
+use crate::surrogate::calibration::{feed_passing, top_size_mm, Calibration};
 use crate::surrogate::{Inputs, Surrogate};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -48,14 +48,7 @@ impl FastPlant {
         let calibration = Calibration::from_json(&text)
             .map_err(|e| format!("calibration {}: {e}", path.display()))?;
         let sieves_m: Vec<f64> = sieves_mm.iter().map(|x| x * 1e-3).collect();
-        let last = sieves_mm.last().copied().unwrap_or(1.0);
-        let top_mm = scene
-            .feed
-            .sizes_mm
-            .last()
-            .copied()
-            .unwrap_or(last)
-            .max(last * std::f64::consts::SQRT_2);
+        let top_mm = top_size_mm(scene, sieves_mm);
         let surrogate = Surrogate::new(calibration.model.clone(), &sieves_m, top_mm * 1e-3)?;
         let scene_feed = feed_passing(scene, sieves_mm);
         let passing = if feed_psd.iter().all(|&p| p == 0.0) {

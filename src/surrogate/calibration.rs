@@ -155,6 +155,15 @@ pub fn feed_passing(scene: &Scene, sieves_mm: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// The top of the coarsest size class, mm, for `scene`'s feed reported at `sieves_mm`: the
+/// feed's top size, or a √2 step above the largest sieve where that is higher (the class
+/// above the largest sieve must have a width).
+pub fn top_size_mm(scene: &Scene, sieves_mm: &[f64]) -> f64 {
+    let last = sieves_mm.last().copied().unwrap_or(1.0);
+    let feed_top = scene.feed.sizes_mm.last().copied().unwrap_or(last);
+    feed_top.max(last * std::f64::consts::SQRT_2)
+}
+
 /// A design point's DEM summary as the fit reads it (SI), with `feed_passing` at its sieves.
 pub fn dem_point(s: &Summary, feed_passing: Vec<f64>) -> DemPoint {
     DemPoint {
@@ -205,9 +214,10 @@ pub fn calibrate(
         pressure_pa: machine.pressure(0.0, crate::dem::EngineConfig::default().gravity.norm()),
         crushing_force_n: 0.0,
     };
-    let last = *sieves_mm.last().ok_or("no sieves")?;
-    let feed_top = scene.feed.sizes_mm.last().copied().unwrap_or(last);
-    let top_mm = feed_top.max(last * std::f64::consts::SQRT_2);
+    if sieves_mm.is_empty() {
+        return Err("the design points' PSDs have no sieves".into());
+    }
+    let top_mm = top_size_mm(scene, &sieves_mm);
     let sieves_m: Vec<f64> = sieves_mm.iter().map(|x| x * 1e-3).collect();
     let (model, residuals) = fit(&points, &empty, &sieves_m, top_mm * 1e-3, max_holdup_kg)?;
     Ok(Calibration {

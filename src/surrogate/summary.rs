@@ -3,7 +3,7 @@
 //! "surrogate", its `cells_per_rock` 0, and its material scale and safety those of the DEM
 //! it was fitted to. It has no standard errors (it is deterministic and has no revolutions).
 
-use super::calibration::{feed_passing, Calibration};
+use super::calibration::{feed_passing, top_size_mm, Calibration};
 use super::Inputs;
 use crate::crusher::report::{PsdReport, Summary};
 use crate::crusher::scene::Scene;
@@ -26,14 +26,7 @@ pub fn surrogate_summary(
         .clone()
         .unwrap_or_else(|| cal.sieves_mm.clone());
     let sieves_m: Vec<f64> = sieves_mm.iter().map(|x| x * 1e-3).collect();
-    let last = sieves_mm.last().copied().unwrap_or(1.0);
-    let top = scene
-        .feed
-        .sizes_mm
-        .last()
-        .copied()
-        .unwrap_or(last)
-        .max(last * std::f64::consts::SQRT_2);
+    let top = top_size_mm(scene, &sieves_mm);
     let mut s = super::Surrogate::new(cal.model.clone(), &sieves_m, top * 1e-3)?;
     let inputs = Inputs {
         css_m: scene.css_mm * 1e-3,
