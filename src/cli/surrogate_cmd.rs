@@ -67,32 +67,32 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
     let time = positive("time", f.get::<f64>("time")?.unwrap_or(3600.0))?;
     let step = positive("step", f.get::<f64>("step")?.unwrap_or(1.0))?;
-    let mut outside = Vec::new();
-    let ranges = [
-        ("css", css_mm * 1e-3, m.ranges.css_m, 1e3, "mm"),
-        ("eccentricSpeed", speed_rpm, m.ranges.speed_rpm, 1.0, "rpm"),
-        ("feedRate", feed_tph / 3.6, m.ranges.feed_kg_s, 3.6, "t/h"),
-    ];
-    for (name, x, range, unit, u) in ranges {
-        if !range.contains(x) {
-            outside.push(format!(
-                "{name} {} {u} is outside the calibrated {} to {} {u}",
-                x * unit,
-                range.min * unit,
-                range.max * unit
-            ));
-        }
-    }
-    for w in &outside {
-        eprintln!("warning: {w}: the surrogate extrapolates");
-    }
-    let mut s = cal.surrogate()?;
     let inputs = Inputs {
         css_m: css_mm * 1e-3,
         speed_rpm,
         feed_kg_s: feed_tph / 3.6,
         feed_passing: cal.feed_passing.clone(),
     };
+    let outside: Vec<String> = m
+        .ranges
+        .check(&inputs)
+        .iter()
+        .filter(|c| c.outside)
+        .map(|c| {
+            format!(
+                "{} {} {u} is outside the calibrated {} to {} {u}",
+                c.name,
+                c.value,
+                c.min,
+                c.max,
+                u = c.unit
+            )
+        })
+        .collect();
+    for w in &outside {
+        eprintln!("warning: {w}: the surrogate extrapolates");
+    }
+    let mut s = cal.surrogate()?;
     let clock = Instant::now();
     let steps = (time / step).round().max(1.0) as u64;
     for _ in 0..steps {

@@ -140,26 +140,21 @@ impl FastPlant {
     /// The inputs outside the calibrated ranges now that were not at the last check, in
     /// words; the flags follow the inputs, so an excursion is reported once.
     fn excursions(&mut self) -> Vec<String> {
-        let r = &self.calibration.model.ranges;
-        let i = &self.inputs;
-        let checks = [
-            ("css", i.css_m, r.css_m, 1e3, "mm"),
-            ("eccentricSpeed", i.speed_rpm, r.speed_rpm, 1.0, "rpm"),
-            ("feedRate", i.feed_kg_s, r.feed_kg_s, 3.6, "t/h"),
-        ];
+        let checks = self.calibration.model.ranges.check(&self.inputs);
         let mut said = Vec::new();
-        for (k, (name, x, range, unit, u)) in checks.into_iter().enumerate() {
-            let out = !range.contains(x);
-            if out && !self.outside[k] {
+        for (k, c) in checks.into_iter().enumerate() {
+            if c.outside && !self.outside[k] {
                 said.push(format!(
-                    "{name} {:.4} {u} is outside the calibrated {:.4} to {:.4} {u}: the \
+                    "{} {:.4} {u} is outside the calibrated {:.4} to {:.4} {u}: the \
                      surrogate extrapolates",
-                    x * unit,
-                    range.min * unit,
-                    range.max * unit
+                    c.name,
+                    c.value,
+                    c.min,
+                    c.max,
+                    u = c.unit
                 ));
             }
-            self.outside[k] = out;
+            self.outside[k] = c.outside;
         }
         said
     }

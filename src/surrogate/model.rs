@@ -40,6 +40,42 @@ pub struct Ranges {
     pub feed_kg_s: Range,
 }
 
+/// One input against its calibrated range, in the FMU's name and units (mm, rpm, t/h).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Check {
+    /// The input's name in modelDescription.xml.
+    pub name: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// The calibrated range's ends.
+    pub min: f64,
+    /// The calibrated range's ends.
+    pub max: f64,
+    /// The unit.
+    pub unit: &'static str,
+    /// Whether the value lies outside the range.
+    pub outside: bool,
+}
+
+impl Ranges {
+    /// The CSS, speed and feed of `i` against their ranges.
+    pub fn check(&self, i: &Inputs) -> [Check; 3] {
+        let one = |name, x: f64, r: Range, scale: f64, unit| Check {
+            name,
+            value: x * scale,
+            min: r.min * scale,
+            max: r.max * scale,
+            unit,
+            outside: !r.contains(x),
+        };
+        [
+            one("css", i.css_m, self.css_m, 1e3, "mm"),
+            one("eccentricSpeed", i.speed_rpm, self.speed_rpm, 1.0, "rpm"),
+            one("feedRate", i.feed_kg_s, self.feed_kg_s, 3.6, "t/h"),
+        ]
+    }
+}
+
 /// What the surrogate was fitted to be: every parameter of the reduced-order crusher.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
