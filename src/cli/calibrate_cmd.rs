@@ -54,7 +54,7 @@ fn numbers(f: &Flags, name: &str, default: f64) -> Result<Vec<f64>, String> {
 /// The program that runs: the crate's version and, in a git checkout, the checkout's commit
 /// (read from git when the command starts: a binary built from other sources would not show
 /// it).
-fn build() -> String {
+pub fn build() -> String {
     let git = |args: &[&str]| {
         std::process::Command::new("git")
             .args(args)
@@ -144,8 +144,16 @@ pub fn run(args: &[String]) -> Result<(), String> {
             k + 1
         );
         let dir = out.join(format!("css-{c}_speed-{n}_feed-{q}"));
-        let summary = simulate(Start::Scene(Box::new(s)), time, window, choice, &dir, None)
-            .map_err(|e| format!("CSS {c} mm, {n} rpm, {q} t/h: {e}"))?;
+        let summary = simulate(
+            Start::Scene(Box::new(s)),
+            time,
+            window,
+            choice,
+            &dir,
+            None,
+            &[],
+        )
+        .map_err(|e| format!("CSS {c} mm, {n} rpm, {q} t/h: {e}"))?;
         points.push(DesignPoint {
             css_mm: c,
             speed_rpm: n,

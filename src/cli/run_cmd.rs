@@ -2,6 +2,7 @@
 
 use super::{emit, flag, positive, switch, usage_line, Command, Flag, Flags};
 use conecrusher::crusher::checkpoint::{self, RunProgress};
+use conecrusher::crusher::input_step::{InputStep, StepRun};
 use conecrusher::crusher::report::{Summary, Window};
 use conecrusher::crusher::{BackendChoice, Crusher, Scene};
 use std::io::{IsTerminal, Write};
@@ -57,6 +58,7 @@ pub const RUN: Command = Command {
         flag("material-scale", "S"),
         flag("time-step-safety", "F"),
         AVERAGE_FROM,
+        flag("step", "INPUT:VALUE@S,.."),
         flag("checkpoint", "WALL_S"),
         flag("resume", "CHECKPOINT"),
         JSON,
@@ -109,6 +111,16 @@ pub fn run(args: &[String]) -> Result<(), String> {
             Start::Scene(Box::new(scene))
         }
     };
+    let steps = match f.get::<String>("step")? {
+        Some(v) => InputStep::parse_list(&v).map_err(|e| format!("--step: {e}"))?,
+        None => Vec::new(),
+    };
+    if let Some(s) = steps.iter().find(|s| s.at_s >= time) {
+        return Err(format!(
+            "--step at {} s: the run ends at --time {time} s",
+            s.at_s
+        ));
+    }
     let checkpoints = match f.get::<f64>("checkpoint")? {
         Some(v) => Some(Checkpoints {
             path: out.join("checkpoint.json"),
@@ -123,6 +135,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         backend(&f)?,
         &out,
         checkpoints.as_ref(),
+        &steps,
     )?;
     emit(json, &s, || print_summary(&s, &out))
 }
@@ -283,7 +296,9 @@ pub fn backend(f: &Flags) -> Result<BackendChoice, String> {
 /// Simulate from `start` until the simulated time is `time` s on the backend `choice` picks,
 /// writing into `out` (created) the time series, product and chart after every revolution,
 /// snapshots at the scene's interval, the checkpoint as `checkpoints` asks, then
-/// `summary.json` (averaged over `window`) and the chart once more. Returns the summary.
+/// `summary.json` (averaged over `window`) and the chart once more. The inputs are stepped as
+/// `steps` (in time order) say, at the first step at or past each one's time, and a run with
+/// steps writes them with its starting inputs to `input_steps.json`. Returns the summary.
 pub fn simulate(
     start: Start,
     time: f64,
@@ -291,6 +306,7 @@ pub fn simulate(
     choice: BackendChoice,
     out: &Path,
     checkpoints: Option<&Checkpoints>,
+    steps: &[InputStep],
 ) -> Result<Summary, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let clock = Instant::now();
@@ -299,6 +315,18 @@ pub fn simulate(
         Start::Resume(c, p) => (*c, p),
     };
     window_fits(window, time, c.speed_rpm(), c.engine.dt())?;
+    if !steps.is_empty() {
+        let record = StepRun {
+            css_mm: c.css_mm(),
+            speed_rpm: c.speed_rpm(),
+            feed_tph: c.feed_tph(),
+            steps: steps.to_vec(),
+        };
+        let text = serde_json::to_string_pretty(&record).map_err(|e| e.to_string())?;
+        std::fs::write(out.join("input_steps.json"), text + "\n")
+            .map_err(|e| format!("cannot write input_steps.json: {e}"))?;
+    }
+    let mut pending = steps.iter().peekable();
     let wall = |clock: &Instant| before.wall_s + clock.elapsed().as_secs_f64();
     // The checkpoint, when the run keeps one: the crusher and what the loop has done.
     let save = |c: &Crusher, wall_s: f64, snapshots: usize, next_snapshot_s: f64| {
@@ -336,7 +364,13 @@ pub fn simulate(
         if snap > 0.0 {
             t = t.min(next_snap);
         }
+        if let Some(s) = pending.peek() {
+            t = t.min(s.at_s);
+        }
         c.advance_to(t)?;
+        while let Some(s) = pending.next_if(|s| c.time() + 0.5 * c.engine.dt() >= s.at_s) {
+            s.apply(&mut c)?;
+        }
         progress.show(&c);
         // Each finished revolution is on disk at once, so a long run that is stopped (or
         // fails) keeps what it measured.

@@ -290,6 +290,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             choice,
             &p.dir(&out, safety_listed),
             None,
+            &[],
         )
         .map_err(|e| format!("{}: {e}", p.words()))?;
         runs.push(summary);

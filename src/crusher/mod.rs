@@ -10,6 +10,7 @@ pub mod checkpoint;
 pub mod discharge;
 pub mod feed;
 pub mod feed_psd;
+pub mod input_step;
 pub mod machine;
 pub mod on_device;
 pub mod preset;
