@@ -16,6 +16,7 @@ fn main() -> ExitCode {
         Some("sweep-chart") => cli::sweep_cmd::chart(rest),
         Some("calibrate-surrogate") => cli::calibrate_cmd::run(rest),
         Some("surrogate") => cli::surrogate_cmd::run(rest),
+        Some("fit-transient") => cli::transient_cmd::run(rest),
         Some("presets") => cli::presets_cmd::run(rest),
         Some("pack") => cli::pack_cmd::run(rest),
         Some("--help") | Some("-h") | Some("help") => {

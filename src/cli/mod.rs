@@ -12,6 +12,7 @@ pub mod run_cmd;
 pub mod stability_cmd;
 pub mod surrogate_cmd;
 pub mod sweep_cmd;
+pub mod transient_cmd;
 
 use conecrusher::dem::Material;
 use std::path::PathBuf;
@@ -131,6 +132,7 @@ pub fn usage() -> String {
     lines.push(presets_cmd::PRESETS.usage());
     lines.push(calibrate_cmd::CALIBRATE.usage());
     lines.push(surrogate_cmd::SURROGATE.usage());
+    lines.push(transient_cmd::FIT_TRANSIENT.usage());
     lines.push(pack_cmd::PACK.usage());
     lines.extend(bench_cmd::BENCHES.iter().map(|c| c.usage()));
     lines.push(format!("laws: {}", conecrusher::dem::bondlaw::law_names()));
@@ -216,6 +218,7 @@ mod tests {
             &presets_cmd::PRESETS,
             &calibrate_cmd::CALIBRATE,
             &surrogate_cmd::SURROGATE,
+            &transient_cmd::FIT_TRANSIENT,
         ]) {
             let line = text
                 .lines()

@@ -191,6 +191,17 @@ impl Machine {
         (self.css(self.travel), self.css(-self.travel))
     }
 
+    /// The mean rate (m/s) the CSS moves at between settings `a` and `b` (m; a band of ±1 %
+    /// round `a` when they are equal) while the hydraulics move the mantle at the setting rate.
+    pub fn css_rate(&self, a: f64, b: f64) -> Result<f64, String> {
+        let (a, b) = if a == b { (0.99 * a, 1.01 * a) } else { (a, b) };
+        let dh = (self.offset_for_css(b)? - self.offset_for_css(a)?).abs();
+        if dh <= 0.0 {
+            return Err("the CSS does not change with the mantle's offset there".into());
+        }
+        Ok(self.setting_rate * (b - a).abs() / dh)
+    }
+
     /// The mantle offset (m, up from mid travel) that gives `css` (m), by bisection (raising
     /// the mantle closes the gap).
     pub fn offset_for_css(&self, css: f64) -> Result<f64, String> {

@@ -46,3 +46,51 @@ pub fn write_csv(path: &Path, header: &[&str], rows: &[Vec<f64>]) -> Result<(), 
         )
     })
 }
+
+/// Read a file [`write_csv`] wrote (or any header line and rows of numbers): the header's
+/// names and the rows, an empty field read as NaN. A field that is not a number is refused
+/// with its line and column.
+pub fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+    let header: Vec<String> = lines
+        .next()
+        .ok_or_else(|| format!("{} is empty", path.display()))?
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .collect();
+    let mut rows = Vec::new();
+    for (i, line) in lines.enumerate() {
+        let row = line
+            .split(',')
+            .enumerate()
+            .map(|(j, x)| {
+                let x = x.trim();
+                if x.is_empty() {
+                    Ok(f64::NAN)
+                } else {
+                    x.parse::<f64>().map_err(|_| {
+                        format!(
+                            "{} line {}: column {} is not a number: {x:?}",
+                            path.display(),
+                            i + 2,
+                            header.get(j).map_or("?", |s| s.as_str())
+                        )
+                    })
+                }
+            })
+            .collect::<Result<Vec<f64>, String>>()?;
+        if row.len() != header.len() {
+            return Err(format!(
+                "{} line {}: {} fields for {} columns",
+                path.display(),
+                i + 2,
+                row.len(),
+                header.len()
+            ));
+        }
+        rows.push(row);
+    }
+    Ok((header, rows))
+}

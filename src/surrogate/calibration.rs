@@ -67,6 +67,10 @@ pub struct Calibration {
     pub provenance: Provenance,
     /// Each design point's residual (model − DEM), in the order of the points.
     pub residuals: Vec<Residual>,
+    /// The fit of the transient to the DEM's step runs (`conecrusher fit-transient`), when
+    /// there has been one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transient_fit: Option<super::transient::TransientFit>,
 }
 
 impl Calibration {
@@ -219,7 +223,9 @@ pub fn calibrate(
     }
     let top_mm = top_size_mm(scene, &sieves_mm);
     let sieves_m: Vec<f64> = sieves_mm.iter().map(|x| x * 1e-3).collect();
-    let (model, residuals) = fit(&points, &empty, &sieves_m, top_mm * 1e-3, max_holdup_kg)?;
+    let (mut model, residuals) = fit(&points, &empty, &sieves_m, top_mm * 1e-3, max_holdup_kg)?;
+    let css = model.ranges.css_m;
+    model.transient.css_rate_m_s = Some(machine.css_rate(css.min, css.max)?);
     Ok(Calibration {
         format: FORMAT,
         model,
@@ -228,6 +234,7 @@ pub fn calibrate(
         feed_passing: feed,
         provenance,
         residuals,
+        transient_fit: None,
     })
 }
 

@@ -1,13 +1,19 @@
 //! The chamber of the reduced-order crusher: its hold-up as a state, per feed size class,
-//! filled by the feed and emptied by the discharge. The chamber is well mixed (a first-order
-//! level model: the discharge is the hold-up over a residence time τ set by CSS and speed,
-//! the form of the dynamic cone-crusher models with a chamber-level state), and it holds at
-//! most `max_kg`; feed that finds it full waits in a queue, as the DEM's feeder does.
+//! filled by the feed and emptied by the discharge. The chamber is a cascade of `k` equal
+//! well-mixed stages (k = 1: the first-order level model of the dynamic cone-crusher models,
+//! whose outflow is the hold-up over a residence time τ set by CSS and speed; k > 1: the
+//! tanks-in-series residence-time distribution, an Erlang distribution of mean τ and variance
+//! τ²/k, for rock that must pass several nips before it can leave). The stages share τ
+//! equally, so the steady hold-up is fτ whatever k is, and k is fitted to the DEM's step
+//! runs (`super::transient`). The chamber holds at most `max_kg`; feed that finds it full
+//! waits in a queue, as the DEM's feeder does.
 //!
-//! With the feed rate and τ held over a step of length h, each class obeys
-//! dm/dt = f − m/τ, whose exact solution is m(h) = fτ + (m − fτ) e^(−h/τ); the discharge is
-//! then what came in less what stayed, so fed = discharged + Δ(hold-up) + Δ(queue) holds to
-//! the rounding of one subtraction. Masses in kg, rates in kg/s, times in s.
+//! With the feed rate and τ held over a step of length h, stage i of each class obeys
+//! dm_i/dt = (m_{i−1} − m_i)/τ_s (m_0/τ_s the feed f), τ_s = τ/k, whose exact solution is
+//! m_i(h) = Σ_{j≤i} m_j e^(−s) s^(i−j)/(i−j)! + f τ_s P(i, s), s = h/τ_s, with P(i, s) the
+//! Erlang distribution function of order i. The discharge is then what came in less what
+//! stayed, so fed = discharged + Δ(hold-up) + Δ(queue) holds to the rounding of one
+//! subtraction. Masses in kg, rates in kg/s, times in s.
 //!
 //! Approximation, named: the chamber's content keeps the feed's sizes; breakage is applied to
 //! the stream as it is discharged ([`super::breakage::crush`]), so the PSD of the hold-up
@@ -15,11 +21,15 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The most stages a chamber may have.
+pub const MAX_STAGES: usize = 16;
+
 /// The chamber's state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Chamber {
-    /// Hold-up per size class, kg (the feed's classes, coarsest first).
-    pub holdup_kg: Vec<f64>,
+    /// Hold-up per stage (the feed's stage first) and size class (the feed's classes,
+    /// coarsest first), kg.
+    pub stages_kg: Vec<Vec<f64>>,
     /// Feed waiting for room, per size class, kg.
     pub queued_kg: Vec<f64>,
 }
@@ -35,18 +45,56 @@ pub struct Flow {
     pub discharged_kg: Vec<f64>,
 }
 
+/// P(i, s) = 1 − e^(−s) Σ_{n<i} s^n/n!, the Erlang distribution function of order i ≥ 1 at
+/// s ≥ 0, without cancellation: by its tail series e^(−s) Σ_{n≥i} s^n/n! where s is small
+/// beside i, by the complement otherwise.
+fn erlang_cdf(i: usize, s: f64) -> f64 {
+    if s <= 0.0 {
+        return 0.0;
+    }
+    if s < 0.5 * i as f64 + 1.0 {
+        // Tail terms fall by s/(n+1) < 1 from the first.
+        let mut term = (-s).exp();
+        for n in 1..=i {
+            term *= s / n as f64;
+        }
+        let (mut sum, mut n) = (0.0f64, i);
+        while term > 1e-18 * sum.max(f64::MIN_POSITIVE) {
+            sum += term;
+            n += 1;
+            term *= s / n as f64;
+        }
+        sum.min(1.0)
+    } else {
+        let mut term = (-s).exp();
+        let mut head = 0.0;
+        for n in 0..i {
+            if n > 0 {
+                term *= s / n as f64;
+            }
+            head += term;
+        }
+        (1.0 - head).clamp(0.0, 1.0)
+    }
+}
+
 impl Chamber {
-    /// An empty chamber of `n` classes.
-    pub fn empty(n: usize) -> Self {
+    /// An empty chamber of `n` classes in `stages` stages (1 to [`MAX_STAGES`]).
+    pub fn empty(n: usize, stages: usize) -> Self {
         Chamber {
-            holdup_kg: vec![0.0; n],
+            stages_kg: vec![vec![0.0; n]; stages.clamp(1, MAX_STAGES)],
             queued_kg: vec![0.0; n],
         }
     }
 
+    /// Hold-up of class `k`, kg (all stages).
+    pub fn class_holdup(&self, k: usize) -> f64 {
+        self.stages_kg.iter().map(|st| st[k]).sum()
+    }
+
     /// Total hold-up, kg.
     pub fn holdup(&self) -> f64 {
-        self.holdup_kg.iter().sum()
+        self.stages_kg.iter().flatten().sum()
     }
 
     /// Total queue, kg.
@@ -55,32 +103,46 @@ impl Chamber {
     }
 
     /// Advance by `h` s with feed `feed_kg_s` (kg/s per class) and residence time `tau_s`
-    /// (infinite: nothing leaves), holding at most `max_kg`. The queue is offered first, then the new feed; what the
-    /// chamber cannot take at its limit stays queued.
+    /// (infinite: nothing moves), holding at most `max_kg`. The queue is offered first, then
+    /// the new feed; what the chamber cannot take at its limit stays queued.
     pub fn step(&mut self, feed_kg_s: &[f64], tau_s: f64, max_kg: f64, h: f64) -> Flow {
-        let n = self.holdup_kg.len();
+        let n = self.queued_kg.len();
+        let k = self.stages_kg.len();
         let offered: Vec<f64> = (0..n)
-            .map(|k| self.queued_kg[k] + feed_kg_s[k] * h)
+            .map(|c| self.queued_kg[c] + feed_kg_s[c] * h)
             .collect();
-        // e = e^(−h/τ) and 1 − e without cancellation; an infinite τ (a stopped eccentric)
-        // discharges nothing.
-        let one_minus_e = -(-h / tau_s).exp_m1();
-        let e = 1.0 - one_minus_e;
-        // The hold-up at the end of the step from what is admitted at a steady rate over it:
-        // m' = (a/h)τ(1 − e) + m e, which tends to a + m as τ grows without bound.
-        let after = |admit: f64| {
-            if tau_s.is_finite() {
-                admit / h * tau_s * one_minus_e
-            } else {
-                admit
+        // propagate[d] = e^(−s) s^d/d!: what a stage passes d stages on over the step;
+        // fill[i] = τ_s P(i+1, s)/h: stage i's share of what was admitted at a steady rate.
+        let (propagate, fill) = if tau_s.is_finite() {
+            let ts = tau_s / k as f64;
+            let s = h / ts;
+            let mut p = vec![(-s).exp(); k];
+            for d in 1..k {
+                p[d] = p[d - 1] * s / d as f64;
             }
+            let f: Vec<f64> = (0..k).map(|i| ts * erlang_cdf(i + 1, s) / h).collect();
+            (p, f)
+        } else {
+            let mut p = vec![0.0; k];
+            p[0] = 1.0;
+            let mut f = vec![0.0; k];
+            f[0] = 1.0;
+            (p, f)
         };
-        let m0 = self.holdup();
+        let held = |m: &[Vec<f64>], c: usize| -> Vec<f64> {
+            (0..k)
+                .map(|i| (0..=i).map(|j| m[j][c] * propagate[i - j]).sum())
+                .collect()
+        };
+        let stays_of_m0: f64 = (0..n)
+            .map(|c| held(&self.stages_kg, c).iter().sum::<f64>())
+            .sum();
+        let fill_total: f64 = fill.iter().sum();
         let full: f64 = offered.iter().sum();
-        let end_if_all = after(full) + m0 * e;
+        let end_if_all = full * fill_total + stays_of_m0;
         // At the limit, each class is admitted in the same proportion of its offer.
         let share = if end_if_all > max_kg && full > 0.0 {
-            ((max_kg - m0 * e) / after(full)).clamp(0.0, 1.0)
+            ((max_kg - stays_of_m0) / (full * fill_total)).clamp(0.0, 1.0)
         } else {
             1.0
         };
@@ -89,14 +151,20 @@ impl Chamber {
             admitted_kg: vec![0.0; n],
             discharged_kg: vec![0.0; n],
         };
-        for (k, &offer) in offered.iter().enumerate() {
+        for (c, &offer) in offered.iter().enumerate() {
             let a = offer * share;
-            let m = self.holdup_kg[k];
-            let m_end = after(a) + m * e;
-            flow.admitted_kg[k] = a;
-            flow.discharged_kg[k] = a + m - m_end;
-            self.holdup_kg[k] = m_end;
-            self.queued_kg[k] = offer - a;
+            let before = self.class_holdup(c);
+            let mut after = held(&self.stages_kg, c);
+            for (i, x) in after.iter_mut().enumerate() {
+                *x += a * fill[i];
+            }
+            let end: f64 = after.iter().sum();
+            for (i, x) in after.into_iter().enumerate() {
+                self.stages_kg[i][c] = x;
+            }
+            flow.admitted_kg[c] = a;
+            flow.discharged_kg[c] = a + before - end;
+            self.queued_kg[c] = offer - a;
         }
         flow
     }
@@ -108,7 +176,7 @@ mod tests {
 
     #[test]
     fn the_holdup_follows_the_exact_first_order_solution_and_keeps_the_mass() {
-        let mut c = Chamber::empty(2);
+        let mut c = Chamber::empty(2, 1);
         let (f, tau, h) = ([0.3, 0.1], 2.0, 0.05);
         let mut fed = 0.0;
         let mut out = 0.0;
@@ -126,8 +194,96 @@ mod tests {
     }
 
     #[test]
+    fn the_erlang_function_matches_its_closed_forms_on_both_branches() {
+        for s in [1e-6f64, 0.01, 0.3, 1.2, 2.0, 5.0, 40.0] {
+            let p1 = 1.0 - (-s).exp();
+            let p2 = 1.0 - (-s).exp() * (1.0 + s);
+            assert!((erlang_cdf(1, s) - p1).abs() <= 1e-15 + 1e-12 * p1, "{s}");
+            assert!((erlang_cdf(2, s) - p2).abs() <= 1e-15 + 1e-10 * p2, "{s}");
+        }
+        // Small s: P(i, s) ≈ s^i / i!, which the complement would lose to cancellation.
+        let s: f64 = 1e-4;
+        assert!((erlang_cdf(3, s) / (s.powi(3) / 6.0) - 1.0).abs() < 1e-3);
+    }
+
+    /// The cascade's exact steps against a fine Runge–Kutta integration of the same ODEs.
+    #[test]
+    fn a_cascade_follows_its_odes_and_settles_at_the_feed_times_tau() {
+        let (k, tau, f, h) = (4, 1.2, 0.5, 0.25);
+        let mut c = Chamber::empty(1, k);
+        let mut m = vec![0.0; k];
+        let rhs = |m: &[f64]| -> Vec<f64> {
+            let ts = tau / k as f64;
+            (0..k)
+                .map(|i| (if i == 0 { f } else { m[i - 1] / ts }) - m[i] / ts)
+                .collect()
+        };
+        let mut out = 0.0;
+        for step in 1..=80 {
+            let flow = c.step(&[f], tau, 1e9, h);
+            out += flow.discharged_kg[0];
+            let dt = h / 200.0;
+            for _ in 0..200 {
+                let add = |a: &[f64], b: &[f64], w: f64| -> Vec<f64> {
+                    a.iter().zip(b).map(|(x, y)| x + w * y).collect()
+                };
+                let k1 = rhs(&m);
+                let k2 = rhs(&add(&m, &k1, dt / 2.0));
+                let k3 = rhs(&add(&m, &k2, dt / 2.0));
+                let k4 = rhs(&add(&m, &k3, dt));
+                for i in 0..k {
+                    m[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                }
+            }
+            for i in 0..k {
+                assert!(
+                    (c.stages_kg[i][0] - m[i]).abs() < 1e-10,
+                    "step {step} stage {i}"
+                );
+            }
+        }
+        // Steady: the hold-up is fτ whatever the number of stages; nothing lost.
+        assert!(
+            (c.holdup() - f * tau).abs() < 1e-9 * f * tau,
+            "{}",
+            c.holdup()
+        );
+        assert!((80.0 * h * f - (out + c.holdup())).abs() < 1e-12);
+    }
+
+    /// A pulse through k stages leaves with the Erlang residence-time distribution: mean τ,
+    /// variance τ²/k.
+    #[test]
+    fn a_pulse_leaves_with_mean_tau_and_variance_tau_squared_over_k() {
+        for k in [1, 3, 6] {
+            let (tau, h) = (2.0, 0.002);
+            let mut c = Chamber::empty(1, k);
+            let (mut mass, mut t1, mut t2) = (0.0, 0.0, 0.0);
+            for i in 0..40_000 {
+                // The pulse comes in over the first step (mean time h/2) and step i's
+                // discharge leaves at (i + 1/2) h on average: a residence of i h.
+                let t = i as f64 * h;
+                let feed = if i == 0 { 1.0 / h } else { 0.0 };
+                let d = c.step(&[feed], tau, 1e9, h).discharged_kg[0];
+                mass += d;
+                t1 += d * t;
+                t2 += d * t * t;
+            }
+            let mean = t1 / mass;
+            let var = t2 / mass - mean * mean;
+            assert!((mass - 1.0).abs() < 1e-6, "k {k}: {mass}");
+            assert!((mean - tau).abs() < 2e-3 * tau, "k {k}: mean {mean}");
+            let want = tau * tau / k as f64;
+            assert!(
+                (var - want).abs() < 5e-3 * want,
+                "k {k}: variance {var} against {want}"
+            );
+        }
+    }
+
+    #[test]
     fn a_full_chamber_queues_the_feed_and_keeps_every_kilogram() {
-        let mut c = Chamber::empty(1);
+        let mut c = Chamber::empty(1, 1);
         // Steady hold-up Fτ = 10 kg against a limit of 4 kg.
         let mut offered_new = 0.0;
         let mut out = 0.0;

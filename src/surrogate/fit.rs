@@ -279,6 +279,7 @@ pub fn fit(
             speed_rpm: range(&|p| p.speed_rpm),
             feed_kg_s: range(&|p| p.feed_kg_s),
         },
+        transient: Default::default(),
     };
     model.validate()?;
     let rel = |a: f64, b: f64| if b != 0.0 { (a - b) / b } else { a - b };

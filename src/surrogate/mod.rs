@@ -12,8 +12,9 @@ pub mod fit;
 pub mod model;
 pub mod response;
 pub mod summary;
+pub mod transient;
 
-pub use model::{Inputs, Model, Outputs, Surrogate};
+pub use model::{Inputs, Model, Outputs, Surrogate, Transient};
 
 #[cfg(test)]
 mod tests {
@@ -58,6 +59,7 @@ mod tests {
                 speed_rpm: range(400.0, 800.0),
                 feed_kg_s: range(0.01, 0.05),
             },
+            transient: Default::default(),
         }
     }
 

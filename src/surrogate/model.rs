@@ -96,6 +96,32 @@ pub struct Model {
     pub crushing_force_n: PowerLaw,
     /// The inputs' calibrated ranges.
     pub ranges: Ranges,
+    /// The transient beyond the steady fit (`super::transient`); a calibration without it
+    /// has one well-mixed stage and a CSS that moves at once.
+    #[serde(default)]
+    pub transient: Transient,
+}
+
+/// How the crusher moves between steady states: the stages of its chamber, fitted to the
+/// DEM's step runs, and the rate its CSS moves at, the DEM machine's.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Transient {
+    /// Equal well-mixed stages the residence time is split into (1 to
+    /// [`super::chamber::MAX_STAGES`]).
+    pub stages: usize,
+    /// The rate the CSS moves at toward a new setting, m/s (`None`: at once), from the DEM
+    /// machine's setting rate and the mantle's offset per mm of CSS.
+    pub css_rate_m_s: Option<f64>,
+}
+
+impl Default for Transient {
+    fn default() -> Self {
+        Transient {
+            stages: 1,
+            css_rate_m_s: None,
+        }
+    }
 }
 
 impl Model {
@@ -117,6 +143,19 @@ impl Model {
             return Err(
                 "the residence time needs a positive coefficient and no hold-up exponent".into(),
             );
+        }
+        let t = &self.transient;
+        if !(1..=super::chamber::MAX_STAGES).contains(&t.stages) {
+            return Err(format!(
+                "transient.stages must be 1 to {}, got {}",
+                super::chamber::MAX_STAGES,
+                t.stages
+            ));
+        }
+        if let Some(r) = t.css_rate_m_s {
+            if !(r > 0.0 && r.is_finite()) {
+                return Err(format!("transient.css_rate_m_s must be positive, got {r}"));
+            }
         }
         Ok(())
     }
@@ -152,6 +191,9 @@ pub struct Outputs {
     pub psd: Vec<f64>,
     /// Hold-up at the end of the step, kg.
     pub holdup_kg: f64,
+    /// CSS at the end of the step, m (moving toward the input at the CSS rate).
+    #[serde(default)]
+    pub css_m: f64,
     /// Feed waiting for room, kg.
     pub queued_kg: f64,
     /// Feed waited for room during the step.
@@ -165,6 +207,10 @@ pub struct State {
     pub time_s: f64,
     /// The chamber.
     pub chamber: Chamber,
+    /// The CSS the mantle stands at, m (`None` before the first step: it starts at the
+    /// first step's input).
+    #[serde(default)]
+    pub css_m: Option<f64>,
     /// Feed offered since the start, kg.
     pub fed_kg: f64,
     /// Product since the start, kg.
@@ -196,13 +242,15 @@ impl Surrogate {
         let classes = Classes::from_sieves(sieves_m, top_m)?;
         let breakage = breakage_matrix(&classes, model.breakage.t10);
         let n = classes.len();
+        let stages = model.transient.stages;
         Ok(Surrogate {
             model,
             sieves_m: sieves_m.to_vec(),
             breakage,
             state: State {
                 time_s: 0.0,
-                chamber: Chamber::empty(n),
+                chamber: Chamber::empty(n, stages),
+                css_m: None,
                 fed_kg: 0.0,
                 product_kg: 0.0,
                 product_passing_kg: vec![0.0; sieves_m.len()],
@@ -240,9 +288,11 @@ impl Surrogate {
         let fractions = self.feed_fractions(&inputs.feed_passing)?;
         let feed: Vec<f64> = fractions.iter().map(|x| x * inputs.feed_kg_s).collect();
         let m = &self.model;
+        let from = self.state.css_m.unwrap_or(inputs.css_m);
+        let (css_mean, css_end) = css_motion(from, inputs.css_m, m.transient.css_rate_m_s, h);
         let tau = if inputs.speed_rpm > 0.0 {
             m.residence_s
-                .at(&m.reference, 1.0, inputs.speed_rpm, inputs.css_m)
+                .at(&m.reference, 1.0, inputs.speed_rpm, css_mean)
         } else {
             f64::INFINITY
         };
@@ -253,7 +303,7 @@ impl Surrogate {
             &self.classes,
             &self.breakage,
             &m.breakage,
-            inputs.css_m,
+            css_mean,
             &flow.discharged_kg,
         )?;
         // Cumulative passing at the sieves, finest class upward.
@@ -261,13 +311,14 @@ impl Surrogate {
         let passing_kg = passing_masses(&product, n);
         let st = &mut self.state;
         st.time_s += h;
+        st.css_m = Some(css_end);
         st.fed_kg += inputs.feed_kg_s * h;
         st.product_kg += discharged;
         for (total, x) in st.product_passing_kg.iter_mut().zip(&passing_kg) {
             *total += x;
         }
         let holdup = st.chamber.holdup();
-        let (speed, css) = (inputs.speed_rpm, inputs.css_m);
+        let (speed, css) = (inputs.speed_rpm, css_end);
         let psd: Vec<f64> = if discharged > 0.0 {
             passing_kg
                 .iter()
@@ -288,10 +339,30 @@ impl Surrogate {
             },
             psd,
             holdup_kg: holdup,
+            css_m: css_end,
             queued_kg: st.chamber.queued(),
             choked: before > 0.0 || st.chamber.queued() > 0.0,
         };
         Ok(&self.state.outputs)
+    }
+}
+
+/// The mean and the end of the CSS (m) over a step of `h` s that moves it from `from` toward
+/// `to` at `rate` (m/s; `None`: at once). Approximation, named: the chamber's residence
+/// time and classification over the step are taken at the mean CSS.
+fn css_motion(from: f64, to: f64, rate: Option<f64>, h: f64) -> (f64, f64) {
+    let Some(r) = rate else {
+        return (to, to);
+    };
+    let gap = to - from;
+    let reach = gap.abs() / r;
+    if reach <= h {
+        // A ramp over `reach`, then held at `to`.
+        let mean = to - 0.5 * gap * reach / h;
+        (mean, to)
+    } else {
+        let moved = gap.signum() * r * h;
+        (from + 0.5 * moved, from + moved)
     }
 }
 
