@@ -33,6 +33,7 @@ pub const CALIBRATE: Command = Command {
         flag("material-scale", "S"),
         OUT,
         BACKEND,
+        flag("refit", "CALIBRATION.json"),
         JSON,
     ],
 };
@@ -78,6 +79,9 @@ pub fn build() -> String {
 pub fn run(args: &[String]) -> Result<(), String> {
     let (scene_path, rest) = split_scene(args);
     let f = CALIBRATE.parse(rest)?;
+    if let Some(file) = f.get::<String>("refit")? {
+        return refit(scene_path.as_deref(), &file, &f);
+    }
     // The lists are the design; `scene_with_overrides` must not read them as one value.
     let mut base = scene_with_overrides(scene_path.as_deref(), &without_lists(&f))?;
     if let Some(v) = f.get::<usize>("cells-per-rock")? {
@@ -185,6 +189,58 @@ pub fn run(args: &[String]) -> Result<(), String> {
     emit(f.has("json"), &cal, || print(&cal, &path))
 }
 
+/// `--refit CALIBRATION.json`: today's fit of the file's own design points (no DEM runs),
+/// for `scene` (default the lab scene), which must be the one the points were run on: its
+/// name, and its digest with the calibration's fidelity (with or without its presets, which
+/// the DEM does not read). The transient and its fit are kept.
+fn refit(scene: Option<&std::path::Path>, file: &str, f: &Flags) -> Result<(), String> {
+    if let Some(k) = CALIBRATE
+        .names()
+        .filter(|k| !matches!(*k, "refit" | "out" | "json"))
+        .find(|k| f.get::<String>(k).ok().flatten().is_some())
+    {
+        return Err(format!(
+            "--refit fits the file's own design points; --{k} cannot change them"
+        ));
+    }
+    let text = std::fs::read_to_string(file).map_err(|e| format!("cannot read {file}: {e}"))?;
+    let old = Calibration::from_json(&text).map_err(|e| format!("{file}: {e}"))?;
+    let mut base = match scene {
+        Some(p) => conecrusher::crusher::Scene::from_file(p)?,
+        None => conecrusher::crusher::Scene::lab(),
+    };
+    base.fidelity = old.provenance.fidelity.clone();
+    base.output.snapshot_interval_s = 0.0;
+    let digest = |s: &conecrusher::crusher::Scene| -> Result<String, String> {
+        Ok(fnv1a_hex(
+            serde_json::to_string(s)
+                .map_err(|e| e.to_string())?
+                .as_bytes(),
+        ))
+    };
+    let mut bare = base.clone();
+    bare.presets.clear();
+    let want = &old.provenance.scene_digest;
+    if base.name != old.provenance.scene || (&digest(&base)? != want && &digest(&bare)? != want) {
+        return Err(format!(
+            "{file} was run on the scene {:?} (digest {want}); the scene given is {:?} and \
+             differs: give the scene it was run on",
+            old.provenance.scene, base.name
+        ));
+    }
+    let mut cal = calibrate(&base, old.provenance.clone(), old.model.max_holdup_kg)?;
+    cal.model.transient = old.model.transient;
+    cal.transient_fit = old.transient_fit.clone();
+    let out = PathBuf::from(
+        f.get::<String>("out")?
+            .unwrap_or_else(|| "out/calibration".into()),
+    );
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let path = out.join("calibration.json");
+    write(&cal, &path)?;
+    emit(f.has("json"), &cal, || print(&cal, &path))
+}
+
 /// `f` without the three design lists.
 fn without_lists(f: &Flags) -> Flags {
     f.without(&["css", "speed", "feed"])
@@ -216,8 +272,8 @@ fn print(c: &Calibration, path: &std::path::Path) {
         m.max_holdup_kg
     );
     println!(
-        "classification K1 {:.2} CSS, K2 {:.2} CSS, K3 {:.2}; breakage t10 {:.3}",
-        b.k1_per_css, b.k2_per_css, b.k3, b.t10
+        "classification K1 {:.2} CSS, K2 {:.2} CSS, K3 {:.2}; breakage t10 {:.3}, dust {:.3}",
+        b.k1_per_css, b.k2_per_css, b.k3, b.t10, b.dust_fraction
     );
     let worst = |f: &dyn Fn(&conecrusher::surrogate::fit::Residual) -> f64| {
         c.residuals

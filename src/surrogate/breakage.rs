@@ -6,10 +6,14 @@
 //! the JKMRC cone-crusher model. B is the appearance function: the mass fraction of a
 //! broken particle of size y that lands in each class at or below its own.
 //!
-//! Approximation, named: the appearance function is a power law in size fixed by t10 (the
-//! fraction passing a tenth of the parent size), A(x; y) = (x / y)^β with β = −log₁₀ t10,
-//! the one-parameter member of the t10 family (Gaudin–Schuhmann form) rather than the full
-//! t10–tn table, and it does not depend on the breakage energy.
+//! Approximation, named: the appearance function has two parts. A dust fraction φ of each
+//! broken particle goes to the class of the dust size (the DEM's fines: cells crumbled under
+//! a stress past the crumble limit, which the DEM reports at a quarter of a cell's
+//! volume-equivalent diameter; without a dust size, the finest class), and the rest
+//! follows a power law in size fixed by t10 (the fraction passing a tenth of the parent
+//! size): A(x; y) = φ + (1 − φ)(x / y)^β for 0 < x < y, β = −log₁₀ t10, the one-parameter
+//! member of the t10 family (Gaudin–Schuhmann form) rather than the full t10–tn table. It
+//! does not depend on the breakage energy.
 //!
 //! Classes run coarse to fine here: class 0 is the coarsest. Sizes in m, masses in kg.
 
@@ -25,8 +29,15 @@ pub struct BreakageParams {
     pub k2_per_css: f64,
     /// K3: the classification curve's shape.
     pub k3: f64,
-    /// t10 of one breakage event, in (0, 1).
+    /// t10 of the fragments of one breakage event (the part that is not dust), in (0, 1).
     pub t10: f64,
+    /// Dust fraction φ of one breakage event: the mass that goes to the finest class, in
+    /// [0, 1) (0 in a calibration written without it).
+    #[serde(default)]
+    pub dust_fraction: f64,
+    /// The size the dust is reported at, m (`None`: the finest class).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dust_size_m: Option<f64>,
 }
 
 impl BreakageParams {
@@ -38,13 +49,15 @@ impl BreakageParams {
             && self.k3 > 0.0
             && self.k3.is_finite()
             && self.t10 > 0.0
-            && self.t10 < 1.0;
+            && self.t10 < 1.0
+            && (0.0..1.0).contains(&self.dust_fraction)
+            && self.dust_size_m.is_none_or(|x| x > 0.0 && x.is_finite());
         if ok {
             Ok(())
         } else {
             Err(format!(
-                "breakage parameters need 0 < k1_per_css < k2_per_css, k3 > 0 and 0 < t10 < 1, \
-                 got {self:?}"
+                "breakage parameters need 0 < k1_per_css < k2_per_css, k3 > 0, 0 < t10 < 1 and \
+                 0 ≤ dust_fraction < 1 and a positive dust_size_m, got {self:?}"
             ))
         }
     }
@@ -142,12 +155,20 @@ pub fn classification(d: f64, k1: f64, k2: f64, k3: f64) -> f64 {
     }
 }
 
-/// The breakage matrix of `classes`: `b[i][j]` is the mass fraction of a broken particle of
-/// class j that lands in class i (i ≥ j: at or below its own class). Every column sums to 1:
-/// the fractions are differences of one cumulative curve that is 1 at the parent's size.
-pub fn breakage_matrix(classes: &Classes, t10: f64) -> Vec<Vec<f64>> {
-    let beta = -t10.log10();
+/// The breakage matrix of `classes` for `p`'s t10 and dust fraction: `b[i][j]` is the mass
+/// fraction of a broken particle of class j that lands in class i (i ≥ j: at or below its
+/// own class). Every column sums to 1: the fragments' fractions are differences of one
+/// cumulative curve that is 1 at the parent's size, and the dust is the rest.
+pub fn breakage_matrix(classes: &Classes, p: &BreakageParams) -> Vec<Vec<f64>> {
+    let beta = -p.t10.log10();
+    let dust = p.dust_fraction;
     let n = classes.len();
+    // The dust's class: the one holding the dust size (never coarser than the parent's).
+    let dust_class = p.dust_size_m.map_or(n - 1, |x| {
+        (0..n)
+            .find(|&k| x >= classes.lower[k] && x < classes.upper[k])
+            .unwrap_or(if x >= classes.upper[0] { 0 } else { n - 1 })
+    });
     let passing = |x: f64, y: f64| (x / y).clamp(0.0, 1.0).powf(beta);
     let mut b = vec![vec![0.0; n]; n];
     for j in 0..n {
@@ -159,8 +180,9 @@ pub fn breakage_matrix(classes: &Classes, t10: f64) -> Vec<Vec<f64>> {
                 passing(classes.upper[i], y)
             };
             let lo = passing(classes.lower[i], y);
-            row[j] = hi - lo;
+            row[j] = (1.0 - dust) * (hi - lo);
         }
+        b[dust_class.max(j)][j] += dust;
     }
     b
 }
@@ -218,10 +240,21 @@ mod tests {
     #[test]
     fn every_column_of_the_breakage_matrix_sums_to_one_and_t10_is_met() {
         let c = grid();
-        let b = breakage_matrix(&c, 0.2);
+        let p = BreakageParams {
+            k1_per_css: 0.8,
+            k2_per_css: 2.0,
+            k3: 2.3,
+            t10: 0.2,
+            dust_fraction: 0.1,
+            dust_size_m: None,
+        };
+        let b = breakage_matrix(&c, &p);
         for j in 0..c.len() {
             let s: f64 = b.iter().map(|row| row[j]).sum();
             assert!((s - 1.0).abs() < 1e-14, "column {j}: {s}");
+            if j + 1 < c.len() {
+                assert!(b[c.len() - 1][j] >= 0.1, "column {j} has no dust");
+            }
             assert!(
                 b[..j].iter().all(|row| row[j] == 0.0),
                 "mass moved to a coarser class"
@@ -250,8 +283,10 @@ mod tests {
             k2_per_css: 2.0,
             k3: 2.3,
             t10: 0.25,
+            dust_fraction: 0.05,
+            dust_size_m: Some(0.0015),
         };
-        let b = breakage_matrix(&c, p.t10);
+        let b = breakage_matrix(&c, &p);
         let css = 0.006;
         let mut feed = vec![0.0; c.len()];
         feed[0] = 3.0;

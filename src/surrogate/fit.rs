@@ -6,7 +6,7 @@
 //!   power law in speed and CSS is fitted in logarithms;
 //! - power, pressure and crushing force are fitted as power laws in the point's hold-up,
 //!   speed and CSS above the empty machine's values;
-//! - classification and breakage (K1/CSS, K2/CSS, K3, t10) are fitted by Nelder–Mead to the
+//! - classification and breakage (K1/CSS, K2/CSS, K3, t10, dust fraction) are fitted by Nelder–Mead to the
 //!   points' product PSDs, each predicted as Whiten's transfer of its feed.
 //!
 //! Sizes in m, masses in kg, rates in kg/s, power in W, pressure in Pa, force in N.
@@ -132,12 +132,14 @@ pub fn nelder_mead(
     simplex.swap_remove(0)
 }
 
-/// The bounds the breakage fit keeps to, each (low, high): K1/CSS, K2/CSS − K1/CSS, K3 and
-/// t10. They widen the data sheet's ranges for cone crushers (K1 0.5–0.95 CSS, K2 1.7–3.5
-/// CSS, K3 about 2.3) by about half a range each way, so that a sparse or bimodal DEM PSD
-/// (a few fragments and the fines of crumbled cells) cannot pull the fit to a degenerate
-/// curve (K3 in the thousands, t10 of 0).
-pub const BREAKAGE_BOUNDS: [(f64, f64); 4] = [(0.3, 1.5), (0.2, 4.0), (0.5, 8.0), (0.02, 0.9)];
+/// The bounds the breakage fit keeps to, each (low, high): K1/CSS, K2/CSS − K1/CSS, K3, t10
+/// and the dust fraction. The first three widen the data sheet's ranges for cone crushers (K1
+/// 0.5–0.95 CSS, K2 1.7–3.5 CSS, K3 about 2.3) by about half a range each way, so that a
+/// sparse DEM PSD cannot pull the fit to a degenerate curve (K3 in the thousands); t10 reaches
+/// down to the coarse fragments of rocks of a few cells, and the dust fraction takes the
+/// crumbled cells' fines, which a power law alone cannot put below a gap.
+pub const BREAKAGE_BOUNDS: [(f64, f64); 5] =
+    [(0.3, 1.5), (0.2, 4.0), (0.5, 8.0), (0.001, 0.9), (0.0, 0.5)];
 
 /// `x` in (lo, hi) from the unbounded `t` (a logistic map), and back.
 fn bounded(t: f64, (lo, hi): (f64, f64)) -> f64 {
@@ -148,8 +150,9 @@ fn unbounded(x: f64, (lo, hi): (f64, f64)) -> f64 {
     (u / (1.0 - u)).ln()
 }
 
-/// The breakage parameters of the unbounded vector θ, each within [`BREAKAGE_BOUNDS`].
-fn breakage_of(t: &[f64]) -> BreakageParams {
+/// The breakage parameters of the unbounded vector θ, each within [`BREAKAGE_BOUNDS`], with
+/// the dust at `dust_size_m`.
+fn breakage_of(t: &[f64], dust_size_m: Option<f64>) -> BreakageParams {
     let b = BREAKAGE_BOUNDS;
     let k1 = bounded(t[0], b[0]);
     BreakageParams {
@@ -157,26 +160,30 @@ fn breakage_of(t: &[f64]) -> BreakageParams {
         k2_per_css: k1 + bounded(t[1], b[1]),
         k3: bounded(t[2], b[2]),
         t10: bounded(t[3], b[3]),
+        dust_fraction: bounded(t[4], b[4]),
+        dust_size_m,
     }
 }
 
 /// The product's passing at the sieves predicted for `p`'s feed with breakage `b`.
 fn predicted_psd(classes: &Classes, p: &DemPoint, b: &BreakageParams) -> Option<Vec<f64>> {
-    let m = breakage_matrix(classes, b.t10);
+    let m = breakage_matrix(classes, b);
     let feed = fractions_of_passing(&p.feed_passing);
     let prod = crush(classes, &m, b, p.css_m, &feed).ok()?;
     Some(passing_masses(&prod, p.feed_passing.len()))
 }
 
 /// Fit the whole model to `points` (each steady, with product) with the empty machine
-/// `empty`, the sieves (m, increasing) and top size (m) of their PSDs, and the chamber's
-/// capacity `max_holdup_kg`. Returns the model and each point's residual.
+/// `empty`, the sieves (m, increasing) and top size (m) of their PSDs, the chamber's
+/// capacity `max_holdup_kg` and the size the DEM reports its fines at (m; `None`: the finest
+/// class). Returns the model and each point's residual.
 pub fn fit(
     points: &[DemPoint],
     empty: &EmptyMachine,
     sieves_m: &[f64],
     top_m: f64,
     max_holdup_kg: f64,
+    dust_size_m: Option<f64>,
 ) -> Result<(Model, Vec<Residual>), String> {
     if points.is_empty() {
         return Err("no design points to fit".into());
@@ -239,7 +246,7 @@ pub fn fit(
         ));
     }
     let misfit = |t: &[f64]| -> f64 {
-        let b = breakage_of(t);
+        let b = breakage_of(t, dust_size_m);
         points
             .iter()
             .map(|p| match predicted_psd(&classes, p, &b) {
@@ -252,16 +259,18 @@ pub fn fit(
             })
             .sum()
     };
-    // From the middle of the data sheet's ranges: K1 0.8 CSS, K2 2.2 CSS, K3 2.3, t10 0.2.
+    // From the middle of the data sheet's ranges: K1 0.8 CSS, K2 2.2 CSS, K3 2.3, t10 0.2,
+    // and a dust fraction of 0.05.
     let b = BREAKAGE_BOUNDS;
     let start = [
         unbounded(0.8, b[0]),
         unbounded(1.4, b[1]),
         unbounded(2.3, b[2]),
         unbounded(0.2, b[3]),
+        unbounded(0.05, b[4]),
     ];
     let (t, _) = nelder_mead(misfit, &start, 0.5, 1e-14, 4000);
-    let breakage = breakage_of(&t);
+    let breakage = breakage_of(&t, dust_size_m);
     let range = |f: &dyn Fn(&DemPoint) -> f64| Range {
         min: points.iter().map(f).fold(f64::INFINITY, f64::min),
         max: points.iter().map(f).fold(f64::NEG_INFINITY, f64::max),

@@ -50,6 +50,8 @@ mod tests {
                 k2_per_css: 2.6,
                 k3: 1.8,
                 t10: 0.3,
+                dust_fraction: 0.04,
+                dust_size_m: Some(0.0015),
             },
             mantle_power_w: law(0.0, 2.0, 1.0, 1.0, -0.5),
             pressure_pa: law(17_800.0, 2_000.0, 1.0, 0.0, -0.5),
@@ -205,7 +207,7 @@ mod tests {
             pressure_pa: 17_800.0,
             crushing_force_n: 0.0,
         };
-        let (m, res) = fit(&points, &empty, &sieves(), 0.032, 0.2).unwrap();
+        let (m, res) = fit(&points, &empty, &sieves(), 0.032, 0.2, Some(0.0015)).unwrap();
         for r in &res {
             assert!(r.residence_rel.abs() < 1e-6, "{r:?}");
             assert!(r.mantle_power_rel.abs() < 1e-6, "{r:?}");
@@ -229,6 +231,7 @@ mod tests {
             (b.k2_per_css, t.k2_per_css),
             (b.k3, t.k3),
             (b.t10, t.t10),
+            (b.dust_fraction, t.dust_fraction),
         ] {
             assert!((got - want).abs() < 1e-5 * want, "{b:?} against {t:?}");
         }
