@@ -10,6 +10,7 @@ use conecrusher::crusher::{Machine, Scene};
 use conecrusher::io::csv::write_csv;
 use conecrusher::surrogate::calibration::{iso_utc, Calibration};
 use conecrusher::surrogate::transient::{fit_stages, replay, DemStepRun, TransientFit};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// `fit-transient`'s flags.
@@ -48,7 +49,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let runs: Vec<DemStepRun> = match f.get::<String>("runs")? {
         Some(list) => list
             .split(',')
-            .map(|d| DemStepRun::read(Path::new(d.trim())))
+            .map(|d| {
+                let run = DemStepRun::read(Path::new(d.trim()))?;
+                run.fidelity
+                    .check(&cal.provenance.fidelity)
+                    .map_err(|e| format!("{}: {e}", d.trim()))?;
+                Ok::<_, String>(run)
+            })
             .collect::<Result<_, _>>()?,
         None => Vec::new(),
     };
@@ -90,32 +97,38 @@ pub fn run(args: &[String]) -> Result<(), String> {
     emit(f.has("json"), &cal.model.transient, || print(&cal, &out))
 }
 
-/// The scores and the choice, for a person.
+/// The scores and the choice, for a person (a closed pipe ends the printing quietly).
 fn print(cal: &Calibration, out: &Path) {
+    let mut w = std::io::stdout().lock();
     let t = &cal.model.transient;
-    println!(
+    let mut lines = vec![format!(
         "CSS rate {:.3} mm/s (the scene's setting rate and mantle geometry over the calibrated CSS)",
         t.css_rate_m_s.unwrap_or(f64::INFINITY) * 1e3
-    );
+    )];
     if let Some(fit) = &cal.transient_fit {
-        println!(
+        lines.push(format!(
             "{} step run(s); relative RMS differences from the DEM per revolution:",
             fit.runs.len()
-        );
-        println!("stages  hold-up shape  hold-up  throughput  power");
+        ));
+        lines.push("stages  hold-up shape  hold-up  throughput  power".into());
         for s in &fit.scores {
             let mark = if s.stages == t.stages {
                 "  <- fitted"
             } else {
                 ""
             };
-            println!(
+            lines.push(format!(
                 "{:>6}  {:>13.3}  {:>7.3}  {:>10.3}  {:>5.3}{mark}",
                 s.stages, s.holdup_shape_rms, s.holdup_rms, s.throughput_rms, s.power_rms
-            );
+            ));
         }
     }
-    println!("wrote {}", out.display());
+    lines.push(format!("wrote {}", out.display()));
+    for l in lines {
+        if writeln!(w, "{l}").is_err() {
+            return;
+        }
+    }
 }
 
 /// `run` against the surrogate with the fitted transient and with `first`'s (before the fit),

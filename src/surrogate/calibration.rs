@@ -168,6 +168,24 @@ pub fn top_size_mm(scene: &Scene, sieves_mm: &[f64]) -> f64 {
     feed_top.max(last * std::f64::consts::SQRT_2)
 }
 
+/// The size the DEM reports a crumbled cell's fines at, m: a quarter of the volume-equivalent
+/// diameter of a cell (`crusher::discharge::crumble`) of the feed's mean rock. Approximation,
+/// named: the mean rock is the mass-weighted geometric mean of the feed classes' geometric
+/// mean sizes, and its cells are equal, `cells_per_rock` of them.
+pub fn dem_fines_size_m(scene: &Scene) -> f64 {
+    let sizes = &scene.feed.sizes_mm;
+    let fr = &scene.feed.mass_fractions;
+    let total: f64 = fr.iter().sum();
+    let log_mean: f64 = fr
+        .iter()
+        .enumerate()
+        .map(|(k, f)| f * (sizes[k] * sizes[k + 1]).sqrt().ln())
+        .sum::<f64>()
+        / total;
+    let cells = scene.fidelity.cells_per_rock.max(1) as f64;
+    0.25 * log_mean.exp() * 1e-3 / cells.cbrt()
+}
+
 /// A design point's DEM summary as the fit reads it (SI), with `feed_passing` at its sieves.
 pub fn dem_point(s: &Summary, feed_passing: Vec<f64>) -> DemPoint {
     DemPoint {
@@ -223,7 +241,14 @@ pub fn calibrate(
     }
     let top_mm = top_size_mm(scene, &sieves_mm);
     let sieves_m: Vec<f64> = sieves_mm.iter().map(|x| x * 1e-3).collect();
-    let (mut model, residuals) = fit(&points, &empty, &sieves_m, top_mm * 1e-3, max_holdup_kg)?;
+    let (mut model, residuals) = fit(
+        &points,
+        &empty,
+        &sieves_m,
+        top_mm * 1e-3,
+        max_holdup_kg,
+        Some(dem_fines_size_m(scene)),
+    )?;
     let css = model.ranges.css_m;
     model.transient.css_rate_m_s = Some(machine.css_rate(css.min, css.max)?);
     Ok(Calibration {
@@ -284,5 +309,37 @@ mod shipped {
         assert_eq!(c.provenance.scene_digest, digest);
         assert_eq!(c.provenance.points.len(), c.residuals.len());
         assert_eq!(c.feed_passing, feed_passing(&s, &c.sieves_mm));
+    }
+
+    /// The shipped transient was fitted by today's code: its model replays the file's own
+    /// DEM step runs to the scores the fit stored, and its stages are the fit's choice.
+    #[test]
+    fn the_shipped_lab_transient_replays_its_step_runs_to_the_stored_scores() {
+        use crate::surrogate::transient::{replay, score, SCORE_TIE};
+        let text = include_str!("../../resources/lab-crusher.calibration.json");
+        let c = Calibration::from_json(text).unwrap();
+        let fit = c
+            .transient_fit
+            .as_ref()
+            .expect("the lab calibration has a transient fit");
+        let k = c.model.transient.stages;
+        let replays: Vec<_> = fit
+            .runs
+            .iter()
+            .map(|r| replay(&c, &c.model, r).unwrap())
+            .collect();
+        let now = score(k, &fit.runs, &replays);
+        let stored = fit.scores[k - 1];
+        assert!((now.holdup_shape_rms - stored.holdup_shape_rms).abs() < 1e-12);
+        assert!((now.holdup_rms - stored.holdup_rms).abs() < 1e-12);
+        let best = fit
+            .scores
+            .iter()
+            .map(|s| s.holdup_shape_rms)
+            .fold(f64::INFINITY, f64::min);
+        assert!(stored.holdup_shape_rms <= best * (1.0 + SCORE_TIE));
+        assert!(fit.scores[..k - 1]
+            .iter()
+            .all(|s| s.holdup_shape_rms > best * (1.0 + SCORE_TIE)));
     }
 }

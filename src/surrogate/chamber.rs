@@ -235,11 +235,8 @@ mod tests {
                     m[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
                 }
             }
-            for i in 0..k {
-                assert!(
-                    (c.stages_kg[i][0] - m[i]).abs() < 1e-10,
-                    "step {step} stage {i}"
-                );
+            for (i, (stage, want)) in c.stages_kg.iter().zip(&m).enumerate() {
+                assert!((stage[0] - want).abs() < 1e-10, "step {step} stage {i}");
             }
         }
         // Steady: the hold-up is fτ whatever the number of stages; nothing lost.

@@ -240,7 +240,7 @@ impl Surrogate {
     pub fn new(model: Model, sieves_m: &[f64], top_m: f64) -> Result<Self, String> {
         model.validate()?;
         let classes = Classes::from_sieves(sieves_m, top_m)?;
-        let breakage = breakage_matrix(&classes, model.breakage.t10);
+        let breakage = breakage_matrix(&classes, &model.breakage);
         let n = classes.len();
         let stages = model.transient.stages;
         Ok(Surrogate {

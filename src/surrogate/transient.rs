@@ -34,11 +34,46 @@ pub struct Revolution {
     pub css_m: f64,
 }
 
+/// The DEM fidelity a run was made at, from its summary.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunFidelity {
+    /// Voronoi cells per rock.
+    pub cells_per_rock: usize,
+    /// Softened-rock factor.
+    pub material_scale: f64,
+    /// Bond law.
+    pub law: String,
+}
+
+impl RunFidelity {
+    /// Refuse a run made at another fidelity than `spec`'s: its transient is another DEM's.
+    pub fn check(&self, spec: &crate::crusher::scene::FidelitySpec) -> Result<(), String> {
+        if self.cells_per_rock != spec.cells_per_rock
+            || self.material_scale != spec.material_scale
+            || self.law != spec.law
+        {
+            return Err(format!(
+                "the run is at {} cells per rock, material scale {}, law {}; the calibration's \
+                 DEM at {}, {}, {}",
+                self.cells_per_rock,
+                self.material_scale,
+                self.law,
+                spec.cells_per_rock,
+                spec.material_scale,
+                spec.law
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// A DEM step run: its input history and its revolutions.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DemStepRun {
     /// The run's folder name.
     pub name: String,
+    /// The DEM fidelity it was made at.
+    pub fidelity: RunFidelity,
     /// Its starting inputs and steps.
     pub inputs: StepRun,
     /// Its revolutions.
@@ -46,17 +81,38 @@ pub struct DemStepRun {
 }
 
 impl DemStepRun {
-    /// Read the run `conecrusher run --step .. --out DIR` wrote into `dir`.
+    /// Read the run `conecrusher run --step .. --out DIR` wrote into `dir`. A run without
+    /// steps (no `input_steps.json`: any `run`, or a calibration's design point) is read as
+    /// the fill from empty at its summary's inputs, itself a step of the feed from 0.
     pub fn read(dir: &Path) -> Result<Self, String> {
-        let steps = dir.join("input_steps.json");
-        let text = std::fs::read_to_string(&steps).map_err(|e| {
+        let path = dir.join("summary.json");
+        let text = std::fs::read_to_string(&path).map_err(|e| {
             format!(
-                "cannot read {} ({e}): a step run is made by `conecrusher run --step`",
-                steps.display()
+                "cannot read {} ({e}): a run's folder holds its summary.json when it has ended",
+                path.display()
             )
         })?;
-        let inputs: StepRun = serde_json::from_str(&text)
-            .map_err(|e| format!("{}: not a step record: {e}", steps.display()))?;
+        let summary: crate::crusher::report::Summary = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: not a run's summary: {e}", path.display()))?;
+        let fidelity = RunFidelity {
+            cells_per_rock: summary.cells_per_rock,
+            material_scale: summary.material_scale,
+            law: summary.law.clone(),
+        };
+        let steps = dir.join("input_steps.json");
+        let inputs: StepRun = if steps.exists() {
+            let text = std::fs::read_to_string(&steps)
+                .map_err(|e| format!("cannot read {}: {e}", steps.display()))?;
+            serde_json::from_str(&text)
+                .map_err(|e| format!("{}: not a step record: {e}", steps.display()))?
+        } else {
+            StepRun {
+                css_mm: summary.css_mm,
+                speed_rpm: summary.speed_rpm,
+                feed_tph: summary.feed_tph,
+                steps: Vec::new(),
+            }
+        };
         let (header, rows) = read_csv(&dir.join("timeseries.csv"))?;
         let col = |name: &str| {
             header
@@ -83,7 +139,11 @@ impl DemStepRun {
                 css_m: r[c] * 1e-3,
             })
             .collect();
-        if revolutions.len() < 4 || revolutions.iter().any(|r| !(r.t_end_s > r.t_start_s)) {
+        if revolutions.len() < 4
+            || revolutions
+                .iter()
+                .any(|r| r.t_end_s.partial_cmp(&r.t_start_s) != Some(std::cmp::Ordering::Greater))
+        {
             return Err(format!(
                 "{}: a step run needs at least 4 whole revolutions in time order",
                 dir.display()
@@ -94,6 +154,7 @@ impl DemStepRun {
             .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into());
         Ok(DemStepRun {
             name,
+            fidelity,
             inputs,
             revolutions,
         })
@@ -177,8 +238,8 @@ pub struct StageScore {
     pub power_rms: f64,
 }
 
-/// The relative RMS differences of `replays` against `runs`.
-fn score(stages: usize, runs: &[DemStepRun], replays: &[Vec<Replayed>]) -> StageScore {
+/// The relative RMS differences of `replays` against `runs`, for `stages` stages.
+pub fn score(stages: usize, runs: &[DemStepRun], replays: &[Vec<Replayed>]) -> StageScore {
     let mut sums = [0.0; 4];
     let mut n = 0usize;
     for (run, rep) in runs.iter().zip(replays) {
@@ -237,8 +298,14 @@ pub struct TransientFit {
     pub date_utc: String,
 }
 
+/// Scores within this fraction of the best are taken as equal: the fit takes the fewest
+/// stages among them, since a flat minimum is below what the DEM's rock-by-rock scatter
+/// resolves.
+pub const SCORE_TIE: f64 = 0.01;
+
 /// Fit the number of chamber stages (1 to [`MAX_STAGES`]) to `runs`, the CSS moving at
-/// `css_rate_m_s`: the model with the best hold-up shape score, and every score.
+/// `css_rate_m_s`: the model with the fewest stages whose hold-up shape score is within
+/// [`SCORE_TIE`] of the best, and every score.
 pub fn fit_stages(
     cal: &Calibration,
     runs: &[DemStepRun],
@@ -247,24 +314,30 @@ pub fn fit_stages(
     if runs.is_empty() {
         return Err("the transient fit needs at least one step run".into());
     }
-    let mut scores = Vec::new();
-    let mut best: Option<(f64, Model)> = None;
-    for stages in 1..=MAX_STAGES {
+    let with = |stages: usize| {
         let mut model = cal.model.clone();
         model.transient.stages = stages;
         model.transient.css_rate_m_s = Some(css_rate_m_s);
+        model
+    };
+    let mut scores = Vec::new();
+    for stages in 1..=MAX_STAGES {
+        let model = with(stages);
         let replays = runs
             .iter()
             .map(|r| replay(cal, &model, r).map_err(|e| format!("{}: {e}", r.name)))
             .collect::<Result<Vec<_>, _>>()?;
-        let sc = score(stages, runs, &replays);
-        if best.as_ref().is_none_or(|(b, _)| sc.holdup_shape_rms < *b) {
-            best = Some((sc.holdup_shape_rms, model));
-        }
-        scores.push(sc);
+        scores.push(score(stages, runs, &replays));
     }
-    let (_, model) = best.ok_or("no stages were tried")?;
-    Ok((model, scores))
+    let best = scores
+        .iter()
+        .map(|s| s.holdup_shape_rms)
+        .fold(f64::INFINITY, f64::min);
+    let chosen = scores
+        .iter()
+        .find(|s| s.holdup_shape_rms <= best * (1.0 + SCORE_TIE))
+        .map_or(1, |s| s.stages);
+    Ok((with(chosen), scores))
 }
 
 #[cfg(test)]
@@ -294,6 +367,11 @@ mod tests {
                 .collect();
             DemStepRun {
                 name: steps.into(),
+                fidelity: RunFidelity {
+                    cells_per_rock: 16,
+                    material_scale: 1.0,
+                    law: "linear-softening".into(),
+                },
                 inputs: StepRun {
                     css_mm: 6.0,
                     speed_rpm: 600.0,
