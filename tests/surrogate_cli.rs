@@ -42,18 +42,16 @@ fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot fit"));
     assert!(!dir.join("small").exists(), "ran before refusing");
 
-    let cal = run_json(
-        &[
-            "calibrate-surrogate",
-            "--css",
-            "6,8",
-            "--feed",
-            "0.1,0.2",
-            "--time",
-            "1.5",
-        ],
-        &dir.join("cal"),
-    );
+    let design = [
+        "calibrate-surrogate",
+        "--css",
+        "6,8",
+        "--feed",
+        "0.1,0.2",
+        "--time",
+        "1.5",
+    ];
+    let cal = run_json(&design, &dir.join("cal"));
     let single = run_json(
         &["run", "--css", "8", "--feed", "0.2", "--time", "1.5"],
         &dir.join("run"),
@@ -79,6 +77,49 @@ fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
     assert!(file.exists());
     let digest = cal["provenance"]["scene_digest"].as_str().unwrap();
     assert_eq!(digest.len(), 16);
+
+    // Started again with the same design, the calibration takes the points already run and
+    // fits the same model; with another run time, it would run them again.
+    let o = Command::new(EXE)
+        .args(design)
+        .args(["--json", "--out"])
+        .arg(dir.join("cal"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stderr)
+            .matches("already run")
+            .count(),
+        4
+    );
+    let again: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(again["model"], cal["model"]);
+    let plan = |want: usize| {
+        let o = Command::new(EXE)
+            .args(design)
+            .args(["--plan", "--out"])
+            .arg(dir.join("cal"))
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert_eq!(text.matches("(already run)").count(), want, "{text}");
+    };
+    plan(4);
+    let record = dir.join("cal/css-8_speed-600_feed-0.2/design_point.json");
+    let text = std::fs::read_to_string(&record).unwrap();
+    std::fs::write(&record, text.replace("1.5", "2.5")).unwrap();
+    plan(3);
+    let o = Command::new(EXE)
+        .args(design)
+        .arg("--out")
+        .arg(dir.join("cal"))
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.matches("already run").count(), 3, "{err}");
 
     // An hour of plant time at the middle of the range: every kilogram fed is product or
     // hold-up.

@@ -7,7 +7,7 @@ use super::run_cmd::shared::*;
 use super::run_cmd::{
     backend, material_scale, scene_with_overrides, simulate, split_scene, window, Start,
 };
-use super::{emit, flag, positive, Command, Flags};
+use super::{emit, flag, positive, switch, Command, Flags};
 use conecrusher::crusher::capacity::full_holdup_kg;
 use conecrusher::crusher::report::Window;
 use conecrusher::crusher::Machine;
@@ -34,6 +34,7 @@ pub const CALIBRATE: Command = Command {
         OUT,
         BACKEND,
         flag("refit", "CALIBRATION.json"),
+        switch("plan"),
         JSON,
     ],
 };
@@ -132,32 +133,62 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let varied = [&css, &speed, &feed].iter().filter(|l| l.len() > 1).count();
     if scenes.len() < varied + 2 {
         return Err(format!(
-            "{} design points cannot fit the power laws in the hold-up and {varied} varied              input(s): give at least {} (more values in --css, --speed or --feed)",
+            "{} design points cannot fit the power laws in the hold-up and {varied} varied \
+             input(s): give at least {} (more values in --css, --speed or --feed)",
             scenes.len(),
             varied + 2
         ));
+    }
+    let records: Vec<(PathBuf, DesignRecord)> = scenes
+        .iter()
+        .map(|(c, n, q, _)| {
+            let record = DesignRecord {
+                scene_digest: digest.clone(),
+                css_mm: *c,
+                speed_rpm: *n,
+                feed_tph: *q,
+                time_s: time,
+                average_from_s: match window {
+                    Window::From(t) => Some(t),
+                    Window::LastHalf => None,
+                },
+            };
+            (out.join(format!("css-{c}_speed-{n}_feed-{q}")), record)
+        })
+        .collect();
+    if f.has("plan") {
+        return plan(&records, f.has("json"));
     }
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     // Read before the runs: the checkout the run began in.
     let build = build();
     let total = scenes.len();
     let mut points = Vec::new();
-    for (k, (c, n, q, s)) in scenes.into_iter().enumerate() {
+    for (k, ((c, n, q, s), (dir, record))) in scenes.into_iter().zip(records).enumerate() {
         eprintln!(
             "calibration {}/{total}: CSS {c} mm, {n} rpm, {q} t/h",
             k + 1
         );
-        let dir = out.join(format!("css-{c}_speed-{n}_feed-{q}"));
-        let summary = simulate(
-            Start::Scene(Box::new(s)),
-            time,
-            window,
-            choice,
-            &dir,
-            None,
-            &[],
-        )
-        .map_err(|e| format!("CSS {c} mm, {n} rpm, {q} t/h: {e}"))?;
+        let summary = match record.done_in(&dir) {
+            Some(summary) => {
+                eprintln!("  already run in {}: its summary is taken", dir.display());
+                summary
+            }
+            None => {
+                let summary = simulate(
+                    Start::Scene(Box::new(s)),
+                    time,
+                    window,
+                    choice,
+                    &dir,
+                    None,
+                    &[],
+                )
+                .map_err(|e| format!("CSS {c} mm, {n} rpm, {q} t/h: {e}"))?;
+                record.write(&dir)?;
+                summary
+            }
+        };
         points.push(DesignPoint {
             css_mm: c,
             speed_rpm: n,
@@ -239,6 +270,76 @@ fn refit(scene: Option<&std::path::Path>, file: &str, f: &Flags) -> Result<(), S
     let path = out.join("calibration.json");
     write(&cal, &path)?;
     emit(f.has("json"), &cal, || print(&cal, &path))
+}
+
+/// What a design point was run as, written beside its run (`design_point.json`) when the
+/// run has ended: a calibration stopped part-way and started again with the same design
+/// takes the points whose record matches instead of running them again.
+#[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct DesignRecord {
+    /// FNV-1a digest of the scene before the point's inputs.
+    scene_digest: String,
+    css_mm: f64,
+    speed_rpm: f64,
+    feed_tph: f64,
+    /// Simulated time, s.
+    time_s: f64,
+    /// Start of the averaging window, s.
+    average_from_s: Option<f64>,
+}
+
+impl DesignRecord {
+    /// The summary of this point's run in `dir`, when the run there ended with this record.
+    fn done_in(&self, dir: &std::path::Path) -> Option<conecrusher::crusher::report::Summary> {
+        let text = std::fs::read_to_string(dir.join("design_point.json")).ok()?;
+        let found: DesignRecord = serde_json::from_str(&text).ok()?;
+        if &found != self {
+            return None;
+        }
+        let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+        serde_json::from_str(&text).ok()
+    }
+
+    /// Write the record into `dir`.
+    fn write(&self, dir: &std::path::Path) -> Result<(), String> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
+        std::fs::write(dir.join("design_point.json"), text + "\n")
+            .map_err(|e| format!("cannot write {}: {e}", dir.display()))
+    }
+}
+
+/// `--plan`: the design points, each with its folder, its record and whether it has been
+/// run, and nothing run.
+fn plan(records: &[(PathBuf, DesignRecord)], json: bool) -> Result<(), String> {
+    let rows: Vec<serde_json::Value> = records
+        .iter()
+        .map(|(dir, r)| {
+            serde_json::json!({
+                "dir": dir.display().to_string(),
+                "record": r,
+                "run": r.done_in(dir).is_some(),
+            })
+        })
+        .collect();
+    if json {
+        println!("{}", serde_json::Value::Array(rows));
+    } else {
+        for (dir, r) in records {
+            let state = if r.done_in(dir).is_some() {
+                "already run"
+            } else {
+                "to run"
+            };
+            println!(
+                "CSS {} mm, {} rpm, {} t/h: {} ({state})",
+                r.css_mm,
+                r.speed_rpm,
+                r.feed_tph,
+                dir.display()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// `f` without the three design lists.

@@ -43,15 +43,25 @@ struct Report {
     outside_calibration: Vec<String>,
 }
 
+/// The calibration file named first in `args` (a command `name` needs one), read and checked,
+/// and the flags after it.
+pub fn calibration_arg<'a>(
+    name: &str,
+    args: &'a [String],
+) -> Result<(Calibration, &'a [String]), String> {
+    let (path, rest) = match args.first() {
+        Some(p) if !p.starts_with("--") => (p, &args[1..]),
+        _ => return Err(format!("{name} needs a calibration file")),
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+    let cal = Calibration::from_json(&text).map_err(|e| format!("{path}: {e}"))?;
+    Ok((cal, rest))
+}
+
 /// Run the command.
 pub fn run(args: &[String]) -> Result<(), String> {
-    let (path, rest) = match args.first() {
-        Some(p) if !p.starts_with("--") => (p.clone(), &args[1..]),
-        _ => return Err("surrogate needs a calibration file".into()),
-    };
+    let (cal, rest) = calibration_arg("surrogate", args)?;
     let f = SURROGATE.parse(rest)?;
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {path}: {e}"))?;
-    let cal = Calibration::from_json(&text).map_err(|e| format!("{path}: {e}"))?;
     let m = &cal.model;
     let r = &m.reference;
     let css_mm = positive("css", f.get::<f64>("css")?.unwrap_or(r.css_m * 1e3))?;

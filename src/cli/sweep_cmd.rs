@@ -379,7 +379,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_sweep_takes_the_flags_of_run_but_snapshots_and_checkpoints() {
+    fn a_sweep_takes_the_flags_of_run_but_snapshots_checkpoints_and_steps() {
         // ... and adds its chart's `--reference` and the `--surrogate` point.
         let mut sweep: Vec<&str> = SWEEP
             .names()
@@ -387,7 +387,7 @@ mod tests {
             .collect();
         let mut run: Vec<&str> = super::super::run_cmd::RUN
             .names()
-            .filter(|n| !matches!(*n, "snapshots" | "checkpoint" | "resume"))
+            .filter(|n| !matches!(*n, "snapshots" | "checkpoint" | "resume" | "step"))
             .collect();
         sweep.sort_unstable();
         run.sort_unstable();

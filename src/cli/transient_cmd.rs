@@ -27,13 +27,8 @@ pub const FIT_TRANSIENT: Command = Command {
 
 /// Run the command.
 pub fn run(args: &[String]) -> Result<(), String> {
-    let (path, rest) = match args.first() {
-        Some(p) if !p.starts_with("--") => (p.clone(), &args[1..]),
-        _ => return Err("fit-transient needs a calibration file".into()),
-    };
+    let (mut cal, rest) = super::surrogate_cmd::calibration_arg("fit-transient", args)?;
     let f = FIT_TRANSIENT.parse(rest)?;
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {path}: {e}"))?;
-    let mut cal = Calibration::from_json(&text).map_err(|e| format!("{path}: {e}"))?;
     let scene = match f.get::<String>("scene")? {
         Some(p) => Scene::from_file(Path::new(&p))?,
         None => Scene::lab(),

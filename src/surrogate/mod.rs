@@ -1,5 +1,6 @@
 //! The fast fidelity: a reduced-order cone crusher whose parameters are fitted to the scene's
-//! own DEM runs. A chamber hold-up state with a first-order discharge ([`chamber`]),
+//! own DEM runs. A chamber hold-up state in well-mixed stages ([`chamber`], the stages
+//! fitted to DEM step runs in [`transient`]),
 //! Whiten's classification and breakage of the discharged stream ([`breakage`]), and power,
 //! pressure and crushing force as power laws in the hold-up, speed and CSS ([`response`]),
 //! put together in [`model::Surrogate`]. Mass is kept exactly: what is fed is product,
