@@ -12,7 +12,7 @@ use conecrusher::crusher::capacity::full_holdup_kg;
 use conecrusher::crusher::report::Window;
 use conecrusher::crusher::Machine;
 use conecrusher::surrogate::calibration::{
-    calibrate, fnv1a_hex, iso_utc, Calibration, DesignPoint, Provenance,
+    calibrate, now_utc, scene_digest, Calibration, DesignPoint, Provenance,
 };
 use std::path::PathBuf;
 
@@ -103,11 +103,11 @@ pub fn run(args: &[String]) -> Result<(), String> {
         f.get::<String>("out")?
             .unwrap_or_else(|| "out/calibration".into()),
     );
-    let digest = fnv1a_hex(
-        serde_json::to_string(&base)
-            .map_err(|e| e.to_string())?
-            .as_bytes(),
-    );
+    let digest = scene_digest(&base)?;
+    let average_from_s = match window {
+        Window::From(t) => Some(t),
+        Window::LastHalf => None,
+    };
     // Every point is checked before the first runs.
     let mut scenes = Vec::new();
     for &c in &css {
@@ -148,10 +148,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 speed_rpm: *n,
                 feed_tph: *q,
                 time_s: time,
-                average_from_s: match window {
-                    Window::From(t) => Some(t),
-                    Window::LastHalf => None,
-                },
+                average_from_s,
             };
             (out.join(format!("css-{c}_speed-{n}_feed-{q}")), record)
         })
@@ -198,20 +195,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
     let machine = Machine::from_spec(&base.machine)?;
     let full = full_holdup_kg(&base, &machine, machine.offset_for_css(base.css_mm * 1e-3)?)?;
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
     let provenance = Provenance {
         scene: base.name.clone(),
         scene_digest: digest,
         fidelity: base.fidelity.clone(),
         build,
-        date_utc: iso_utc(now),
+        date_utc: now_utc(),
         run_time_s: time,
-        average_from_s: match window {
-            Window::From(t) => Some(t),
-            Window::LastHalf => None,
-        },
+        average_from_s,
         points,
     };
     let cal = calibrate(&base, provenance, full)?;
@@ -234,25 +225,19 @@ fn refit(scene: Option<&std::path::Path>, file: &str, f: &Flags) -> Result<(), S
             "--refit fits the file's own design points; --{k} cannot change them"
         ));
     }
-    let text = std::fs::read_to_string(file).map_err(|e| format!("cannot read {file}: {e}"))?;
-    let old = Calibration::from_json(&text).map_err(|e| format!("{file}: {e}"))?;
+    let old = Calibration::read(std::path::Path::new(file))?;
     let mut base = match scene {
         Some(p) => conecrusher::crusher::Scene::from_file(p)?,
         None => conecrusher::crusher::Scene::lab(),
     };
     base.fidelity = old.provenance.fidelity.clone();
     base.output.snapshot_interval_s = 0.0;
-    let digest = |s: &conecrusher::crusher::Scene| -> Result<String, String> {
-        Ok(fnv1a_hex(
-            serde_json::to_string(s)
-                .map_err(|e| e.to_string())?
-                .as_bytes(),
-        ))
-    };
     let mut bare = base.clone();
     bare.presets.clear();
     let want = &old.provenance.scene_digest;
-    if base.name != old.provenance.scene || (&digest(&base)? != want && &digest(&bare)? != want) {
+    if base.name != old.provenance.scene
+        || (&scene_digest(&base)? != want && &scene_digest(&bare)? != want)
+    {
         return Err(format!(
             "{file} was run on the scene {:?} (digest {want}); the scene given is {:?} and \
              differs: give the scene it was run on",

@@ -53,9 +53,7 @@ pub fn calibration_arg<'a>(
         Some(p) if !p.starts_with("--") => (p, &args[1..]),
         _ => return Err(format!("{name} needs a calibration file")),
     };
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
-    let cal = Calibration::from_json(&text).map_err(|e| format!("{path}: {e}"))?;
-    Ok((cal, rest))
+    Ok((Calibration::read(std::path::Path::new(path))?, rest))
 }
 
 /// Run the command.
@@ -104,14 +102,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
     let mut s = cal.surrogate()?;
     let clock = Instant::now();
-    let steps = (time / step).round().max(1.0) as u64;
-    for _ in 0..steps {
-        s.step(&inputs, step)?;
-    }
+    let steps = s.run(&inputs, time, step)?;
     let wall_s = clock.elapsed().as_secs_f64();
     let st = &s.state;
     let o = &st.outputs;
-    let stored = st.product_kg + st.chamber.holdup() + st.chamber.queued();
     let report = Report {
         css_mm,
         speed_rpm,
@@ -129,7 +123,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         holdup_kg: o.holdup_kg,
         product_kg: st.product_kg,
         fed_kg: st.fed_kg,
-        mass_balance_error_kg: st.fed_kg - stored,
+        mass_balance_error_kg: st.mass_balance_error_kg(),
         sieves_mm: cal.sieves_mm.clone(),
         passing: o.psd.clone(),
         outside_calibration: outside,

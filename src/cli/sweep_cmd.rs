@@ -298,10 +298,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
         write_all(&out, &runs, &reference)?;
     }
     if let Some(path) = f.get::<String>("surrogate")? {
-        let text =
-            std::fs::read_to_string(&path).map_err(|e| format!("cannot read {path}: {e}"))?;
-        let cal = conecrusher::surrogate::calibration::Calibration::from_json(&text)
-            .map_err(|e| format!("--surrogate {path}: {e}"))?;
+        let cal = conecrusher::surrogate::calibration::Calibration::read(Path::new(&path))
+            .map_err(|e| format!("--surrogate {e}"))?;
         eprintln!("sweep: the surrogate of {path}");
         let mut scene = base.clone();
         scene.output.snapshot_interval_s = 0.0;

@@ -8,7 +8,7 @@ use super::run_cmd::shared::JSON;
 use super::{emit, flag, Command};
 use conecrusher::crusher::{Machine, Scene};
 use conecrusher::io::csv::write_csv;
-use conecrusher::surrogate::calibration::{iso_utc, Calibration};
+use conecrusher::surrogate::calibration::{now_utc, Calibration};
 use conecrusher::surrogate::transient::{fit_stages, replay, DemStepRun, TransientFit};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -76,14 +76,11 @@ pub fn run(args: &[String]) -> Result<(), String> {
         for run in &runs {
             compare_csv(&cal, &first, run, &dir.join(format!("{}.csv", run.name)))?;
         }
-        let unix = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
         cal.transient_fit = Some(TransientFit {
             runs,
             scores,
             build: build(),
-            date_utc: iso_utc(unix),
+            date_utc: now_utc(),
         });
     }
     let text = serde_json::to_string_pretty(&cal).map_err(|e| e.to_string())?;

@@ -6,7 +6,7 @@
 
 use crate::crusher::scene::Scene;
 use crate::crusher::sim::Outputs;
-use crate::surrogate::calibration::{feed_passing, top_size_mm, Calibration};
+use crate::surrogate::calibration::{feed_passing, Calibration};
 use crate::surrogate::{Inputs, Surrogate};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -43,13 +43,8 @@ impl FastPlant {
         sieves_mm: &[f64],
         feed_psd: &[f64],
     ) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("calibration: cannot read {}: {e}", path.display()))?;
-        let calibration = Calibration::from_json(&text)
-            .map_err(|e| format!("calibration {}: {e}", path.display()))?;
-        let sieves_m: Vec<f64> = sieves_mm.iter().map(|x| x * 1e-3).collect();
-        let top_mm = top_size_mm(scene, sieves_mm);
-        let surrogate = Surrogate::new(calibration.model.clone(), &sieves_m, top_mm * 1e-3)?;
+        let calibration = Calibration::read(path).map_err(|e| format!("calibration: {e}"))?;
+        let surrogate = calibration.surrogate_for(scene, sieves_mm)?;
         let scene_feed = feed_passing(scene, sieves_mm);
         let passing = if feed_psd.iter().all(|&p| p == 0.0) {
             scene_feed.clone()

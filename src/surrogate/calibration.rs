@@ -76,8 +76,33 @@ pub struct Calibration {
 impl Calibration {
     /// An empty reduced-order crusher of this calibration at its own sieves.
     pub fn surrogate(&self) -> Result<super::Surrogate, String> {
+        self.surrogate_with(&self.model)
+    }
+
+    /// An empty reduced-order crusher of `model` (this calibration's, or one changed from
+    /// it) at this calibration's sieves and top size.
+    pub fn surrogate_with(&self, model: &Model) -> Result<super::Surrogate, String> {
         let sieves: Vec<f64> = self.sieves_mm.iter().map(|x| x * 1e-3).collect();
-        super::Surrogate::new(self.model.clone(), &sieves, self.top_mm * 1e-3)
+        super::Surrogate::new(model.clone(), &sieves, self.top_mm * 1e-3)
+    }
+
+    /// An empty reduced-order crusher of this calibration for `scene`'s feed, reporting at
+    /// `sieves_mm` (the classes reach the scene's top size, [`top_size_mm`]).
+    pub fn surrogate_for(
+        &self,
+        scene: &Scene,
+        sieves_mm: &[f64],
+    ) -> Result<super::Surrogate, String> {
+        let sieves_m: Vec<f64> = sieves_mm.iter().map(|x| x * 1e-3).collect();
+        let top_mm = top_size_mm(scene, sieves_mm);
+        super::Surrogate::new(self.model.clone(), &sieves_m, top_mm * 1e-3)
+    }
+
+    /// Read and check the calibration file at `path`.
+    pub fn read(path: &std::path::Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        Self::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))
     }
 
     /// Read and check a calibration file.
@@ -95,6 +120,12 @@ impl Calibration {
     }
 }
 
+/// The digest a calibration keeps of the scene its DEM ran: FNV-1a of the scene's JSON.
+pub fn scene_digest(scene: &Scene) -> Result<String, String> {
+    let text = serde_json::to_string(scene).map_err(|e| e.to_string())?;
+    Ok(fnv1a_hex(text.as_bytes()))
+}
+
 /// FNV-1a, 64 bits, of `bytes`, in hex: a digest that tells two scene files apart (not a
 /// cryptographic one).
 pub fn fnv1a_hex(bytes: &[u8]) -> String {
@@ -104,6 +135,14 @@ pub fn fnv1a_hex(bytes: &[u8]) -> String {
         h = h.wrapping_mul(0x0000_0100_0000_01b3);
     }
     format!("{h:016x}")
+}
+
+/// Now, UTC, as ISO 8601 ([`iso_utc`]; the epoch where the clock is before it).
+pub fn now_utc() -> String {
+    let unix = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    iso_utc(unix)
 }
 
 /// The date of `unix_s` seconds since 1970 as ISO 8601 UTC (days to civil date by the
@@ -305,8 +344,7 @@ mod shipped {
         let mut s = Scene::lab();
         s.presets.clear();
         s.output.snapshot_interval_s = 0.0;
-        let digest = fnv1a_hex(serde_json::to_string(&s).unwrap().as_bytes());
-        assert_eq!(c.provenance.scene_digest, digest);
+        assert_eq!(c.provenance.scene_digest, scene_digest(&s).unwrap());
         assert_eq!(c.provenance.points.len(), c.residuals.len());
         assert_eq!(c.feed_passing, feed_passing(&s, &c.sieves_mm));
     }

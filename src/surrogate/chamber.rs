@@ -129,14 +129,17 @@ impl Chamber {
             f[0] = 1.0;
             (p, f)
         };
-        let held = |m: &[Vec<f64>], c: usize| -> Vec<f64> {
-            (0..k)
-                .map(|i| (0..=i).map(|j| m[j][c] * propagate[i - j]).sum())
-                .collect()
-        };
-        let stays_of_m0: f64 = (0..n)
-            .map(|c| held(&self.stages_kg, c).iter().sum::<f64>())
-            .sum();
+        // What each class's hold-up leaves in each stage at the end of the step, before the
+        // admitted feed: held[c][i].
+        let m = &self.stages_kg;
+        let held: Vec<Vec<f64>> = (0..n)
+            .map(|c| {
+                (0..k)
+                    .map(|i| (0..=i).map(|j| m[j][c] * propagate[i - j]).sum())
+                    .collect()
+            })
+            .collect();
+        let stays_of_m0: f64 = held.iter().map(|h| h.iter().sum::<f64>()).sum();
         let fill_total: f64 = fill.iter().sum();
         let full: f64 = offered.iter().sum();
         let end_if_all = full * fill_total + stays_of_m0;
@@ -151,10 +154,9 @@ impl Chamber {
             admitted_kg: vec![0.0; n],
             discharged_kg: vec![0.0; n],
         };
-        for (c, &offer) in offered.iter().enumerate() {
+        for (c, (&offer, mut after)) in offered.iter().zip(held).enumerate() {
             let a = offer * share;
             let before = self.class_holdup(c);
-            let mut after = held(&self.stages_kg, c);
             for (i, x) in after.iter_mut().enumerate() {
                 *x += a * fill[i];
             }

@@ -221,6 +221,13 @@ pub struct State {
     pub outputs: Outputs,
 }
 
+impl State {
+    /// Fed less product, hold-up and queue, kg: 0 to rounding.
+    pub fn mass_balance_error_kg(&self) -> f64 {
+        self.fed_kg - (self.product_kg + self.chamber.holdup() + self.chamber.queued())
+    }
+}
+
 /// The reduced-order crusher.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Surrogate {
@@ -275,6 +282,16 @@ impl Surrogate {
         }
         crate::crusher::feed_psd::check_passing(passing)?;
         Ok(fractions_of_passing(passing))
+    }
+
+    /// Advance by `time_s` s in steps of `step_s` (their number rounded, at least one) with
+    /// `inputs` held; returns the number of steps.
+    pub fn run(&mut self, inputs: &Inputs, time_s: f64, step_s: f64) -> Result<u64, String> {
+        let steps = (time_s / step_s).round().max(1.0) as u64;
+        for _ in 0..steps {
+            self.step(inputs, step_s)?;
+        }
+        Ok(steps)
     }
 
     /// Advance by `h` s with `inputs` held.

@@ -3,7 +3,7 @@
 //! "surrogate", its `cells_per_rock` 0, and its material scale and safety those of the DEM
 //! it was fitted to. It has no standard errors (it is deterministic and has no revolutions).
 
-use super::calibration::{feed_passing, top_size_mm, Calibration};
+use super::calibration::{feed_passing, Calibration};
 use super::Inputs;
 use crate::crusher::report::{PsdReport, Summary};
 use crate::crusher::scene::Scene;
@@ -25,9 +25,7 @@ pub fn surrogate_summary(
         .sieves_mm
         .clone()
         .unwrap_or_else(|| cal.sieves_mm.clone());
-    let sieves_m: Vec<f64> = sieves_mm.iter().map(|x| x * 1e-3).collect();
-    let top = top_size_mm(scene, &sieves_mm);
-    let mut s = super::Surrogate::new(cal.model.clone(), &sieves_m, top * 1e-3)?;
+    let mut s = cal.surrogate_for(scene, &sieves_mm)?;
     let inputs = Inputs {
         css_m: scene.css_mm * 1e-3,
         speed_rpm: scene.eccentric_speed_rpm,
@@ -40,10 +38,7 @@ pub fn surrogate_summary(
         .residence_s
         .at(r, 1.0, inputs.speed_rpm, inputs.css_m);
     let clock = Instant::now();
-    let steps = (time_s / step_s).round().max(1.0) as u64;
-    for _ in 0..steps {
-        s.step(&inputs, step_s)?;
-    }
+    s.run(&inputs, time_s, step_s)?;
     let wall_s = clock.elapsed().as_secs_f64();
     let st = &s.state;
     let o = &st.outputs;
@@ -78,8 +73,7 @@ pub fn surrogate_summary(
         lost_kg: 0.0,
         fines_kg: 0.0,
         bypass_kg: 0.0,
-        mass_balance_error_kg: st.fed_kg
-            - (st.product_kg + st.chamber.holdup() + st.chamber.queued()),
+        mass_balance_error_kg: st.mass_balance_error_kg(),
         revolutions: 0,
         revolutions_averaged: 0,
         product_revolutions_averaged: 0,

@@ -181,8 +181,7 @@ const REPLAY_STEP_S: f64 = 0.01;
 /// Replay `run`'s input history through `model` (at `cal`'s sieves and feed) from empty,
 /// one value per DEM revolution.
 pub fn replay(cal: &Calibration, model: &Model, run: &DemStepRun) -> Result<Vec<Replayed>, String> {
-    let sieves: Vec<f64> = cal.sieves_mm.iter().map(|x| x * 1e-3).collect();
-    let mut s = super::Surrogate::new(model.clone(), &sieves, cal.top_mm * 1e-3)?;
+    let mut s = cal.surrogate_with(model)?;
     let mut t = 0.0;
     let mut out = Vec::with_capacity(run.revolutions.len());
     // Times the inputs change, so that no replay step straddles one.
@@ -244,13 +243,13 @@ pub fn score(stages: usize, runs: &[DemStepRun], replays: &[Vec<Replayed>]) -> S
     let mut n = 0usize;
     for (run, rep) in runs.iter().zip(replays) {
         let revs = &run.revolutions;
+        // The final level: the mean hold-up over the last quarter of the revolutions.
         let tail = revs.len() - revs.len() / 4;
-        let level = |x: &mut dyn Iterator<Item = f64>| {
-            let v: Vec<f64> = x.skip(tail).collect();
-            (v.iter().sum::<f64>() / v.len().max(1) as f64).max(f64::MIN_POSITIVE)
-        };
-        let dem_level = level(&mut revs.iter().map(|r| r.holdup_kg));
-        let rep_level = level(&mut rep.iter().map(|r| r.holdup_kg));
+        let level =
+            |v: &[f64]| (v.iter().sum::<f64>() / v.len().max(1) as f64).max(f64::MIN_POSITIVE);
+        let dem: Vec<f64> = revs[tail..].iter().map(|r| r.holdup_kg).collect();
+        let ours: Vec<f64> = rep[tail..].iter().map(|r| r.holdup_kg).collect();
+        let (dem_level, rep_level) = (level(&dem), level(&ours));
         let mean = |f: &dyn Fn(&Revolution) -> f64| {
             (revs.iter().map(f).sum::<f64>() / revs.len() as f64)
                 .abs()
