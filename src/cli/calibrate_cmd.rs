@@ -34,6 +34,7 @@ pub const CALIBRATE: Command = Command {
         OUT,
         BACKEND,
         flag("refit", "CALIBRATION.json"),
+        flag("points", "K1,K2,.."),
         switch("plan"),
         JSON,
     ],
@@ -154,14 +155,18 @@ pub fn run(args: &[String]) -> Result<(), String> {
         })
         .collect();
     if f.has("plan") {
-        return plan(&records, f.has("json"));
+        return plan(&records, args, f.has("json"));
     }
+    let only = points(&f, records.len())?;
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     // Read before the runs: the checkout the run began in.
     let build = build();
     let total = scenes.len();
     let mut points = Vec::new();
     for (k, ((c, n, q, s), (dir, record))) in scenes.into_iter().zip(records).enumerate() {
+        if only.as_ref().is_some_and(|o| !o.contains(&(k + 1))) {
+            continue;
+        }
         eprintln!(
             "calibration {}/{total}: CSS {c} mm, {n} rpm, {q} t/h",
             k + 1
@@ -192,6 +197,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
             feed_tph: q,
             summary,
         });
+    }
+    if let Some(only) = only {
+        return points_done(&out, &only, total);
     }
     let machine = Machine::from_spec(&base.machine)?;
     let full = full_holdup_kg(&base, &machine, machine.offset_for_css(base.css_mm * 1e-3)?)?;
@@ -293,30 +301,85 @@ impl DesignRecord {
     }
 }
 
-/// `--plan`: the design points, each with its folder, its record and whether it has been
-/// run, and nothing run.
-fn plan(records: &[(PathBuf, DesignRecord)], json: bool) -> Result<(), String> {
+/// `--points K1,K2,..`: the design points to run (numbered from 1 as `--plan` lists them),
+/// or `None` for all of them.
+fn points(f: &Flags, total: usize) -> Result<Option<Vec<usize>>, String> {
+    let Some(text) = f.get::<String>("points")? else {
+        return Ok(None);
+    };
+    let mut list = Vec::new();
+    for x in text.split(',') {
+        let k = x
+            .trim()
+            .parse::<usize>()
+            .ok()
+            .filter(|k| (1..=total).contains(k))
+            .ok_or_else(|| {
+                format!("--points: '{x}' is not a design point: give numbers from 1 to {total}")
+            })?;
+        if !list.contains(&k) {
+            list.push(k);
+        }
+    }
+    Ok(Some(list))
+}
+
+/// After `--points`: what was run, and how to fit once every point has been.
+fn points_done(out: &std::path::Path, only: &[usize], total: usize) -> Result<(), String> {
+    let list: Vec<String> = only.iter().map(|k| k.to_string()).collect();
+    eprintln!(
+        "ran design point(s) {} of {total} into {}; nothing fitted: run the command again \
+         without --points to fit once every point has run (`--plan` shows which have)",
+        list.join(","),
+        out.display()
+    );
+    Ok(())
+}
+
+/// `--plan`: the design points, numbered, each with its folder, its record, whether it has
+/// been run and the command that runs it alone (this command with `--points K`), and nothing
+/// run.
+fn plan(records: &[(PathBuf, DesignRecord)], args: &[String], json: bool) -> Result<(), String> {
+    let command = |k: usize| -> Vec<String> {
+        let mut c = vec!["conecrusher".to_string(), CALIBRATE.name.to_string()];
+        let mut rest = args.iter();
+        while let Some(a) = rest.next() {
+            match a.as_str() {
+                "--plan" | "--json" => {}
+                "--points" => {
+                    rest.next();
+                }
+                _ => c.push(a.clone()),
+            }
+        }
+        c.extend(["--points".to_string(), k.to_string()]);
+        c
+    };
     let rows: Vec<serde_json::Value> = records
         .iter()
-        .map(|(dir, r)| {
+        .enumerate()
+        .map(|(i, (dir, r))| {
             serde_json::json!({
+                "point": i + 1,
                 "dir": dir.display().to_string(),
                 "record": r,
                 "run": r.done_in(dir).is_some(),
+                "command": command(i + 1),
             })
         })
         .collect();
     if json {
         println!("{}", serde_json::Value::Array(rows));
     } else {
-        for (dir, r) in records {
+        for (i, (dir, r)) in records.iter().enumerate() {
             let state = if r.done_in(dir).is_some() {
                 "already run"
             } else {
                 "to run"
             };
             println!(
-                "CSS {} mm, {} rpm, {} t/h: {} ({state})",
+                "{}: CSS {} mm, {} rpm, {} t/h: {} ({state})",
+                i + 1,
                 r.css_mm,
                 r.speed_rpm,
                 r.feed_tph,
