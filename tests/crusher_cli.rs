@@ -250,6 +250,7 @@ fn cli_sweep_gives_the_runs_responses_and_refuses_a_bad_point_first() {
         vec!["sweep", "--preset", "ultra"],
         vec!["sweep", "--snapshots", "0.1"],
         vec!["sweep", "--reference", "/nonexistent/summary.json"],
+        vec!["sweep", "--surrogate", "/nonexistent/calibration.json"],
     ] {
         let out = dir.join("bad");
         let o = Command::new(exe)

@@ -1,5 +1,6 @@
 //! `conecrusher calibrate-surrogate` and `conecrusher surrogate` as a user runs them: each
-//! design point is the DEM run `conecrusher run` gives at that point to the last digit, a
+//! design point is the DEM run `conecrusher run` gives at that point to the last digit (run
+//! in one process or as separate `--points` processes), a
 //! design too small for the fit is refused before anything runs, and the calibrated
 //! surrogate keeps its mass over an hour of plant time and names an input outside the
 //! calibrated range.
@@ -51,7 +52,39 @@ fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
         "--time",
         "1.5",
     ];
-    let cal = run_json(&design, &dir.join("cal"));
+    // Points 2 and 3 run as two processes of their own (`--points`, as a cluster's tasks
+    // would), which fit nothing; the whole design then runs the other two and fits all four.
+    let by_points = |list: &str| {
+        let mut c = Command::new(EXE);
+        c.args(design)
+            .args(["--points", list, "--out"])
+            .arg(dir.join("cal"));
+        c
+    };
+    let mut tasks: Vec<_> = ["2", "3"]
+        .iter()
+        .map(|k| by_points(k).spawn().unwrap())
+        .collect();
+    for t in &mut tasks {
+        assert!(t.wait().unwrap().success());
+    }
+    assert!(
+        !dir.join("cal/calibration.json").exists(),
+        "--points fitted"
+    );
+    let o = by_points("0").output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("from 1 to 4"));
+    let o = Command::new(EXE)
+        .args(design)
+        .args(["--json", "--out"])
+        .arg(dir.join("cal"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.matches("already run").count(), 2, "{err}");
+    let cal: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let single = run_json(
         &["run", "--css", "8", "--feed", "0.2", "--time", "1.5"],
         &dir.join("run"),
@@ -106,6 +139,23 @@ fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
         let text = String::from_utf8_lossy(&o.stdout);
         assert_eq!(text.matches("(already run)").count(), want, "{text}");
     };
+    // The plan's command for a point is the design with `--points K`.
+    let o = Command::new(EXE)
+        .args(design)
+        .args(["--plan", "--json", "--out"])
+        .arg(dir.join("cal"))
+        .output()
+        .unwrap();
+    let rows: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let command: Vec<&str> = rows[3]["command"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_str().unwrap())
+        .collect();
+    assert_eq!(command[1..=design.len()], design);
+    assert_eq!(command[command.len() - 2..], ["--points", "4"]);
+    assert_eq!(rows[3]["point"], 4);
     plan(4);
     let record = dir.join("cal/css-8_speed-600_feed-0.2/design_point.json");
     let text = std::fs::read_to_string(&record).unwrap();

@@ -3,11 +3,10 @@
 //! `conecrusher run` would run it, and fits the reduced-order crusher to the runs
 //! (`conecrusher::surrogate`), writing `calibration.json` with its provenance and residuals.
 
+use super::point_task::{points_done, print_plan, task_flags, How, PointTask};
 use super::run_cmd::shared::*;
-use super::run_cmd::{
-    backend, material_scale, scene_with_overrides, simulate, split_scene, window, Start,
-};
-use super::{emit, flag, positive, switch, Command, Flags};
+use super::run_cmd::{backend, material_scale, scene_with_overrides, split_scene, window};
+use super::{emit, flag, positive, Command, Flags};
 use conecrusher::crusher::capacity::full_holdup_kg;
 use conecrusher::crusher::report::Window;
 use conecrusher::crusher::Machine;
@@ -34,8 +33,9 @@ pub const CALIBRATE: Command = Command {
         OUT,
         BACKEND,
         flag("refit", "CALIBRATION.json"),
-        flag("points", "K1,K2,.."),
-        switch("plan"),
+        POINTS,
+        CHECKPOINT,
+        PLAN,
         JSON,
     ],
 };
@@ -140,7 +140,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             varied + 2
         ));
     }
-    let records: Vec<(PathBuf, DesignRecord)> = scenes
+    let tasks: Vec<PointTask> = scenes
         .iter()
         .map(|(c, n, q, _)| {
             let record = DesignRecord {
@@ -151,19 +151,28 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 time_s: time,
                 average_from_s,
             };
-            (out.join(format!("css-{c}_speed-{n}_feed-{q}")), record)
+            Ok(PointTask {
+                dir: out.join(format!("css-{c}_speed-{n}_feed-{q}")),
+                record: serde_json::to_value(record).map_err(|e| e.to_string())?,
+            })
         })
-        .collect();
+        .collect::<Result<_, String>>()?;
     if f.has("plan") {
-        return plan(&records, args, f.has("json"));
+        print_plan(CALIBRATE.name, args, &tasks, f.has("json"), |r| {
+            format!(
+                "CSS {} mm, {} rpm, {} t/h",
+                r["css_mm"], r["speed_rpm"], r["feed_tph"]
+            )
+        });
+        return Ok(());
     }
-    let only = points(&f, records.len())?;
+    let (only, checkpoint_every_s) = task_flags(&f, tasks.len())?;
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     // Read before the runs: the checkout the run began in.
     let build = build();
     let total = scenes.len();
     let mut points = Vec::new();
-    for (k, ((c, n, q, s), (dir, record))) in scenes.into_iter().zip(records).enumerate() {
+    for (k, ((c, n, q, s), task)) in scenes.into_iter().zip(&tasks).enumerate() {
         if only.as_ref().is_some_and(|o| !o.contains(&(k + 1))) {
             continue;
         }
@@ -171,26 +180,15 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "calibration {}/{total}: CSS {c} mm, {n} rpm, {q} t/h",
             k + 1
         );
-        let summary = match record.done_in(&dir) {
-            Some(summary) => {
-                eprintln!("  already run in {}: its summary is taken", dir.display());
-                summary
-            }
-            None => {
-                let summary = simulate(
-                    Start::Scene(Box::new(s)),
-                    time,
-                    window,
-                    choice,
-                    &dir,
-                    None,
-                    &[],
-                )
-                .map_err(|e| format!("CSS {c} mm, {n} rpm, {q} t/h: {e}"))?;
-                record.write(&dir)?;
-                summary
-            }
-        };
+        let (summary, how) = task
+            .run(s, time, window, choice, checkpoint_every_s)
+            .map_err(|e| format!("CSS {c} mm, {n} rpm, {q} t/h: {e}"))?;
+        if how == How::AlreadyRun {
+            eprintln!(
+                "  already run in {}: its summary is taken",
+                task.dir.display()
+            );
+        }
         points.push(DesignPoint {
             css_mm: c,
             speed_rpm: n,
@@ -199,7 +197,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
         });
     }
     if let Some(only) = only {
-        return points_done(&out, &only, total);
+        points_done(&out, &only, total);
+        return Ok(());
     }
     let machine = Machine::from_spec(&base.machine)?;
     let full = full_holdup_kg(&base, &machine, machine.offset_for_css(base.css_mm * 1e-3)?)?;
@@ -268,7 +267,7 @@ fn refit(scene: Option<&std::path::Path>, file: &str, f: &Flags) -> Result<(), S
 /// What a design point was run as, written beside its run (`design_point.json`) when the
 /// run has ended: a calibration stopped part-way and started again with the same design
 /// takes the points whose record matches instead of running them again.
-#[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, PartialEq, serde::Serialize)]
 struct DesignRecord {
     /// FNV-1a digest of the scene before the point's inputs.
     scene_digest: String,
@@ -279,115 +278,6 @@ struct DesignRecord {
     time_s: f64,
     /// Start of the averaging window, s.
     average_from_s: Option<f64>,
-}
-
-impl DesignRecord {
-    /// The summary of this point's run in `dir`, when the run there ended with this record.
-    fn done_in(&self, dir: &std::path::Path) -> Option<conecrusher::crusher::report::Summary> {
-        let text = std::fs::read_to_string(dir.join("design_point.json")).ok()?;
-        let found: DesignRecord = serde_json::from_str(&text).ok()?;
-        if &found != self {
-            return None;
-        }
-        let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
-        serde_json::from_str(&text).ok()
-    }
-
-    /// Write the record into `dir`.
-    fn write(&self, dir: &std::path::Path) -> Result<(), String> {
-        let text = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
-        std::fs::write(dir.join("design_point.json"), text + "\n")
-            .map_err(|e| format!("cannot write {}: {e}", dir.display()))
-    }
-}
-
-/// `--points K1,K2,..`: the design points to run (numbered from 1 as `--plan` lists them),
-/// or `None` for all of them.
-fn points(f: &Flags, total: usize) -> Result<Option<Vec<usize>>, String> {
-    let Some(text) = f.get::<String>("points")? else {
-        return Ok(None);
-    };
-    let mut list = Vec::new();
-    for x in text.split(',') {
-        let k = x
-            .trim()
-            .parse::<usize>()
-            .ok()
-            .filter(|k| (1..=total).contains(k))
-            .ok_or_else(|| {
-                format!("--points: '{x}' is not a design point: give numbers from 1 to {total}")
-            })?;
-        if !list.contains(&k) {
-            list.push(k);
-        }
-    }
-    Ok(Some(list))
-}
-
-/// After `--points`: what was run, and how to fit once every point has been.
-fn points_done(out: &std::path::Path, only: &[usize], total: usize) -> Result<(), String> {
-    let list: Vec<String> = only.iter().map(|k| k.to_string()).collect();
-    eprintln!(
-        "ran design point(s) {} of {total} into {}; nothing fitted: run the command again \
-         without --points to fit once every point has run (`--plan` shows which have)",
-        list.join(","),
-        out.display()
-    );
-    Ok(())
-}
-
-/// `--plan`: the design points, numbered, each with its folder, its record, whether it has
-/// been run and the command that runs it alone (this command with `--points K`), and nothing
-/// run.
-fn plan(records: &[(PathBuf, DesignRecord)], args: &[String], json: bool) -> Result<(), String> {
-    let command = |k: usize| -> Vec<String> {
-        let mut c = vec!["conecrusher".to_string(), CALIBRATE.name.to_string()];
-        let mut rest = args.iter();
-        while let Some(a) = rest.next() {
-            match a.as_str() {
-                "--plan" | "--json" => {}
-                "--points" => {
-                    rest.next();
-                }
-                _ => c.push(a.clone()),
-            }
-        }
-        c.extend(["--points".to_string(), k.to_string()]);
-        c
-    };
-    let rows: Vec<serde_json::Value> = records
-        .iter()
-        .enumerate()
-        .map(|(i, (dir, r))| {
-            serde_json::json!({
-                "point": i + 1,
-                "dir": dir.display().to_string(),
-                "record": r,
-                "run": r.done_in(dir).is_some(),
-                "command": command(i + 1),
-            })
-        })
-        .collect();
-    if json {
-        println!("{}", serde_json::Value::Array(rows));
-    } else {
-        for (i, (dir, r)) in records.iter().enumerate() {
-            let state = if r.done_in(dir).is_some() {
-                "already run"
-            } else {
-                "to run"
-            };
-            println!(
-                "{}: CSS {} mm, {} rpm, {} t/h: {} ({state})",
-                i + 1,
-                r.css_mm,
-                r.speed_rpm,
-                r.feed_tph,
-                dir.display()
-            );
-        }
-    }
-    Ok(())
 }
 
 /// `f` without the three design lists.

@@ -7,6 +7,7 @@ pub mod bench_cmd;
 pub mod calibrate_cmd;
 pub mod feed_arg;
 pub mod pack_cmd;
+pub mod point_task;
 pub mod presets_cmd;
 pub mod run_cmd;
 pub mod stability_cmd;

@@ -35,6 +35,13 @@ pub mod shared {
     pub const FEED_PSD: Flag = flag("feed-psd", "MM:PASSING,..|FILE");
     /// `--preset NAME`: one of the scene's fidelity presets.
     pub const PRESET: Flag = flag("preset", "coarse|medium|fine");
+    /// `--checkpoint WALL_S`: wall seconds between a run's checkpoints.
+    pub const CHECKPOINT: Flag = flag("checkpoint", "WALL_S");
+    /// `--points K1,K2,..`: the design points (numbered from 1) that a sweep or a
+    /// calibration runs.
+    pub const POINTS: Flag = flag("points", "K1,K2,..");
+    /// `--plan`: list a design's points and run nothing.
+    pub const PLAN: Flag = switch("plan");
 }
 
 use shared::*;
@@ -59,7 +66,7 @@ pub const RUN: Command = Command {
         flag("time-step-safety", "F"),
         AVERAGE_FROM,
         flag("step", "INPUT:VALUE@S,.."),
-        flag("checkpoint", "WALL_S"),
+        CHECKPOINT,
         flag("resume", "CHECKPOINT"),
         JSON,
     ],

@@ -4,16 +4,18 @@
 //! would run it, and the machine's responses are tabulated and charted against what each run
 //! cost.
 
+use super::point_task::{points_done, print_plan, task_flags, How, PointTask};
 use super::run_cmd::shared::*;
-use super::run_cmd::{
-    backend, material_scale, pm, scene_with_overrides, simulate, split_scene, window, Start,
-};
+use super::run_cmd::{backend, material_scale, pm, scene_with_overrides, split_scene, window};
 use super::{emit, flag, positive, Command, Flags};
 use conecrusher::crusher::report::Summary;
+use conecrusher::crusher::report::Window;
+use conecrusher::surrogate::calibration::scene_digest;
 use std::path::{Path, PathBuf};
 
-/// `sweep`'s flags: `run`'s that set the scene and its leg, with lists for the two fidelity
-/// settings, and no snapshots or checkpoints.
+/// `sweep`'s flags: `run`'s that set the scene and its leg, with lists for the three fidelity
+/// settings, no snapshots, and the flags that run its points as tasks (`--points`,
+/// `--checkpoint`, `--plan`).
 pub const SWEEP: Command = Command {
     name: "sweep",
     args: "[SCENE.json]",
@@ -33,6 +35,9 @@ pub const SWEEP: Command = Command {
         AVERAGE_FROM,
         REFERENCE,
         SURROGATE,
+        POINTS,
+        CHECKPOINT,
+        PLAN,
         JSON,
     ],
 };
@@ -278,28 +283,73 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
         }
     }
+    // A point's record: the scene's digest before the point's fidelity, the point and the leg.
+    let digest = scene_digest(&base)?;
+    let average_from_s = match window {
+        Window::From(t) => Some(t),
+        Window::LastHalf => None,
+    };
+    let tasks: Vec<PointTask> = scenes
+        .iter()
+        .map(|(p, _)| PointTask {
+            dir: p.dir(&out, safety_listed),
+            record: serde_json::json!({
+                "scene_digest": digest,
+                "cells_per_rock": p.cells,
+                "material_scale": p.scale,
+                "time_step_safety": p.safety,
+                "time_s": time,
+                "average_from_s": average_from_s,
+            }),
+        })
+        .collect();
+    if f.has("plan") {
+        print_plan(SWEEP.name, args, &tasks, json, |r| {
+            format!(
+                "{} cells per rock, material scale {}, time-step safety {}",
+                r["cells_per_rock"], r["material_scale"], r["time_step_safety"]
+            )
+        });
+        return Ok(());
+    }
+    let (only, checkpoint_every_s) = task_flags(&f, tasks.len())?;
+    // The calibration is read before the runs too: a bad file fails at once.
+    let surrogate = match f.get::<String>("surrogate")? {
+        Some(path) => {
+            let cal = conecrusher::surrogate::calibration::Calibration::read(Path::new(&path))
+                .map_err(|e| format!("--surrogate {e}"))?;
+            Some((path, cal))
+        }
+        None => None,
+    };
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let total = scenes.len();
     let mut runs: Vec<Summary> = Vec::new();
-    for (k, (p, scene)) in scenes.into_iter().enumerate() {
+    for (k, ((p, scene), task)) in scenes.into_iter().zip(&tasks).enumerate() {
+        if only.as_ref().is_some_and(|o| !o.contains(&(k + 1))) {
+            continue;
+        }
         eprintln!("sweep {}/{total}: {}", k + 1, p.words());
-        let summary = simulate(
-            Start::Scene(Box::new(scene)),
-            time,
-            window,
-            choice,
-            &p.dir(&out, safety_listed),
-            None,
-            &[],
-        )
-        .map_err(|e| format!("{}: {e}", p.words()))?;
+        let (summary, how) = task
+            .run(scene, time, window, choice, checkpoint_every_s)
+            .map_err(|e| format!("{}: {e}", p.words()))?;
+        if how == How::AlreadyRun {
+            eprintln!(
+                "  already run in {}: its summary is taken",
+                task.dir.display()
+            );
+        }
         runs.push(summary);
         // The table grows as the runs end, so a long sweep that is stopped keeps its points.
-        write_all(&out, &runs, &reference)?;
+        if only.is_none() {
+            write_all(&out, &runs, &reference)?;
+        }
     }
-    if let Some(path) = f.get::<String>("surrogate")? {
-        let cal = conecrusher::surrogate::calibration::Calibration::read(Path::new(&path))
-            .map_err(|e| format!("--surrogate {e}"))?;
+    if let Some(only) = only {
+        points_done(&out, &only, total);
+        return Ok(());
+    }
+    if let Some((path, cal)) = surrogate {
         eprintln!("sweep: the surrogate of {path}");
         let mut scene = base.clone();
         scene.output.snapshot_interval_s = 0.0;
