@@ -61,6 +61,16 @@ fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
             .arg(dir.join("cal"));
         c
     };
+    // The whole design, with `extra` flags, into the same folder.
+    let whole = |extra: &[&str]| {
+        Command::new(EXE)
+            .args(design)
+            .args(extra)
+            .arg("--out")
+            .arg(dir.join("cal"))
+            .output()
+            .unwrap()
+    };
     let mut tasks: Vec<_> = ["2", "3"]
         .iter()
         .map(|k| by_points(k).spawn().unwrap())
@@ -75,12 +85,7 @@ fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
     let o = by_points("0").output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("from 1 to 4"));
-    let o = Command::new(EXE)
-        .args(design)
-        .args(["--json", "--out"])
-        .arg(dir.join("cal"))
-        .output()
-        .unwrap();
+    let o = whole(&["--json"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(err.matches("already run").count(), 2, "{err}");
@@ -113,12 +118,7 @@ fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
 
     // Started again with the same design, the calibration takes the points already run and
     // fits the same model; with another run time, it would run them again.
-    let o = Command::new(EXE)
-        .args(design)
-        .args(["--json", "--out"])
-        .arg(dir.join("cal"))
-        .output()
-        .unwrap();
+    let o = whole(&["--json"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
         String::from_utf8_lossy(&o.stderr)
@@ -129,23 +129,13 @@ fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
     let again: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(again["model"], cal["model"]);
     let plan = |want: usize| {
-        let o = Command::new(EXE)
-            .args(design)
-            .args(["--plan", "--out"])
-            .arg(dir.join("cal"))
-            .output()
-            .unwrap();
+        let o = whole(&["--plan"]);
         assert!(o.status.success());
         let text = String::from_utf8_lossy(&o.stdout);
         assert_eq!(text.matches("(already run)").count(), want, "{text}");
     };
     // The plan's command for a point is the design with `--points K`.
-    let o = Command::new(EXE)
-        .args(design)
-        .args(["--plan", "--json", "--out"])
-        .arg(dir.join("cal"))
-        .output()
-        .unwrap();
+    let o = whole(&["--plan", "--json"]);
     let rows: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let command: Vec<&str> = rows[3]["command"]
         .as_array()
@@ -161,12 +151,7 @@ fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
     let text = std::fs::read_to_string(&record).unwrap();
     std::fs::write(&record, text.replace("1.5", "2.5")).unwrap();
     plan(3);
-    let o = Command::new(EXE)
-        .args(design)
-        .arg("--out")
-        .arg(dir.join("cal"))
-        .output()
-        .unwrap();
+    let o = whole(&[]);
     assert!(o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(err.matches("already run").count(), 3, "{err}");

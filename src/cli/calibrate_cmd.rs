@@ -233,24 +233,13 @@ fn refit(scene: Option<&std::path::Path>, file: &str, f: &Flags) -> Result<(), S
         ));
     }
     let old = Calibration::read(std::path::Path::new(file))?;
-    let mut base = match scene {
+    let scene = match scene {
         Some(p) => conecrusher::crusher::Scene::from_file(p)?,
         None => conecrusher::crusher::Scene::lab(),
     };
-    base.fidelity = old.provenance.fidelity.clone();
-    base.output.snapshot_interval_s = 0.0;
-    let mut bare = base.clone();
-    bare.presets.clear();
-    let want = &old.provenance.scene_digest;
-    if base.name != old.provenance.scene
-        || (&scene_digest(&base)? != want && &scene_digest(&bare)? != want)
-    {
-        return Err(format!(
-            "{file} was run on the scene {:?} (digest {want}); the scene given is {:?} and \
-             differs: give the scene it was run on",
-            old.provenance.scene, base.name
-        ));
-    }
+    let base = old
+        .scene_as_run(&scene)
+        .map_err(|e| format!("{file}: {e}"))?;
     let mut cal = calibrate(&base, old.provenance.clone(), old.model.max_holdup_kg)?;
     cal.model.transient = old.model.transient;
     cal.transient_fit = old.transient_fit.clone();

@@ -98,6 +98,28 @@ impl Calibration {
         super::Surrogate::new(self.model.clone(), &sieves_m, top_mm * 1e-3)
     }
 
+    /// `scene` as this calibration's design points were run on it: at the calibration's DEM
+    /// fidelity, without snapshots. Refused unless it is that scene: its name, and its digest
+    /// with or without its presets (which the DEM does not read).
+    pub fn scene_as_run(&self, scene: &Scene) -> Result<Scene, String> {
+        let mut base = scene.clone();
+        base.fidelity = self.provenance.fidelity.clone();
+        base.output.snapshot_interval_s = 0.0;
+        let mut bare = base.clone();
+        bare.presets.clear();
+        let want = &self.provenance.scene_digest;
+        if base.name != self.provenance.scene
+            || (&scene_digest(&base)? != want && &scene_digest(&bare)? != want)
+        {
+            return Err(format!(
+                "the calibration was run on the scene {:?} (digest {want}); the scene given is \
+                 {:?} and differs: give the scene it was run on",
+                self.provenance.scene, base.name
+            ));
+        }
+        Ok(base)
+    }
+
     /// Read and check the calibration file at `path`.
     pub fn read(path: &std::path::Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path)
@@ -333,51 +355,72 @@ mod tests {
 mod shipped {
     use super::*;
 
-    /// The shipped lab calibration reads, and it was fitted to today's lab scene: its digest
-    /// is that of the embedded scene without its presets (which the DEM does not read). A
-    /// change to the scene that the DEM reads makes this fail, and the calibration must be
-    /// run again (`conecrusher calibrate-surrogate`, VALIDATION.md).
-    #[test]
-    fn the_shipped_lab_calibration_reads_and_belongs_to_the_lab_scene() {
-        let text = include_str!("../../resources/lab-crusher.calibration.json");
-        let c = Calibration::from_json(text).unwrap();
-        let mut s = Scene::lab();
-        s.presets.clear();
-        s.output.snapshot_interval_s = 0.0;
-        assert_eq!(c.provenance.scene_digest, scene_digest(&s).unwrap());
-        assert_eq!(c.provenance.points.len(), c.residuals.len());
-        assert_eq!(c.feed_passing, feed_passing(&s, &c.sieves_mm));
+    /// The shipped calibrations, each with the scene it belongs to.
+    fn shipped() -> Vec<(&'static str, Calibration, Scene)> {
+        vec![(
+            "lab",
+            Calibration::from_json(include_str!("../../resources/lab-crusher.calibration.json"))
+                .unwrap(),
+            Scene::lab(),
+        )]
     }
 
-    /// The shipped transient was fitted by today's code: its model replays the file's own
+    /// Each shipped calibration reads, and was fitted to today's scene: its digest is that of
+    /// the scene at the calibration's fidelity (with or without its presets, which the DEM
+    /// does not read). A change to the scene that the DEM reads makes this fail, and the
+    /// calibration must be run again (`conecrusher calibrate-surrogate`, VALIDATION.md).
+    #[test]
+    fn the_shipped_calibrations_read_and_belong_to_their_scenes() {
+        for (name, c, scene) in shipped() {
+            let s = c
+                .scene_as_run(&scene)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(c.provenance.points.len(), c.residuals.len(), "{name}");
+            assert_eq!(c.feed_passing, feed_passing(&s, &c.sieves_mm), "{name}");
+        }
+        let (_, lab, _) = &shipped()[0];
+        let ch660 = Scene::from_json(include_str!("../../resources/ch660.json"), None).unwrap();
+        assert!(lab.scene_as_run(&ch660).is_err());
+    }
+
+    /// Each shipped transient was fitted by today's code: its model replays the file's own
     /// DEM step runs to the scores the fit stored, and its stages are the fit's choice.
     #[test]
-    fn the_shipped_lab_transient_replays_its_step_runs_to_the_stored_scores() {
+    fn the_shipped_transients_replay_their_step_runs_to_the_stored_scores() {
         use crate::surrogate::transient::{replay, score, SCORE_TIE};
-        let text = include_str!("../../resources/lab-crusher.calibration.json");
-        let c = Calibration::from_json(text).unwrap();
-        let fit = c
-            .transient_fit
-            .as_ref()
-            .expect("the lab calibration has a transient fit");
-        let k = c.model.transient.stages;
-        let replays: Vec<_> = fit
-            .runs
-            .iter()
-            .map(|r| replay(&c, &c.model, r).unwrap())
-            .collect();
-        let now = score(k, &fit.runs, &replays);
-        let stored = fit.scores[k - 1];
-        assert!((now.holdup_shape_rms - stored.holdup_shape_rms).abs() < 1e-12);
-        assert!((now.holdup_rms - stored.holdup_rms).abs() < 1e-12);
-        let best = fit
-            .scores
-            .iter()
-            .map(|s| s.holdup_shape_rms)
-            .fold(f64::INFINITY, f64::min);
-        assert!(stored.holdup_shape_rms <= best * (1.0 + SCORE_TIE));
-        assert!(fit.scores[..k - 1]
-            .iter()
-            .all(|s| s.holdup_shape_rms > best * (1.0 + SCORE_TIE)));
+        for (name, c, _) in shipped() {
+            let fit = c
+                .transient_fit
+                .as_ref()
+                .unwrap_or_else(|| panic!("the {name} calibration has no transient fit"));
+            let k = c.model.transient.stages;
+            let replays: Vec<_> = fit
+                .runs
+                .iter()
+                .map(|r| replay(&c, &c.model, r).unwrap())
+                .collect();
+            let now = score(k, &fit.runs, &replays);
+            let stored = fit.scores[k - 1];
+            assert!(
+                (now.holdup_shape_rms - stored.holdup_shape_rms).abs() < 1e-12,
+                "{name}"
+            );
+            assert!((now.holdup_rms - stored.holdup_rms).abs() < 1e-12, "{name}");
+            let best = fit
+                .scores
+                .iter()
+                .map(|s| s.holdup_shape_rms)
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                stored.holdup_shape_rms <= best * (1.0 + SCORE_TIE),
+                "{name}"
+            );
+            assert!(
+                fit.scores[..k - 1]
+                    .iter()
+                    .all(|s| s.holdup_shape_rms > best * (1.0 + SCORE_TIE)),
+                "{name}"
+            );
+        }
     }
 }
