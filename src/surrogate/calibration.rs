@@ -357,12 +357,23 @@ mod shipped {
 
     /// The shipped calibrations, each with the scene it belongs to.
     fn shipped() -> Vec<(&'static str, Calibration, Scene)> {
-        vec![(
-            "lab",
-            Calibration::from_json(include_str!("../../resources/lab-crusher.calibration.json"))
+        let ch660 = Scene::from_json(include_str!("../../resources/ch660.json"), None).unwrap();
+        vec![
+            (
+                "lab",
+                Calibration::from_json(include_str!(
+                    "../../resources/lab-crusher.calibration.json"
+                ))
                 .unwrap(),
-            Scene::lab(),
-        )]
+                Scene::lab(),
+            ),
+            (
+                "CH660",
+                Calibration::from_json(include_str!("../../resources/ch660.calibration.json"))
+                    .unwrap(),
+                ch660,
+            ),
+        ]
     }
 
     /// Each shipped calibration reads, and was fitted to today's scene: its digest is that of
