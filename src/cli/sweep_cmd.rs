@@ -427,15 +427,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_sweep_takes_the_flags_of_run_but_snapshots_checkpoints_and_steps() {
-        // ... and adds its chart's `--reference` and the `--surrogate` point.
+    fn a_sweep_takes_the_flags_of_run_but_snapshots_resume_and_steps() {
+        // ... and adds its chart's `--reference`, the `--surrogate` point and the task flags
+        // `--points` and `--plan` (`--checkpoint` is each point's).
         let mut sweep: Vec<&str> = SWEEP
             .names()
-            .filter(|n| !matches!(*n, "reference" | "surrogate"))
+            .filter(|n| !matches!(*n, "reference" | "surrogate" | "points" | "plan"))
             .collect();
         let mut run: Vec<&str> = super::super::run_cmd::RUN
             .names()
-            .filter(|n| !matches!(*n, "snapshots" | "checkpoint" | "resume" | "step"))
+            .filter(|n| !matches!(*n, "snapshots" | "resume" | "step"))
             .collect();
         sweep.sort_unstable();
         run.sort_unstable();
