@@ -1,7 +1,8 @@
 """scripts/cluster_sweep.py on a two-worker local Dask cluster: a small lab sweep whose
 longer point's worker is killed mid-run gives the serial sweep's summaries to the last digit
-(the point resumed from its checkpoint on another worker), and a design the binary refuses is
-refused before anything is submitted."""
+(the point resumed from its checkpoint on another worker); a point that fails reports its
+message while the others go on; and a design the binary refuses is refused before anything is
+submitted."""
 
 import json
 import os
@@ -92,3 +93,27 @@ def test_a_design_the_binary_refuses_is_refused_before_any_task(tmp_path):
     assert p.returncode != 0
     assert "refused" in p.stderr and "cells" in p.stderr, p.stderr
     assert not (tmp_path / "bad").exists()
+
+
+def test_a_failing_point_reports_its_message_and_the_others_go_on(tmp_path):
+    """A point whose folder cannot be made (a file stands in its place) fails with the
+    binary's message while the other point runs; nothing is gathered, and the script run again
+    once the obstacle is gone takes the point that ran and runs only the other."""
+    out = tmp_path / "sweep"
+    out.mkdir()
+    blocker = out / "cells-4_scale-0.001"
+    blocker.write_text("not a folder")
+    design = ["sweep", "--cells-per-rock", "4,8", "--time", "0.3", "--out", str(out)]
+    cmd = [sys.executable, SCRIPT, "--workers", "2", "--"] + design
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert "point 1" in p.stderr and "FAILED" in p.stderr and "cannot create" in p.stderr, \
+        p.stderr
+    assert "point 2" in p.stderr and "ran in" in p.stderr, p.stderr
+    assert (out / "cells-8_scale-0.001" / "design_point.json").exists()
+    assert not (out / "sweep.csv").exists(), "gathered although a point failed"
+    blocker.unlink()
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "2 points, 1 already run" in p.stderr, p.stderr
+    assert (out / "sweep.csv").read_text().count("\n") == 3
