@@ -28,6 +28,10 @@ pub struct EnergyLedger {
     /// by a removed body's broken faces and contacts leaves unbooked (a small loss; the guard
     /// looks only for gains).
     pub carried_in: f64,
+    /// Elastic energy that swapping bodies for cells added (negative: removed), J: a whole
+    /// rock for its bonded cells, a crumbling cell for its sub-cells (see [`super::swap`]).
+    #[serde(default)]
+    pub swapped: f64,
     /// Largest energy scale seen (for the relative guard), J.
     pub scale: f64,
     /// The balance at the first evaluation, J.
@@ -41,6 +45,7 @@ impl EnergyLedger {
         self.kinetic + self.potential + self.bond_elastic + self.contact_elastic + self.dissipated()
             - self.external_work
             - self.carried_in
+            - self.swapped
     }
 
     /// Everything dissipated so far (bond laws, contacts, bond dashpots), J.
@@ -61,7 +66,8 @@ impl EnergyLedger {
             + self.contact_elastic
             + self.dissipated()
             + self.external_work.abs()
-            + self.carried_in.abs();
+            + self.carried_in.abs()
+            + self.swapped.abs();
         self.scale = self.scale.max(s);
     }
 }

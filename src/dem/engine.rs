@@ -450,7 +450,7 @@ impl Engine {
             .sum()
     }
 
-    fn potential_raw(&self) -> f64 {
+    pub(in crate::dem) fn potential_raw(&self) -> f64 {
         let g = self.config.gravity;
         (0..self.bodies.len())
             .filter(|&i| self.bodies.motion[i] == Motion::Dynamic)
@@ -474,7 +474,7 @@ impl Engine {
     }
 
     /// Evaluate all forces and torques at the present positions (and half-step velocities).
-    fn compute_forces(&mut self) -> Result<(), DemError> {
+    pub(in crate::dem) fn compute_forces(&mut self) -> Result<(), DemError> {
         let n = self.bodies.len();
         let g = self.config.gravity;
         for i in 0..n {

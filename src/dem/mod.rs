@@ -16,6 +16,7 @@ pub mod pool;
 pub mod shapes;
 pub mod spawn;
 pub mod state;
+pub mod swap;
 pub mod timestep;
 pub mod walls;
 

@@ -53,6 +53,33 @@ impl Engine {
             self.bodies.vel[idx] = vel + angvel.cross(&(p - pos));
             self.bodies.angvel[idx] = angvel;
         }
+        self.bond_template(t, base, scale, rng);
+        self.admit(base as usize);
+        if self.ready {
+            // The estimate with the new rock in (an engine prepared empty, as the crusher's,
+            // had none until now).
+            let (crit, _, _) = self.critical_time_step();
+            self.dt_crit = crit;
+            if self.dt > crit && !self.config.allow_unstable_dt {
+                return Err(DemError::UnstableTimeStep {
+                    dt: self.dt,
+                    dt_crit: crit,
+                });
+            }
+        }
+        Ok(rock)
+    }
+
+    /// Bond the cells of template `t`, placed from body `base` on at `scale`, across their
+    /// shared faces, with the material's Weibull scatter drawn from `rng` (and weaker faces
+    /// between grains, when the material has grains).
+    pub(in crate::dem) fn bond_template(
+        &mut self,
+        t: &RockTemplate,
+        base: u32,
+        scale: f64,
+        rng: &mut Rng,
+    ) {
         let weibull = self.material.weibull_modulus;
         let grain = t.grains(self.material.cells_per_grain.unwrap_or(1));
         let boundary = self.material.grain_boundary_strength_factor;
@@ -81,20 +108,6 @@ impl Engine {
                 strength_t: self.material.shear_strength * factor,
             });
         }
-        self.admit(base as usize);
-        if self.ready {
-            // The estimate with the new rock in (an engine prepared empty, as the crusher's,
-            // had none until now).
-            let (crit, _, _) = self.critical_time_step();
-            self.dt_crit = crit;
-            if self.dt > crit && !self.config.allow_unstable_dt {
-                return Err(DemError::UnstableTimeStep {
-                    dt: self.dt,
-                    dt_crit: crit,
-                });
-            }
-        }
-        Ok(rock)
     }
 
     /// Add a single unbonded body with shape `shape` (already in the table).
