@@ -42,6 +42,12 @@ pub mod shared {
     pub const POINTS: Flag = flag("points", "K1,K2,..");
     /// `--plan`: list a design's points and run nothing.
     pub const PLAN: Flag = switch("plan");
+    /// `--whole-rocks`: feed rocks travel whole until loaded (`fidelity.whole_rocks`).
+    pub const WHOLE_ROCKS: Flag = switch("whole-rocks");
+    /// `--refine-into K`: crumbling cells refine into K sub-cells (`fidelity.refine_into`).
+    pub const REFINE_INTO: Flag = flag("refine-into", "K");
+    /// `--min-fragment MM`: the smallest fragment refinement makes (`fidelity.min_fragment_mm`).
+    pub const MIN_FRAGMENT: Flag = flag("min-fragment", "MM");
 }
 
 use shared::*;
@@ -64,6 +70,9 @@ pub const RUN: Command = Command {
         flag("cells-per-rock", "N"),
         flag("material-scale", "S"),
         flag("time-step-safety", "F"),
+        WHOLE_ROCKS,
+        REFINE_INTO,
+        MIN_FRAGMENT,
         AVERAGE_FROM,
         flag("step", "INPUT:VALUE@S,.."),
         CHECKPOINT,
@@ -247,6 +256,16 @@ pub fn scene_with_overrides(path: Option<&Path>, f: &Flags) -> Result<Scene, Str
         }
         scene.output.snapshot_interval_s = v;
     }
+    if f.has("whole-rocks") {
+        scene.fidelity.whole_rocks = true;
+    }
+    if let Some(k) = f.get::<usize>("refine-into")? {
+        scene.fidelity.refine_into = k;
+    }
+    if let Some(v) = f.get::<f64>("min-fragment")? {
+        scene.fidelity.min_fragment_mm = Some(positive("min-fragment", v)?);
+    }
+    scene.validate()?;
     Ok(scene)
 }
 

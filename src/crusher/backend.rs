@@ -82,12 +82,36 @@ impl Crusher {
     /// device for a scene it can run when an adapter opens and the step compiles, the CPU
     /// otherwise, with the reason in the selection's note. Returns the selection.
     pub fn choose_backend(&mut self, choice: BackendChoice) -> &Selection {
+        if let (Some(why), true) = (self.cpu_only(), choice != BackendChoice::Cpu) {
+            self.backend = Backend {
+                selection: Selection::cpu(Some(format!(
+                    "the device cannot run this scene: {why}; running on the CPU"
+                ))),
+                device: None,
+            };
+            return &self.backend.selection;
+        }
         let (selection, device) = open_device(choice, &self.engine, self.cells_when_full());
         self.backend = Backend {
             selection,
             device: device.map(|d| Arc::new(Mutex::new(d))),
         };
         &self.backend.selection
+    }
+
+    /// Why only the CPU can step this scene, if it cannot run on the device: the device
+    /// step neither swaps whole rocks for their cells nor refines crumbling cells (both
+    /// change the bodies within a batch of device steps).
+    pub fn cpu_only(&self) -> Option<&'static str> {
+        let f = &self.scene.fidelity;
+        match (f.whole_rocks, f.refine_into > 0) {
+            (true, true) => {
+                Some("it swaps whole rocks for their cells and refines crumbling cells")
+            }
+            (true, false) => Some("it swaps whole rocks for their cells"),
+            (false, true) => Some("it refines crumbling cells"),
+            (false, false) => None,
+        }
     }
 
     /// The backend that steps this crusher.

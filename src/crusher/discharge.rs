@@ -123,16 +123,7 @@ pub struct Crumbling {
     pub stress: Option<f64>,
 }
 
-/// The squeeze that carries the force through a cell, m³: half of what its wall contacts,
-/// its cell contacts and its compressed bond faces press into it, each counted by the force it
-/// makes, ½ (V_wall + ½ V_cell + V_face), where `overlap` = V_wall + V_cell and `cell` = V_cell.
-/// A cell–cell contact carries half the force of a wall contact of the same overlap (two
-/// levers; the partner's taken as the same size, an approximation); a cell held between two
-/// walls carries the force of one of them, not of both, so the sum of the sides is halved.
-/// Times the wall-contact stiffness E_c / (LEVER_RATIO r) it is the force through the cell.
-pub fn through_squeeze(overlap: f64, cell: f64, face: f64) -> f64 {
-    0.5 * (overlap - 0.5 * cell + face)
-}
+pub use crate::dem::swap::through_squeeze;
 
 /// Crumbling (approximation): a Voronoi cell is rigid and cannot break, so a cell pinched
 /// between the mantle and the concave or in a force chain would be squeezed without limit.
@@ -143,9 +134,16 @@ pub fn through_squeeze(overlap: f64, cell: f64, face: f64) -> f64 {
 /// flagged `fines`. Mass is kept exactly; the energy stored in its contacts counts as spent
 /// crushing it.
 pub fn crumble(engine: &mut Engine, rule: Crumbling, t: f64) -> Vec<Product> {
+    let flags = crumbling(engine, rule);
+    take_as_fines(engine, &flags, t)
+}
+
+/// Which cells meet the crumbling criterion of [`crumble`] now: one flag per body (none when
+/// the overlaps are not evaluated yet).
+pub fn crumbling(engine: &Engine, rule: Crumbling) -> Vec<bool> {
     let b = &engine.bodies;
     if engine.overlap.len() != b.len() || engine.cell_overlap.len() != b.len() {
-        return Vec::new();
+        return vec![false; b.len()];
     }
     // Squeeze through bond faces too (a pinched rock may not have broken yet): a face whose
     // cells have come closer than its reference length l by δ overlaps each by about A δ / 2.
@@ -163,34 +161,42 @@ pub fn crumble(engine: &mut Engine, rule: Crumbling, t: f64) -> Vec<Product> {
             face[j] += v;
         }
     }
-    let mut remove = vec![false; b.len()];
+    (0..b.len())
+        .map(|i| {
+            if b.motion[i] != Motion::Dynamic {
+                return false;
+            }
+            let s = &engine.shapes.shapes[b.shape[i] as usize];
+            let v = s.volume * b.scale[i].powi(3);
+            let squeezed = engine.overlap[i] + face[i] > rule.overlap * v;
+            let stressed = rule.stress.is_some_and(|f| {
+                through_squeeze(engine.overlap[i], engine.cell_overlap[i], face[i]) > f * v
+            });
+            squeezed || stressed
+        })
+        .collect()
+}
+
+/// Take the flagged cells out as fines (see [`crumble`]) at time `t`.
+pub fn take_as_fines(engine: &mut Engine, flags: &[bool], t: f64) -> Vec<Product> {
+    let b = &engine.bodies;
     let mut out = Vec::new();
-    for i in 0..b.len() {
-        if b.motion[i] != Motion::Dynamic {
-            continue;
-        }
+    for (i, _) in flags.iter().enumerate().filter(|(_, &f)| f) {
         let s = &engine.shapes.shapes[b.shape[i] as usize];
         let v = s.volume * b.scale[i].powi(3);
-        let squeezed = engine.overlap[i] + face[i] > rule.overlap * v;
-        let stressed = rule.stress.is_some_and(|f| {
-            through_squeeze(engine.overlap[i], engine.cell_overlap[i], face[i]) > f * v
+        let d_eq = (6.0 * v / std::f64::consts::PI).cbrt();
+        out.push(Product {
+            time: t,
+            mass: b.mass[i],
+            sieve: 0.25 * d_eq,
+            d_eq: 0.25 * d_eq,
+            cells: 1,
+            fines: true,
+            bypass: false,
         });
-        if squeezed || stressed {
-            remove[i] = true;
-            let d_eq = (6.0 * v / std::f64::consts::PI).cbrt();
-            out.push(Product {
-                time: t,
-                mass: b.mass[i],
-                sieve: 0.25 * d_eq,
-                d_eq: 0.25 * d_eq,
-                cells: 1,
-                fines: true,
-                bypass: false,
-            });
-        }
     }
     if !out.is_empty() {
-        engine.remove_bodies(&remove);
+        engine.remove_bodies(flags);
     }
     out
 }

@@ -127,6 +127,13 @@ pub struct Feeder {
     pub choked: bool,
     /// First time the feed was found choked, s.
     pub first_choke: Option<f64>,
+    /// Release tessellated rocks whole: as the one-cell template of their hull (see
+    /// [`super::resolution`]).
+    #[serde(default)]
+    pub whole_rocks: bool,
+    /// Rocks released whole and not yet taken note of: (rock id, template, bond seed).
+    #[serde(default)]
+    pub released_whole: Vec<(u32, usize, u64)>,
 }
 
 impl Feeder {
@@ -155,6 +162,8 @@ impl Feeder {
             waiting_since: None,
             choked: false,
             first_choke: None,
+            whole_rocks: false,
+            released_whole: Vec::new(),
         };
         f.set_classes(&spec.sizes_mm, &spec.mass_fractions);
         f
@@ -344,7 +353,12 @@ impl Feeder {
             if self.owed < due.mass {
                 return Ok(());
             }
-            let r = lib.pick(due.template, due.size);
+            let whole = self.whole_rocks && due.size >= lib.min_tessellated;
+            let r = if whole {
+                &lib.single[due.template % lib.single.len()]
+            } else {
+                lib.pick(due.template, due.size)
+            };
             let scale = due.size / r.sieve;
             let radius = r.radius * scale;
             let mut placed = None;
@@ -370,7 +384,7 @@ impl Feeder {
             let rot = self.rng.rotation();
             let vel = V3::new(0.0, 0.0, -self.release_speed);
             let before = engine.bodies.len();
-            engine.spawn_rock(
+            let rock = engine.spawn_rock(
                 &r.template,
                 r.first_shape,
                 pos,
@@ -380,6 +394,11 @@ impl Feeder {
                 V3::zeros(),
                 &mut self.rng,
             )?;
+            if whole {
+                let seed = self.rng.next_u64();
+                self.released_whole
+                    .push((rock, due.template % lib.single.len(), seed));
+            }
             let mass: f64 = engine.bodies.mass[before..].iter().sum();
             self.fed += mass;
             self.owed -= mass;

@@ -16,6 +16,7 @@ pub mod on_device;
 pub mod preset;
 pub mod psd;
 pub mod report;
+pub mod resolution;
 pub mod scene;
 pub mod sensors;
 pub mod sim;

@@ -163,6 +163,43 @@ pub struct Summary {
     pub rocks_fed: u64,
     /// Product particles.
     pub product_particles: usize,
+    /// Feed rocks travelled whole until loaded (`fidelity.whole_rocks`).
+    #[serde(default)]
+    pub whole_rocks: bool,
+    /// Sub-cells a crumbling cell was refined into (`fidelity.refine_into`; 0: none).
+    #[serde(default)]
+    pub refine_into: usize,
+    /// Rocks released whole (see `crusher::resolution`): 0 without `fidelity.whole_rocks`.
+    #[serde(default)]
+    pub rocks_whole_fed: u64,
+    /// Whole rocks swapped for their bonded cells.
+    #[serde(default)]
+    pub rocks_swapped: u64,
+    /// Crumbling cells refined into sub-cells.
+    #[serde(default)]
+    pub cells_refined: u64,
+    /// Crumbling cells that crumbled to fines although refinement was on: their sub-cells
+    /// would have been smaller than the smallest fragment, or not resolvable by the step.
+    #[serde(default)]
+    pub refinements_refused: u64,
+    /// Elastic energy the swaps and refinements added (negative: removed), J.
+    #[serde(default)]
+    pub swap_energy_j: f64,
+}
+
+impl Summary {
+    /// ", whole rocks", ", refined into k", both or neither: how the run resolved its rocks,
+    /// for legends.
+    pub fn resolution_words(&self) -> String {
+        let mut w = String::new();
+        if self.whole_rocks {
+            w.push_str(", whole rocks");
+        }
+        if self.refine_into > 0 {
+            w.push_str(&format!(", refined into {}", self.refine_into));
+        }
+        w
+    }
 }
 
 /// The time-step safety of a summary that does not say.
@@ -289,6 +326,14 @@ impl Crusher {
             time_step_safety: self.scene.fidelity.time_step_safety,
             rocks_fed: self.feeder.rocks,
             product_particles: self.products.len(),
+            whole_rocks: self.scene.fidelity.whole_rocks,
+            refine_into: self.scene.fidelity.refine_into,
+            rocks_whole_fed: self.resolution.rocks_released_whole,
+            rocks_swapped: self.resolution.rocks_swapped,
+            cells_refined: self.resolution.cells_refined,
+            refinements_refused: self.resolution.below_min_fragment
+                + self.resolution.not_resolvable,
+            swap_energy_j: self.engine.energy.swapped,
         }
     }
 

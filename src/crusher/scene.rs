@@ -140,6 +140,26 @@ pub struct FidelitySpec {
     /// Bond law (default linear-softening).
     #[serde(default = "d_law")]
     pub law: String,
+    /// Refinement: a crumbling cell is replaced by its own Voronoi tessellation into this many
+    /// loose sub-cells, which can be pinched and refined again (default 0: no refinement,
+    /// crumbling cells leave as fines). 2 to 64; needs `min_fragment_mm`. See
+    /// `crusher::resolution`.
+    #[serde(default)]
+    pub refine_into: usize,
+    /// Smallest fragment refinement makes, mm: a crumbling cell whose sub-cells would be
+    /// smaller (volume-equivalent diameter) crumbles to fines. The time step is set for
+    /// loose fragments of this size.
+    #[serde(default)]
+    pub min_fragment_mm: Option<f64>,
+    /// Feed rocks travel as one rigid body (their hull) until the force through them reaches
+    /// `swap_load_fraction` of their splitting load, and are then swapped for their bonded
+    /// cells (default false).
+    #[serde(default)]
+    pub whole_rocks: bool,
+    /// Fraction of its splitting load σ_t π r_eq² at which a whole rock is swapped for its
+    /// cells (default 0.02, measured by the platen test: see `dem::swap`).
+    #[serde(default = "d_swap_fraction")]
+    pub swap_load_fraction: f64,
 }
 
 fn d_cells() -> usize {
@@ -156,6 +176,9 @@ fn d_safety() -> f64 {
 }
 fn d_crumble() -> f64 {
     0.15
+}
+fn d_swap_fraction() -> f64 {
+    crate::dem::swap::SWAP_LOAD_FRACTION
 }
 fn d_law() -> String {
     "linear-softening".into()
@@ -174,6 +197,10 @@ impl Default for FidelitySpec {
             crumble_overlap: d_crumble(),
             crumble_stress_mpa: None,
             law: d_law(),
+            refine_into: 0,
+            min_fragment_mm: None,
+            whole_rocks: false,
+            swap_load_fraction: d_swap_fraction(),
         }
     }
 }
@@ -438,6 +465,31 @@ impl Scene {
         pos("fidelity.crumble_overlap", q.crumble_overlap)?;
         if let Some(c) = q.crumble_stress_mpa {
             pos("fidelity.crumble_stress_mpa", c)?;
+        }
+        if q.refine_into != 0 {
+            if !(2..=64).contains(&q.refine_into) {
+                return Err(format!(
+                    "scene field 'fidelity.refine_into' must be 0 (off) or 2 to 64, got {}",
+                    q.refine_into
+                ));
+            }
+            match q.min_fragment_mm {
+                Some(v) => pos("fidelity.min_fragment_mm", v)?,
+                None => {
+                    return Err("scene field 'fidelity.refine_into' needs \
+                                'fidelity.min_fragment_mm', the smallest fragment, mm"
+                        .into())
+                }
+            }
+        }
+        if q.swap_load_fraction.is_nan()
+            || q.swap_load_fraction <= 0.0
+            || q.swap_load_fraction > 1.0
+        {
+            return Err(format!(
+                "scene field 'fidelity.swap_load_fraction' must be in (0, 1], got {}",
+                q.swap_load_fraction
+            ));
         }
         crate::dem::bondlaw::law_by_name(&q.law).map_err(|e| e.to_string())?;
         if let Some(s) = &self.output.sieves_mm {

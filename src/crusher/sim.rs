@@ -3,10 +3,11 @@
 //! scene, set the three inputs (each checked), advance to a time, read the outputs.
 
 use super::backend::Backend;
-use super::discharge::{crumble, discharge, Bounds, Crumbling, Product};
+use super::discharge::{crumbling, discharge, take_as_fines, Bounds, Crumbling, Product};
 use super::feed::{Feeder, Library};
 use super::machine::{Machine, Spin};
 use super::psd::{passing, percentile};
+use super::resolution::{Refinement, Resolution};
 use super::scene::Scene;
 use super::sensors::{Revolution, Sensors, WindowEnd};
 use crate::dem::pool::{run_in_pool, SERIAL_BELOW};
@@ -80,6 +81,9 @@ pub struct Crusher {
     /// Product records of feed that bypassed the chamber.
     #[serde(default)]
     pub bypass_records: usize,
+    /// Whole rocks and refined cells (see [`super::resolution`]).
+    #[serde(default)]
+    pub resolution: Resolution,
     /// Feed mass taken in at the feed rate over the advances so far, kg: the feed rate times
     /// each advance's span of simulated time (see [`Crusher::feed_queued_kg`]).
     #[serde(default)]
@@ -132,13 +136,14 @@ impl Crusher {
             top_z: concave_top.max(scene.feed.release_z_mm * MM) + 2.0 * top,
             max_r: machine.concave.max_radius() + top,
         };
-        let feeder = Feeder::new(
+        let mut feeder = Feeder::new(
             &scene.feed,
             scene.feed.rate_tph * TPH,
             engine.material.density,
             scene.min_rock_mm() * MM,
             scene.seed,
         );
+        feeder.whole_rocks = scene.fidelity.whole_rocks;
         let sensors = Sensors::new(scene.sieves_mm().iter().map(|s| s * MM).collect(), 0.0, 0.0);
         let passing_kg = vec![0.0; sensors.sieves.len()];
         engine.prepare().map_err(|e| e.to_string())?;
@@ -158,6 +163,7 @@ impl Crusher {
             relief_events: 0,
             passing_kg,
             bypass_records: 0,
+            resolution: Resolution::default(),
             intake_kg: 0.0,
             intake_t: 0.0,
             relieving: false,
@@ -346,6 +352,7 @@ impl Crusher {
             .map_err(|e| format!("at t = {:.6} s: {e}", self.engine.time))?;
         self.cell_steps += self.engine.bodies.len() as f64;
         self.update_free_spin(dt);
+        self.swap_loaded_rocks()?;
         self.feed_and_discharge(dt, true)?;
         let t = self.engine.time;
         let w = &self.engine.walls[self.mantle];
@@ -395,10 +402,13 @@ impl Crusher {
                 })
             })
             .map_err(|e| format!("feed at t = {t:.6} s: {e}"))?;
+        for (rock, template, seed) in std::mem::take(&mut self.feeder.released_whole) {
+            self.resolution.add_whole(rock, template, seed);
+        }
         if t >= self.next_discharge {
             self.next_discharge += DISCHARGE_INTERVAL;
             if pass_runs {
-                self.discharge_now();
+                self.discharge_now()?;
             }
             // The bypass joins the product at every pass, on either loop.
             let bypass = self.feeder.take_bypass(t);
@@ -409,10 +419,19 @@ impl Crusher {
         Ok(())
     }
 
-    fn discharge_now(&mut self) {
+    fn discharge_now(&mut self) -> Result<(), String> {
         let t = self.engine.time;
         let rule = self.crumbling();
-        let fines = crumble(&mut self.engine, rule, t);
+        let mut flags = crumbling(&self.engine, rule);
+        if let Some(r) = self.refinement() {
+            if flags.iter().any(|&f| f) {
+                flags = self
+                    .resolution
+                    .refine(&mut self.engine, &flags, r)
+                    .map_err(|e| format!("at t = {t:.6} s: {e}"))?;
+            }
+        }
+        let fines = take_as_fines(&mut self.engine, &flags, t);
         for p in &fines {
             self.fines_kg += p.mass;
         }
@@ -421,6 +440,26 @@ impl Crusher {
         self.lost_kg += r.lost_mass;
         self.lost_bodies += r.lost_bodies;
         self.add_products(r.products);
+        Ok(())
+    }
+
+    /// The scene's refinement of crumbling cells, when it refines.
+    pub fn refinement(&self) -> Option<Refinement> {
+        let f = &self.scene.fidelity;
+        (f.refine_into > 0).then(|| Refinement {
+            into: f.refine_into,
+            min_fragment: f.min_fragment_mm.unwrap_or(0.0) * MM,
+            seed: self.scene.seed,
+        })
+    }
+
+    /// Swap the whole rocks loaded to the scene's fraction of their splitting load for their
+    /// bonded cells (see [`super::resolution`]).
+    pub(super) fn swap_loaded_rocks(&mut self) -> Result<(), String> {
+        let fraction = self.scene.fidelity.swap_load_fraction;
+        self.resolution
+            .swap_loaded(&mut self.engine, &self.library, fraction)
+            .map_err(|e| format!("at t = {:.6} s: {e}", self.engine.time))
     }
 
     /// Count `products` into the product: its mass, the sensors, the mass passing each sieve.
@@ -599,13 +638,28 @@ fn probe_time_step(engine: &mut Engine, lib: &Library, scene: &Scene) -> Result<
                 .map_err(|e| e.to_string())?;
         }
     }
-    let (crit, _, _) = engine.critical_time_step();
+    let (mut crit, _, _) = engine.critical_time_step();
     let n = engine.bodies.len();
     engine.remove_bodies(&vec![true; n]);
+    if let (true, Some(d)) = (
+        scene.fidelity.refine_into > 0,
+        scene.fidelity.min_fragment_mm,
+    ) {
+        crit = crit.min(fragment_time_step(engine, 0.5 * d * MM));
+    }
     if !(crit.is_finite() && crit > 0.0) {
         return Err("cannot estimate a time step for the feed rocks".into());
     }
     Ok(scene.fidelity.time_step_safety * crit)
+}
+
+/// The critical time step of a loose fragment of volume-equivalent radius `r` (m) against a
+/// wall, as the engine's estimate bounds a contact (see `dem::timestep`), s.
+fn fragment_time_step(engine: &Engine, r: f64) -> f64 {
+    let m = engine.material.density * 4.0 / 3.0 * PI * r.powi(3);
+    let k = engine.material.contact_stiffness_scale * engine.bond_material().k_n * PI * r
+        / crate::dem::contact::LEVER_RATIO;
+    2.0 * (m / k).sqrt()
 }
 
 #[cfg(test)]

@@ -15,20 +15,21 @@ use std::path::Path;
 
 const COLOURS: [RGBColor; 6] = [BLUE, RED, GREEN, MAGENTA, BLACK, CYAN];
 
-/// The runs grouped by softened-rock factor and time-step safety, in the order first met,
+/// The runs grouped by softened-rock factor, time-step safety and resolution (whole rocks,
+/// refinement), in the order first met,
 /// each with its legend (the safety named only where the runs differ in it).
 fn groups(rows: &[Summary]) -> Vec<(String, Vec<usize>)> {
     let one_safety = rows
         .iter()
         .all(|r| r.time_step_safety == rows[0].time_step_safety);
-    let mut g: Vec<((f64, f64), Vec<usize>)> = Vec::new();
+    let mut g: Vec<((f64, f64, String), Vec<usize>)> = Vec::new();
     let mut surrogate = Vec::new();
     for (i, r) in rows.iter().enumerate() {
         if r.law == SURROGATE {
             surrogate.push(i);
             continue;
         }
-        let key = (r.material_scale, r.time_step_safety);
+        let key = (r.material_scale, r.time_step_safety, r.resolution_words());
         match g.iter_mut().find(|(k, _)| *k == key) {
             Some((_, v)) => v.push(i),
             None => g.push((key, vec![i])),
@@ -36,11 +37,11 @@ fn groups(rows: &[Summary]) -> Vec<(String, Vec<usize>)> {
     }
     let mut named: Vec<(String, Vec<usize>)> = g
         .into_iter()
-        .map(|((s, f), v)| {
+        .map(|((s, f, res), v)| {
             let name = if one_safety {
-                format!("s = {s}")
+                format!("s = {s}{res}")
             } else {
-                format!("s = {s}, safety {f}")
+                format!("s = {s}, safety {f}{res}")
             };
             (name, v)
         })

@@ -98,5 +98,12 @@ pub fn surrogate_summary(
         time_step_safety: fid.time_step_safety,
         rocks_fed: 0,
         product_particles: 0,
+        whole_rocks: false,
+        refine_into: 0,
+        rocks_whole_fed: 0,
+        rocks_swapped: 0,
+        cells_refined: 0,
+        refinements_refused: 0,
+        swap_energy_j: 0.0,
     })
 }
