@@ -24,6 +24,7 @@ use crate::dem::swap::Swap;
 use crate::dem::Engine;
 use crate::rng::Rng;
 use crate::rock::{RockTemplate, Seeding};
+use std::collections::btree_map::Entry;
 use std::collections::BTreeMap;
 
 /// A rock still travelling whole.
@@ -131,7 +132,7 @@ impl Resolution {
                 .map_err(|e| format!("swapping whole rock {rock} for its cells: {e}"))?;
             self.rocks_swapped += 1;
         }
-        if engine.steps % 1000 == 0 {
+        if engine.steps.is_multiple_of(1000) {
             let present: std::collections::BTreeSet<u32> =
                 engine.bodies.rock.iter().copied().collect();
             self.whole.retain(|r, _| present.contains(r));
@@ -152,10 +153,10 @@ impl Resolution {
         let mut chosen: Vec<usize> = Vec::new();
         for (i, _) in flags.iter().enumerate().filter(|(_, &f)| f) {
             let shape = engine.bodies.shape[i];
-            if !self.subcells.contains_key(&shape) {
+            if let Entry::Vacant(slot) = self.subcells.entry(shape) {
                 match tessellate(engine, shape, rule) {
                     Some(s) => {
-                        self.subcells.insert(shape, s);
+                        slot.insert(s);
                     }
                     None => {
                         self.not_resolvable += 1;

@@ -144,21 +144,21 @@ pub struct FidelitySpec {
     /// loose sub-cells, which can be pinched and refined again (default 0: no refinement,
     /// crumbling cells leave as fines). 2 to 64; needs `min_fragment_mm`. See
     /// `crusher::resolution`.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub refine_into: usize,
     /// Smallest fragment refinement makes, mm: a crumbling cell whose sub-cells would be
     /// smaller (volume-equivalent diameter) crumbles to fines. The time step is set for
     /// loose fragments of this size.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_fragment_mm: Option<f64>,
     /// Feed rocks travel as one rigid body (their hull) until the force through them reaches
     /// `swap_load_fraction` of their splitting load, and are then swapped for their bonded
     /// cells (default false).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "is_false")]
     pub whole_rocks: bool,
     /// Fraction of its splitting load σ_t π r_eq² at which a whole rock is swapped for its
     /// cells (default 0.02, measured by the platen test: see `dem::swap`).
-    #[serde(default = "d_swap_fraction")]
+    #[serde(default = "d_swap_fraction", skip_serializing_if = "is_swap_default")]
     pub swap_load_fraction: f64,
 }
 
@@ -176,6 +176,17 @@ fn d_safety() -> f64 {
 }
 fn d_crumble() -> f64 {
     0.15
+}
+// The resolution fields are written only when set, so a scene without them serializes (and
+// digests) as it did before they existed.
+fn is_zero(k: &usize) -> bool {
+    *k == 0
+}
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+fn is_swap_default(f: &f64) -> bool {
+    *f == d_swap_fraction()
 }
 fn d_swap_fraction() -> f64 {
     crate::dem::swap::SWAP_LOAD_FRACTION
