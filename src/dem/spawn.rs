@@ -9,6 +9,7 @@ use super::error::DemError;
 use super::state::{retain_by_mask, Motion};
 use crate::geom::V3;
 use crate::rng::Rng;
+use crate::rock::template::FaceBondTemplate;
 use crate::rock::RockTemplate;
 use nalgebra::UnitQuaternion;
 
@@ -91,22 +92,8 @@ impl Engine {
             if grain[f.i] != grain[f.j] {
                 factor *= boundary;
             }
-            let (i, j) = (base + f.i as u32, base + f.j as u32);
-            self.add_face_bond(&FaceBond {
-                i,
-                j,
-                area: f.area * scale * scale,
-                length: (f.l_i + f.l_j) * scale,
-                normal_i: f.normal_i,
-                normal_j: f.normal_j,
-                nodes: f
-                    .nodes
-                    .iter()
-                    .map(|n| (n.anchor_i * scale, n.anchor_j * scale))
-                    .collect(),
-                strength_n: self.material.tensile_strength * factor,
-                strength_t: self.material.shear_strength * factor,
-            });
+            let (sn, st) = (self.material.tensile_strength, self.material.shear_strength);
+            self.add_face_bond(&placed_bond(f, base, scale, sn * factor, st * factor));
         }
     }
 
@@ -213,6 +200,32 @@ impl Engine {
         self.pair_list.invalidate();
         self.bond_stage.invalidate();
         map
+    }
+}
+
+/// The face bond of template face `f` between cells placed from body `base` on at `scale`,
+/// with node strengths `strength_n` and `strength_t` (Pa).
+pub(in crate::dem) fn placed_bond(
+    f: &FaceBondTemplate,
+    base: u32,
+    scale: f64,
+    strength_n: f64,
+    strength_t: f64,
+) -> FaceBond {
+    FaceBond {
+        i: base + f.i as u32,
+        j: base + f.j as u32,
+        area: f.area * scale * scale,
+        length: (f.l_i + f.l_j) * scale,
+        normal_i: f.normal_i,
+        normal_j: f.normal_j,
+        nodes: f
+            .nodes
+            .iter()
+            .map(|n| (n.anchor_i * scale, n.anchor_j * scale))
+            .collect(),
+        strength_n,
+        strength_t,
     }
 }
 

@@ -8,9 +8,10 @@
 //! [`super::energy::EnergyLedger::swapped`], from a force evaluation on a copy of the engine
 //! at the present positions, whose forces the next half kick then uses.
 
-use super::bonds::{Bonds, FaceBond};
+use super::bonds::Bonds;
 use super::engine::Engine;
 use super::error::DemError;
+use super::spawn::placed_bond;
 use super::state::{Bodies, Motion};
 use super::timestep::critical_time_step;
 use crate::geom::V3;
@@ -126,21 +127,7 @@ impl Engine {
         if s.bonded {
             let scale = self.bodies.scale[s.body];
             for f in &s.template.bonds {
-                bonds.add_face(&FaceBond {
-                    i: f.i as u32,
-                    j: f.j as u32,
-                    area: f.area * scale * scale,
-                    length: (f.l_i + f.l_j) * scale,
-                    normal_i: f.normal_i,
-                    normal_j: f.normal_j,
-                    nodes: f
-                        .nodes
-                        .iter()
-                        .map(|n| (n.anchor_i * scale, n.anchor_j * scale))
-                        .collect(),
-                    strength_n: 1.0,
-                    strength_t: 1.0,
-                });
+                bonds.add_face(&placed_bond(f, 0, scale, 1.0, 1.0));
             }
         }
         let modulus = self.bond_material.k_n * self.material.contact_stiffness_scale;

@@ -1,0 +1,76 @@
+#!/usr/bin/env python3
+"""Tabulate sweeps run with and without whole rocks and refinement (resources/README.md,
+"Whole rocks and refinement") as a Markdown table: one row per run, its fidelity, cost and
+responses with their standard errors, and what the two options did.
+
+    python3 scripts/resolution_table.py out/res/ch660-off/sweep.json out/res/ch660-both/sweep.json ..
+
+Each argument is a `sweep.json` (a list of run summaries) or a run's `summary.json`.
+"""
+import json
+import sys
+
+
+def pm(value, se, digits):
+    if value is None:
+        return ""
+    if se is None:
+        return f"{value:.{digits}f}"
+    return f"{value:.{digits}f} ± {se:.{digits}f}"
+
+
+def variant(s):
+    words = []
+    if s.get("whole_rocks"):
+        words.append("whole")
+    if s.get("refine_into", 0) > 0:
+        words.append(f"refine {s['refine_into']}")
+    return " + ".join(words) or "neither"
+
+
+def rows(paths):
+    for p in paths:
+        with open(p) as f:
+            data = json.load(f)
+        for s in data if isinstance(data, list) else [data]:
+            yield s
+
+
+def main(paths):
+    if not paths:
+        print(__doc__, file=sys.stderr)
+        return 2
+    head = [
+        "variant", "cells/rock", "wall s / sim s", "cells max", "fines share", "P80 mm",
+        "power kW", "pressure MPa", "throughput t/h", "hold-up kg", "steady",
+        "swapped", "refined", "refused", "swap energy / (power × time)",
+    ]
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
+    for s in rows(paths):
+        work = s["power_kw"] * 1e3 * s["sim_s"]
+        share = s["fines_kg"] / s["product_kg"] if s["product_kg"] > 0 else 0.0
+        swap = s.get("swap_energy_j", 0.0)
+        cells = [
+            variant(s),
+            str(s["cells_per_rock"]),
+            f"{s['wall_s'] / s['sim_s']:.0f}",
+            str(s["cells_max"]),
+            f"{share:.2f}",
+            pm(s["p80_mm"], s.get("p80_mm_se"), 1),
+            pm(s["power_kw"], s.get("power_kw_se"), 3 if s["power_kw"] < 1 else 1),
+            pm(s["pressure_mpa"], s.get("pressure_mpa_se"), 4 if s["pressure_mpa"] < 0.1 else 3),
+            pm(s["throughput_tph"], s.get("throughput_tph_se"), 3 if s["throughput_tph"] < 1 else 0),
+            f"{s['holdup_kg']:.3g}",
+            "yes" if s.get("steady") else "no",
+            str(s.get("rocks_swapped", 0)),
+            str(s.get("cells_refined", 0)),
+            str(s.get("refinements_refused", 0)),
+            f"{swap / work:.3f}" if work > 0 else "",
+        ]
+        print("| " + " | ".join(cells) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
