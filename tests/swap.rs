@@ -118,8 +118,11 @@ fn a_swap_keeps_mass_momentum_angular_momentum_and_kinetic_energy() {
     assert_same(before, totals(&e), "cell → sub-cells");
 }
 
-#[test]
-fn the_energy_a_refinement_adds_is_booked_and_bounded() {
+/// A cell of an 8-cell rock pressed into a floor by 5 % of its size, refined into 8 loose
+/// sub-cells, their contact levers their parent's (`inherit`) or their own. Returns the
+/// engine after the swap, the energy booked, the contact energy before and the bound
+/// max k_v · V · δ on what the sub-cells can store.
+fn pressed_cell_refined(inherit: bool) -> (Engine, f64, f64, f64) {
     let t = template(&HullSpec::irregular(0.05), 8, 5).unwrap();
     let mut e = bench_engine("linear-softening", 0.2, &Material::granite()).unwrap();
     let first = e.register_template(&t);
@@ -133,19 +136,20 @@ fn the_energy_a_refinement_adds_is_booked_and_bounded() {
         .fold(f64::INFINITY, f64::min);
     let depth = 0.05 * size;
     e.add_wall(Wall::plane("floor", V3::zeros(), V3::z()));
-    let i = e.add_body(
-        shape,
-        V3::new(0.0, 0.0, -lowest - depth),
-        UnitQuaternion::identity(),
-        1.0,
-        Motion::Dynamic,
-    );
+    let at = V3::new(0.0, 0.0, -lowest - depth);
+    let i = e.add_body(shape, at, UnitQuaternion::identity(), 1.0, Motion::Dynamic);
     e.prepare().unwrap();
     let (overlap, elastic_before, gain_before) =
         (e.overlap[i], e.energy.contact_elastic, e.energy.gain());
     assert!(overlap > 0.0 && elastic_before > 0.0);
     let sub = RockTemplate::build(&poly, 8, Seeding::default(), &mut Rng::new(6)).unwrap();
     let sub_first = e.register_template(&sub);
+    if inherit {
+        let lever = e.shapes.shapes[shape as usize].lever_radius();
+        for s in &mut e.shapes.shapes[sub_first as usize..] {
+            s.lever_r = Some(lever);
+        }
+    }
     let s = Swap {
         body: i,
         template: &sub,
@@ -166,30 +170,48 @@ fn the_energy_a_refinement_adds_is_booked_and_bounded() {
         "balance moved"
     );
     assert!((e.energy.contact_elastic - elastic_before - added).abs() <= 1e-12 * elastic_before);
-    // Bounded: the sub-cells overlap the floor by the cell's overlap V between them, none deeper
-    // than the cell's depth δ, each with its stiffer spring k_v = s k_n / (LEVER r_k), so
-    // they store at most max k_v · V · δ.
+    // The sub-cells overlap the floor by the cell's overlap V between them, none deeper than
+    // the cell's depth δ.
     let sub_overlap: f64 = e.overlap.iter().sum();
     assert!(
         (sub_overlap - overlap).abs() <= 1e-9 * overlap,
         "{sub_overlap} vs {overlap}"
     );
-    let r_min = (0..e.bodies.len())
-        .map(|k| e.shapes.shapes[e.bodies.shape[k] as usize].r_eq)
+    let lever_min = (0..e.bodies.len())
+        .map(|k| e.shapes.shapes[e.bodies.shape[k] as usize].lever_radius())
         .fold(f64::INFINITY, f64::min);
-    let k_max = e.material.contact_stiffness_scale * e.bond_material().k_n / (LEVER_RATIO * r_min);
-    let bound = k_max * overlap * depth;
+    let k_max =
+        e.material.contact_stiffness_scale * e.bond_material().k_n / (LEVER_RATIO * lever_min);
+    (e, added, elastic_before, k_max * overlap * depth)
+}
+
+#[test]
+fn a_refinement_keeps_the_contact_energy_with_its_parents_levers_and_books_it_without() {
+    // With the parent's levers: a wall spring stores k_v V e with e the depth of the
+    // overlap's centroid, and Σ V_k e_k = V e, so the energy is the parent's to rounding.
+    let (mut e, added, before, _) = pressed_cell_refined(true);
+    eprintln!("parent's levers: contact energy {before:.4e} J, the swap added {added:.3e} J");
+    assert!(added.abs() <= 1e-9 * before, "{added} J of {before} J");
+    e.run_steps(2000).unwrap();
+    assert!(
+        e.energy.gain().abs() <= 0.05 * e.energy.scale,
+        "gain {} of {}",
+        e.energy.gain(),
+        e.energy.scale
+    );
+    // With their own, shorter levers the sub-cells' springs are stiffer: the swap adds energy,
+    // booked, and bounded by max k_v · V · δ.
+    let (mut e, added, before, bound) = pressed_cell_refined(false);
     eprintln!(
-        "contact energy {elastic_before:.3e} J → {:.3e} J (bound {bound:.3e} J)",
-        e.energy.contact_elastic
+        "own levers: contact energy {before:.3e} J → {:.3e} J (bound {bound:.3e} J)",
+        before + added
     );
     assert!(added > 0.0, "smaller cells have stiffer contacts");
     assert!(
-        e.energy.contact_elastic <= bound,
+        before + added <= bound,
         "{} J above the bound {bound} J",
-        e.energy.contact_elastic
+        before + added
     );
-    // And the sub-cells step on with the guard's balance closed.
     e.run_steps(2000).unwrap();
     assert!(
         e.energy.gain().abs() <= 0.05 * e.energy.scale,

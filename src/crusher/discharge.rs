@@ -169,8 +169,11 @@ pub fn crumbling(engine: &Engine, rule: Crumbling) -> Vec<bool> {
             let s = &engine.shapes.shapes[b.shape[i] as usize];
             let v = s.volume * b.scale[i].powi(3);
             let squeezed = engine.overlap[i] + face[i] > rule.overlap * v;
+            // The fraction is for a cell whose lever is its own radius; a sub-cell with its
+            // parent's longer lever carries less force for the same squeeze.
+            let lever = s.lever_radius() / s.r_eq;
             let stressed = rule.stress.is_some_and(|f| {
-                through_squeeze(engine.overlap[i], engine.cell_overlap[i], face[i]) > f * v
+                through_squeeze(engine.overlap[i], engine.cell_overlap[i], face[i]) > f * v * lever
             });
             squeezed || stressed
         })

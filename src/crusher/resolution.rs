@@ -14,7 +14,11 @@
 //!   crushed, so its pieces carry compression by contact and no tension, which is a crushed
 //!   bed. They can be pinched and refined again; a cell whose smallest sub-cell would fall
 //!   below `fidelity.min_fragment_mm` (or whose sub-cells the time step cannot resolve)
-//!   crumbles to fines as before. Its bonds to the rest of its rock leave with it.
+//!   crumbles to fines as before. Its bonds to the rest of its rock leave with it. The
+//!   sub-cells keep the parent's contact lever (`dem::shapes::Shape::lever_radius`), so
+//!   their springs store in the parent's overlap what the parent's did: smaller cells would
+//!   otherwise have stiffer contacts (the lever is 0.96 r) and each refinement would add
+//!   elastic energy, 28 % of the mantle's work in a CH660 run (VALIDATION.md).
 //!
 //! Both keep mass, momentum and angular momentum; the elastic energy a swap adds or removes
 //! is booked in the engine's ledger (`swapped`).
@@ -221,6 +225,11 @@ fn tessellate(engine: &mut Engine, shape: u32, rule: Refinement) -> Option<SubCe
         .map(|c| c.volume)
         .fold(f64::INFINITY, f64::min);
     let first_shape = engine.register_template(&template);
+    // The sub-cells keep their parent's contact stiffness (`Shape::lever_radius`).
+    let lever = engine.shapes.shapes[shape as usize].lever_radius();
+    for s in &mut engine.shapes.shapes[first_shape as usize..] {
+        s.lever_r = Some(lever);
+    }
     Some(SubCells {
         template,
         first_shape,

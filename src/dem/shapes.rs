@@ -17,6 +17,10 @@ pub struct Shape {
     pub r_eq: f64,
     /// Principal moments per unit density, m⁵.
     pub principal_inertia: V3,
+    /// The radius whose lever sets the shape's contact stiffness, when not its own `r_eq`, m:
+    /// a refined cell's sub-cells keep their parent's (see [`Shape::lever_radius`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lever_r: Option<f64>,
 }
 
 impl Shape {
@@ -30,7 +34,17 @@ impl Shape {
             volume: mp.volume,
             principal_inertia,
             poly,
+            lever_r: None,
         }
+    }
+
+    /// The radius the contact lever LEVER_RATIO × r is taken from (at unit scale), m: the
+    /// volume-equivalent radius, or the parent cell's for the sub-cells of a refined cell,
+    /// which so keep the contact stiffness of the cell they tile (their springs in the
+    /// parent's overlap then store what the parent's stored: for a wall contact exactly,
+    /// Σ V_k e_k = V e for the overlaps' centroid depths).
+    pub fn lever_radius(&self) -> f64 {
+        self.lever_r.unwrap_or(self.r_eq)
     }
 }
 

@@ -2,7 +2,8 @@
 //! ΣK, Gershgorin's bound on the stiffest mode gives ω² ≤ 2ΣK/m, so dt_crit = 2/ω =
 //! √(2m/ΣK); the rotational analogue uses ΣK|a|² and the smallest principal inertia. Bond
 //! springs are K = k_n (A/n) / l per node. A contact is bounded by a wall spring over the
-//! cell's equivalent cross-section, K = s k_n π r² / (LEVER_RATIO r). The engine runs at a safety fraction of the
+//! cell's equivalent cross-section, K = s k_n π r² / (LEVER_RATIO r_lever) (r_lever = r but for a refined cell's
+//! sub-cells, which keep their parent's). The engine runs at a safety fraction of the
 //! smallest of these.
 
 use super::bondlaw::BondMaterial;
@@ -64,8 +65,10 @@ pub fn critical_time_step(
                 Limit::BondRotation,
             );
         }
-        let r = shapes.shapes[b.shape[i] as usize].r_eq * b.scale[i];
-        let kc = contact_modulus * std::f64::consts::PI * r / super::contact::LEVER_RATIO;
+        let shape = &shapes.shapes[b.shape[i] as usize];
+        let (r, lever) = (shape.r_eq * b.scale[i], shape.lever_radius() * b.scale[i]);
+        let kc =
+            contact_modulus * std::f64::consts::PI * r * r / (super::contact::LEVER_RATIO * lever);
         consider(2.0 * (m / kc).sqrt(), Limit::Contact);
     }
     best

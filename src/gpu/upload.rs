@@ -174,7 +174,7 @@ pub(super) fn load(
         let inv_m = if dynamic { 1.0 / b.mass[i] } else { 0.0 };
         // What the contact constants need (as the CPU's contact_params).
         let sh = &shapes[b.shape[i] as usize];
-        let lever = LEVER_RATIO * sh.r_eq * b.scale[i];
+        let lever = LEVER_RATIO * sh.lever_radius() * b.scale[i];
         // The springs held against the walls; the rest is the step's scratch.
         let ft = |w: usize| {
             let f = history

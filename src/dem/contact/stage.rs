@@ -30,8 +30,9 @@ impl Engine {
     /// load to contact with nearly the bond's own stiffness.
     pub(in crate::dem) fn contact_params(&self, a: usize, b: Option<usize>) -> ContactParams {
         let bo = &self.bodies;
-        let lever =
-            |i: usize| LEVER_RATIO * self.shapes.shapes[bo.shape[i] as usize].r_eq * bo.scale[i];
+        let lever = |i: usize| {
+            LEVER_RATIO * self.shapes.shapes[bo.shape[i] as usize].lever_radius() * bo.scale[i]
+        };
         let radius = |i: usize| self.shapes.shapes[bo.shape[i] as usize].r_eq * bo.scale[i];
         let (l, m_eff, r_ref) = match b {
             Some(b) => (
