@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Tabulate sweeps run with and without whole rocks and refinement (resources/README.md,
 "Whole rocks and refinement") as a Markdown table: one row per run, its fidelity, cost and
-responses with their standard errors, and what the two options did.
+responses with their standard errors, and what the two options did. The cost is given twice:
+wall seconds per simulated second (the machine's, noisy where runs share cores) and
+cell-steps per simulated second (the work itself, the same on any machine).
 
     python3 scripts/resolution_table.py out/res/ch660-off/sweep.json out/res/ch660-both/sweep.json ..
 
@@ -41,7 +43,7 @@ def main(paths):
         print(__doc__, file=sys.stderr)
         return 2
     head = [
-        "variant", "cells/rock", "wall s / sim s", "cells max", "fines share", "P80 mm",
+        "variant", "cells/rock", "wall s / sim s", "cell-steps / sim s", "cells max", "fines share", "P80 mm",
         "power kW", "pressure MPa", "throughput t/h", "hold-up kg", "steady",
         "swapped", "refined", "refused", "swap energy / (power × time)",
     ]
@@ -55,6 +57,7 @@ def main(paths):
             variant(s),
             str(s["cells_per_rock"]),
             f"{s['wall_s'] / s['sim_s']:.0f}",
+            f"{s['cell_steps_per_s'] * s['wall_s'] / s['sim_s']:.3g}",
             str(s["cells_max"]),
             f"{share:.2f}",
             pm(s["p80_mm"], s.get("p80_mm_se"), 1),
