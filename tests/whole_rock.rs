@@ -4,7 +4,7 @@
 
 use conecrusher::bench::platens::{squeeze, PlatenOptions, PlatenRun};
 use conecrusher::bench::{bench_engine, template};
-use conecrusher::dem::swap::SWAP_LOAD_FRACTION;
+use conecrusher::dem::swap::{splitting_load, SWAP_LOAD_FRACTION};
 use conecrusher::dem::walls::Wall;
 use conecrusher::dem::Material;
 use conecrusher::geom::V3;
@@ -119,7 +119,9 @@ fn a_whole_rock_set_gently_on_a_plate_stays_one_body() {
         "z {} m",
         e.bodies.pos[0].z
     );
-    eprintln!("largest load {most:.2} N, weight {weight:.2} N");
+    let r_eq = e.shapes.shapes[e.bodies.shape[0] as usize].r_eq;
+    let swap = SWAP_LOAD_FRACTION * splitting_load(r_eq, e.material.tensile_strength);
+    eprintln!("largest load {most:.2} N, weight {weight:.2} N, swap load {swap:.0} N");
     // The plate carries it: its weight and its landing go through it, far below the swap.
     assert!(
         most > 0.3 * weight,
