@@ -185,6 +185,13 @@ fn pressed_cell_refined(inherit: bool) -> (Engine, f64, f64, f64) {
     (e, added, elastic_before, k_max * overlap * depth)
 }
 
+/// Step 2000 times: the guard's balance stays within 5 % of the energy scale.
+fn steps_on_with_the_ledger_closed(e: &mut Engine) {
+    e.run_steps(2000).unwrap();
+    let (gain, scale) = (e.energy.gain(), e.energy.scale);
+    assert!(gain.abs() <= 0.05 * scale, "gain {gain} of {scale}");
+}
+
 #[test]
 fn a_refinement_keeps_the_contact_energy_with_its_parents_levers_and_books_it_without() {
     // With the parent's levers: a wall spring stores k_v V e with e the depth of the
@@ -192,13 +199,7 @@ fn a_refinement_keeps_the_contact_energy_with_its_parents_levers_and_books_it_wi
     let (mut e, added, before, _) = pressed_cell_refined(true);
     eprintln!("parent's levers: contact energy {before:.4e} J, the swap added {added:.3e} J");
     assert!(added.abs() <= 1e-9 * before, "{added} J of {before} J");
-    e.run_steps(2000).unwrap();
-    assert!(
-        e.energy.gain().abs() <= 0.05 * e.energy.scale,
-        "gain {} of {}",
-        e.energy.gain(),
-        e.energy.scale
-    );
+    steps_on_with_the_ledger_closed(&mut e);
     // With their own, shorter levers the sub-cells' springs are stiffer: the swap adds energy,
     // booked, and bounded by max k_v · V · δ.
     let (mut e, added, before, bound) = pressed_cell_refined(false);
@@ -212,11 +213,5 @@ fn a_refinement_keeps_the_contact_energy_with_its_parents_levers_and_books_it_wi
         "{} J above the bound {bound} J",
         before + added
     );
-    e.run_steps(2000).unwrap();
-    assert!(
-        e.energy.gain().abs() <= 0.05 * e.energy.scale,
-        "gain {} of {}",
-        e.energy.gain(),
-        e.energy.scale
-    );
+    steps_on_with_the_ledger_closed(&mut e);
 }
