@@ -164,7 +164,7 @@ pub fn squeeze(
 /// A specimen travelling as one body until it is loaded.
 struct Whole {
     first_shape: u32,
-    frame: UnitQuaternion<f64>,
+    hull: RockTemplate,
     fraction: f64,
     seed: u64,
 }
@@ -206,7 +206,7 @@ impl Whole {
         .map_err(dem_err)?;
         Ok(Whole {
             first_shape,
-            frame: one.cells[0].orientation.inverse(),
+            hull: one,
             fraction,
             seed,
         })
@@ -219,13 +219,7 @@ impl Whole {
 
     /// Swap the body for its cells, bonded with the strengths the bonded specimen gets.
     fn swap(&self, e: &mut Engine, t: &RockTemplate) -> Result<(), String> {
-        let s = Swap {
-            body: 0,
-            template: t,
-            first_shape: self.first_shape,
-            frame: self.frame,
-            bonded: true,
-        };
+        let s = Swap::whole(0, t, self.first_shape, &self.hull);
         e.swap(&[s], &mut Rng::new(self.seed ^ 0x5bec))
             .map_err(dem_err)?;
         Ok(())

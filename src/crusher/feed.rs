@@ -354,8 +354,9 @@ impl Feeder {
                 return Ok(());
             }
             let whole = self.whole_rocks && due.size >= lib.min_tessellated;
+            let hull = due.template % lib.single.len();
             let r = if whole {
-                &lib.single[due.template % lib.single.len()]
+                &lib.single[hull]
             } else {
                 lib.pick(due.template, due.size)
             };
@@ -396,8 +397,7 @@ impl Feeder {
             )?;
             if whole {
                 let seed = self.rng.next_u64();
-                self.released_whole
-                    .push((rock, due.template % lib.single.len(), seed));
+                self.released_whole.push((rock, hull, seed));
             }
             let mass: f64 = engine.bodies.mass[before..].iter().sum();
             self.fed += mass;

@@ -108,15 +108,15 @@ impl Resolution {
         if self.whole.is_empty() {
             return Ok(());
         }
-        let due: Vec<(usize, u32)> = (0..engine.bodies.len())
+        let due: Vec<u32> = (0..engine.bodies.len())
             .filter(|&i| engine.overlap.get(i).is_some_and(|&v| v > 0.0))
             .filter(|&i| engine.whole_swap_due(i, fraction))
-            .map(|i| (i, engine.bodies.rock[i]))
-            .filter(|(_, r)| self.whole.contains_key(r))
+            .map(|i| engine.bodies.rock[i])
+            .filter(|r| self.whole.contains_key(r))
             .collect();
         // One rock at a time, each with its own strengths: body indices move with each swap,
         // so each is found again by its rock id.
-        for (_, rock) in due {
+        for rock in due {
             let Some(w) = self.whole.remove(&rock) else {
                 continue;
             };
@@ -124,13 +124,7 @@ impl Resolution {
                 continue;
             };
             let (tess, single) = (&lib.tessellated[w.template], &lib.single[w.template]);
-            let s = Swap {
-                body: i,
-                template: &tess.template,
-                first_shape: tess.first_shape,
-                frame: single.template.cells[0].orientation.inverse(),
-                bonded: true,
-            };
+            let s = Swap::whole(i, &tess.template, tess.first_shape, &single.template);
             engine
                 .swap(&[s], &mut Rng::new(w.seed))
                 .map_err(|e| format!("swapping whole rock {rock} for its cells: {e}"))?;

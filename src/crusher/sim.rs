@@ -657,9 +657,8 @@ fn probe_time_step(engine: &mut Engine, lib: &Library, scene: &Scene) -> Result<
 /// wall, as the engine's estimate bounds a contact (see `dem::timestep`), s.
 fn fragment_time_step(engine: &Engine, r: f64) -> f64 {
     let m = engine.material.density * 4.0 / 3.0 * PI * r.powi(3);
-    let k = engine.material.contact_stiffness_scale * engine.bond_material().k_n * PI * r
-        / crate::dem::contact::LEVER_RATIO;
-    2.0 * (m / k).sqrt()
+    let modulus = engine.material.contact_stiffness_scale * engine.bond_material().k_n;
+    crate::dem::timestep::contact_limit(m, r, r, modulus)
 }
 
 #[cfg(test)]

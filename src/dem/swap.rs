@@ -46,6 +46,26 @@ pub struct Swap<'a> {
     pub bonded: bool,
 }
 
+impl<'a> Swap<'a> {
+    /// The swap of body `body`, a rock travelling as `hull` (the one-cell template of the
+    /// same hull), for the bonded cells of `cells` (shapes from `first_shape`): the two
+    /// templates share the hull's frame, and the body's frame is the one cell's.
+    pub fn whole(
+        body: usize,
+        cells: &'a RockTemplate,
+        first_shape: u32,
+        hull: &RockTemplate,
+    ) -> Self {
+        Swap {
+            body,
+            template: cells,
+            first_shape,
+            frame: hull.cells[0].orientation.inverse(),
+            bonded: true,
+        }
+    }
+}
+
 /// What a batch of swaps did.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SwapOutcome {

@@ -67,9 +67,15 @@ pub fn critical_time_step(
         }
         let shape = &shapes.shapes[b.shape[i] as usize];
         let (r, lever) = (shape.r_eq * b.scale[i], shape.lever_radius() * b.scale[i]);
-        let kc =
-            contact_modulus * std::f64::consts::PI * r * r / (super::contact::LEVER_RATIO * lever);
-        consider(2.0 * (m / kc).sqrt(), Limit::Contact);
+        consider(contact_limit(m, r, lever, contact_modulus), Limit::Contact);
     }
     best
+}
+
+/// The critical step of a body of mass `m` (kg) and volume-equivalent radius `r` (m) on a wall
+/// spring over its cross-section with the lever of radius `lever` (m), s: 2 √(m / K) with
+/// K = `contact_modulus` (s·k_n, Pa) π r² / (LEVER_RATIO lever).
+pub fn contact_limit(m: f64, r: f64, lever: f64, contact_modulus: f64) -> f64 {
+    let k = contact_modulus * std::f64::consts::PI * r * r / (super::contact::LEVER_RATIO * lever);
+    2.0 * (m / k).sqrt()
 }
