@@ -159,3 +159,38 @@ fn lever_ratio_matches_tessellated_cells() {
         );
     }
 }
+
+#[test]
+fn surface_lever_is_the_surface_cells_radius() {
+    use conecrusher::geom::Polyhedron;
+    use std::f64::consts::PI;
+    // A 2 × 2 × 2 cube tessellated from its octant centres: eight unit cubes, each with
+    // three faces on the hull, so the lever is the unit cube's volume-equivalent radius.
+    let cube = Polyhedron::cuboid(V3::new(-1.0, -1.0, -1.0), V3::new(1.0, 1.0, 1.0), -1);
+    let mut seeds = Vec::new();
+    for x in [-0.5, 0.5] {
+        for y in [-0.5, 0.5] {
+            for z in [-0.5, 0.5] {
+                seeds.push(V3::new(x, y, z));
+            }
+        }
+    }
+    let cells = tessellate(&cube, &seeds).unwrap();
+    let t = RockTemplate::from_cells(cube.clone(), 8.0, cells).unwrap();
+    let unit = (3.0 / (4.0 * PI)).cbrt();
+    assert!((t.surface_lever() - unit).abs() < 1e-12 * unit);
+    // Two unequal slabs, x < 0.5 (volume 6) and x > 0.5 (volume 2): hull areas 16 and 8, so
+    // Σ A / Σ (A / r) with r = (3 V / 4π)^(1/3).
+    let two = tessellate(&cube, &[V3::new(0.0, 0.0, 0.0), V3::new(1.0, 0.0, 0.0)]).unwrap();
+    let t = RockTemplate::from_cells(cube.clone(), 8.0, two).unwrap();
+    let r = |v: f64| (3.0 * v / (4.0 * PI)).cbrt();
+    let want = 24.0 / (16.0 / r(6.0) + 8.0 / r(2.0));
+    assert!(
+        (t.surface_lever() - want).abs() < 1e-12 * want,
+        "{} against {want}",
+        t.surface_lever()
+    );
+    // One cell: the hull's own radius.
+    let one = RockTemplate::from_cells(cube.clone(), 8.0, vec![cube]).unwrap();
+    assert!((one.surface_lever() - r(8.0)).abs() < 1e-12 * r(8.0));
+}

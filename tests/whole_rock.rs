@@ -88,7 +88,7 @@ fn a_whole_rock_set_gently_on_a_plate_stays_one_body() {
     let one = RockTemplate::build(&t.hull, 1, Seeding::default(), &mut Rng::new(1)).unwrap();
     let mut e = bench_engine("linear-softening", 0.5, &Material::granite()).unwrap();
     e.config.gravity = V3::new(0.0, 0.0, -9.81);
-    let hull = e.register_template(&one);
+    let hull = e.register_whole(&one, &t);
     let lowest = one
         .hull
         .vertices
@@ -114,11 +114,16 @@ fn a_whole_rock_set_gently_on_a_plate_stays_one_body() {
     }
     let weight = e.bodies.mass[0] * 9.81;
     // It stays on the plate, neither through it nor off it.
-    assert!(
-        (e.bodies.pos[0].z - pos.z).abs() < 1e-3,
-        "z {} m",
-        e.bodies.pos[0].z
-    );
+    let shape = &e.shapes.shapes[e.bodies.shape[0] as usize];
+    let lowest_now = shape
+        .poly
+        .vertices
+        .iter()
+        .map(|v| (e.bodies.pos[0] + e.bodies.quat[0] * v).z)
+        .fold(f64::INFINITY, f64::min);
+    // (An irregular rock set on a vertex rocks for a while before it settles: that is why
+    // its lowest point is checked, not its centroid.)
+    assert!(lowest_now.abs() < 1e-4, "lowest point at z {lowest_now} m");
     let r_eq = e.shapes.shapes[e.bodies.shape[0] as usize].r_eq;
     let swap = SWAP_LOAD_FRACTION * splitting_load(r_eq, e.material.tensile_strength);
     eprintln!("largest load {most:.2} N, weight {weight:.2} N, swap load {swap:.0} N");

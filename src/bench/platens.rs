@@ -189,7 +189,7 @@ impl Whole {
         let (crit, _, _) = e.critical_time_step();
         e.config.dt = Some(e.config.safety * crit);
         let one = RockTemplate::build(&t.hull, 1, Seeding::default(), &mut Rng::new(seed))?;
-        let hull_shape = e.register_template(&one);
+        let hull_shape = e.register_whole(&one, t);
         let n = e.bodies.len();
         e.remove_bodies(&vec![true; n]);
         let zero = V3::zeros();

@@ -36,6 +36,10 @@ pub struct Library {
     pub single: Vec<LibraryRock>,
     /// Rocks with a smaller sieve size than this are single cells, m.
     pub min_tessellated: f64,
+    /// The shape each template travels whole as (`fidelity.whole_rocks`; empty without):
+    /// its hull with its surface cells' contact lever (`Engine::register_whole`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub whole: Vec<u32>,
 }
 
 impl Library {
@@ -62,10 +66,22 @@ impl Library {
                 });
             }
         }
+        // Registered after every other shape, so scenes without whole rocks keep their
+        // shape table.
+        let whole = if fidelity.whole_rocks {
+            single
+                .iter()
+                .zip(&tessellated)
+                .map(|(one, cells)| engine.register_whole(&one.template, &cells.template))
+                .collect()
+        } else {
+            Vec::new()
+        };
         Ok(Library {
             tessellated,
             single,
             min_tessellated: fidelity.min_tessellated_mm * MM,
+            whole,
         })
     }
 
@@ -353,12 +369,18 @@ impl Feeder {
             if self.owed < due.mass {
                 return Ok(());
             }
-            let whole = self.whole_rocks && due.size >= lib.min_tessellated;
             let hull = due.template % lib.single.len();
-            let r = if whole {
-                &lib.single[hull]
-            } else {
-                lib.pick(due.template, due.size)
+            let whole_shape = lib
+                .whole
+                .get(hull)
+                .filter(|_| self.whole_rocks && due.size >= lib.min_tessellated);
+            let whole = whole_shape.is_some();
+            let (r, first_shape) = match whole_shape {
+                Some(&shape) => (&lib.single[hull], shape),
+                None => {
+                    let r = lib.pick(due.template, due.size);
+                    (r, r.first_shape)
+                }
             };
             let scale = due.size / r.sieve;
             let radius = r.radius * scale;
@@ -387,7 +409,7 @@ impl Feeder {
             let before = engine.bodies.len();
             let rock = engine.spawn_rock(
                 &r.template,
-                r.first_shape,
+                first_shape,
                 pos,
                 rot,
                 scale,

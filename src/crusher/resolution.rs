@@ -2,7 +2,8 @@
 //! until it is loaded, and a cell is refined where it is crushed.
 //!
 //! - **Whole rocks** (`fidelity.whole_rocks`): a tessellated feed rock enters as the one-cell
-//!   template of its hull, the same pose and mass. After every step, a whole rock whose
+//!   template of its hull, the same pose and mass, with its surface cells' contact lever
+//!   ([`crate::dem::Engine::register_whole`]). After every step, a whole rock whose
 //!   contacts carry `fidelity.swap_load_fraction` of its splitting load σ_t π r_eq² through
 //!   it ([`crate::dem::Engine::whole_swap_due`]) is swapped in place for the bonded cells of
 //!   the template it came from, with the rigid-body velocity field of the body

@@ -66,6 +66,19 @@ impl<'a> Swap<'a> {
     }
 }
 
+impl Engine {
+    /// Register the shape a rock travels whole as: the one cell of `hull` (the one-cell
+    /// template of the hull `cells` tessellates) with the contact lever of the cells a wall
+    /// meets on its surface ([`RockTemplate::surface_lever`]), so that until the swap its
+    /// contacts are as stiff as the cluster's and the overlaps its cells take over at the
+    /// swap are those they would have made themselves. Returns the shape's index.
+    pub fn register_whole(&mut self, hull: &RockTemplate, cells: &RockTemplate) -> u32 {
+        let first = self.register_template(hull);
+        self.shapes.shapes[first as usize].lever_r = Some(cells.surface_lever());
+        first
+    }
+}
+
 /// What a batch of swaps did.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SwapOutcome {
@@ -272,6 +285,8 @@ impl Engine {
 
 /// The fraction of its splitting load at which a whole rock is swapped for its cells by
 /// default. The platen test (tests/whole_rock.rs) measures it: a 24-cell rock swapped at 0.02
-/// follows the always-bonded force–displacement curve to within 3 % of the peak; at 0.05, 7.6 %
-/// (the one body's contact is softer than the cluster's until the swap).
+/// follows the always-bonded force–displacement curve to within 0.3 % of the peak, at 0.1 within
+/// 0.7 %, at 0.4 within 3.1 % (the hull carries its surface cells' contact lever, see
+/// [`Engine::register_whole`]; the earlier the swap, the less the one body's single contact
+/// stands for the cluster's many).
 pub const SWAP_LOAD_FRACTION: f64 = 0.02;

@@ -218,6 +218,36 @@ impl RockTemplate {
             .collect()
     }
 
+    /// The contact lever radius of the cells a wall meets on this rock's surface, m: the
+    /// harmonic mean of the cells' volume-equivalent radii weighted by their share of the
+    /// hull's surface, Σ A_k / Σ (A_k / r_k). A body travelling as this rock's hull with this
+    /// lever has, to first order, the cluster's contact stiffness (a wall pressing an overlap
+    /// of volume V_k into surface cell k meets the stiffness E_c / (LEVER_RATIO r_k) per unit
+    /// of it). Approximation named: every surface cell is taken as equally likely to be met
+    /// per unit of its surface. The hull's own radius when no face lies on the hull.
+    pub fn surface_lever(&self) -> f64 {
+        let (mut area, mut per_r) = (0.0, 0.0);
+        for c in &self.cells {
+            let a: f64 = c
+                .shape
+                .faces
+                .iter()
+                .filter(|f| f.tag < 0)
+                .map(|f| c.shape.face_area(f))
+                .sum();
+            let r = (3.0 * c.volume / (4.0 * std::f64::consts::PI)).cbrt();
+            if a > 0.0 && r > 0.0 {
+                area += a;
+                per_r += a / r;
+            }
+        }
+        if per_r > 0.0 {
+            area / per_r
+        } else {
+            (3.0 * self.volume / (4.0 * std::f64::consts::PI)).cbrt()
+        }
+    }
+
     /// Number of bond nodes in the template.
     pub fn node_count(&self) -> usize {
         self.bonds.iter().map(|b| b.nodes.len()).sum()
