@@ -1,7 +1,7 @@
 //! The crusher's command line as a user runs it: `conecrusher run` writes its outputs and
 //! refuses bad settings, `conecrusher sweep` gives each point's run and refuses a bad point
-//! before the first runs, a stopped run keeps the revolutions it finished, and a run resumed
-//! from its checkpoint is the run taken in one go.
+//! before the first runs, a stopped run keeps the revolutions it finished, a run resumed
+//! from its checkpoint is the run taken in one go, and a closed pipe ends the report quietly.
 
 #[test]
 fn cli_run_writes_its_outputs_and_refuses_bad_settings() {
@@ -452,4 +452,20 @@ fn a_run_resumed_from_its_checkpoint_is_the_run_taken_in_one_go() {
     );
     refused(&["run", "--checkpoint", "0"], "--checkpoint");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_reader_gone_away_ends_the_report_quietly() {
+    // `conecrusher presets | head -0`: the pipe is closed before the first line is written.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_conecrusher"))
+        .arg("presets")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "status {:?}: {err}", o.status);
+    assert!(!err.contains("panicked"), "{err}");
 }

@@ -223,9 +223,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 let choice: conecrusher::crusher::BackendChoice = b.parse()?;
                 let v = conecrusher::bench::impact::run_impact_on(&o, choice)?;
                 if json {
-                    println!("{v}");
+                    say!("{v}");
                 } else {
-                    println!(
+                    say!(
                         "impact on {} ({}): {} cells, {} steps in {:.2} s ({:.3e} cell-steps/s), {} broken nodes, {} fragments{}",
                         v["backend"].as_str().unwrap_or("?"),
                         v["adapter"].as_str().unwrap_or("no adapter"),
@@ -242,7 +242,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
             let r = run_impact(&o)?;
             emit(json, &r, || {
-                println!(
+                say!(
                     "impact: {} cells, {} bonds, {} steps of {:.3e} s in {:.2} s ({:.3e} cell-steps/s)\n\
                      energy in {:.4e} J (kinetic) + {:.3e} J (gravity); out: kinetic {:.4e}, elastic {:.3e}, bond {:.4e}, contact {:.4e}, damping {:.4e}; error {:.2e}\n\
                      {} fragments, largest {:.1}% of the mass",
@@ -284,7 +284,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
             let r = conecrusher::bench::gpu_step::run_gpu_step(&o)?;
             emit(json, &r, || {
-                println!(
+                say!(
                     "engine step ({}), {} rocks, {} cells / {} nodes × {} steps: CPU {:.3e} cell-steps/s, GPU {:.3e} cell-steps/s ({:.2}×) on {}, {:.0} device bytes per cell",
                     r.law, r.rocks, r.cells, r.nodes, r.steps, r.cpu_cell_steps_per_s, r.gpu_cell_steps_per_s, r.speedup, r.adapter, r.device_bytes_per_cell
                 );
@@ -303,7 +303,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
             let r = conecrusher::bench::gpu_bonds::run_gpu_bonds(&o)?;
             emit(json, &r, || {
-                println!(
+                say!(
                     "bond laws ({}), {} nodes × {} steps: CPU {:.3e} updates/s, GPU {:.3e} updates/s ({:.2}×) on {}, {} device bytes per node",
                     r.law, r.nodes, r.steps, r.cpu_updates_per_s, r.gpu_updates_per_s, r.speedup, r.adapter, r.device_bytes_per_node
                 );
@@ -322,7 +322,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             o.guided = f.has("guided");
             let r = run_tension(&o)?;
             emit(json, &r, || {
-                println!(
+                say!(
                     "tension ({}): {} cells, peak {:.3} MPa, E {:.2} GPa, dissipated {:.4e} J over {:.3e} m² = {:.2} J/m², {} steps in {:.2} s",
                     r.law,
                     r.cells,
@@ -335,9 +335,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
                     r.wall_s
                 );
                 if r.fracture_nodes > 0 {
-                    println!(
+                    say!(
                         "  broken nodes spent {:.6} of the G_c of their onset mix ({} nodes)",
-                        r.fracture_spent_over_owed, r.fracture_nodes
+                        r.fracture_spent_over_owed,
+                        r.fracture_nodes
                     );
                 }
             })
@@ -355,7 +356,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             if kind == "brazilian" {
                 let r = run_brazilian(&o, csv.as_deref())?;
                 emit(json, &r, || {
-                    println!(
+                    say!(
                         "brazilian ({}): {} cells, BTS {:.3} MPa (peak {:.1} N), {} steps in {:.2} s",
                         r.law,
                         r.cells,
@@ -368,7 +369,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             } else {
                 let r = run_ucs(&o, csv.as_deref())?;
                 emit(json, &r, || {
-                    println!(
+                    say!(
                         "ucs ({}): {} cells, UCS {:.2} MPa, E {:.2} GPa, {} steps in {:.2} s",
                         r.law,
                         r.cells,
@@ -392,7 +393,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             let r = run_dif(&o, &rates, csv.as_deref())?;
             emit(json, &r, || {
                 for p in &r.points {
-                    println!(
+                    say!(
                         "dif ({}): rate {:.3e} 1/s, peak {:.3} MPa, DIF {:.3}",
                         r.law,
                         p.rate_per_s,
@@ -424,7 +425,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
                     .map_err(|e| format!("cannot write {path}: {e}"))?;
             }
             emit(json, &r, || {
-                println!(
+                say!(
                     "calibrated in {} rounds: bond tensile {:.3} MPa, shear {:.3} MPa; BTS {:.3} MPa{}",
                     r.rounds.len(),
                     r.material.tensile_strength / 1e6,
@@ -448,12 +449,12 @@ pub fn run(args: &[String]) -> Result<(), String> {
             let r = run_drop_weight(&o, &energies)?;
             emit(json, &r, || {
                 for p in &r.points {
-                    println!(
+                    say!(
                         "drop-weight: Ecs {:.3} kWh/t: t10 {:.1}% (t4 {:.1}%, t2 {:.1}%), {} fragments",
                         p.ecs_kwh_t, p.t10, p.t4, p.t2, p.fragments
                     );
                 }
-                println!("fit: A {:.1}, b {:.3}, A×b {:.1}", r.a, r.b, r.a_times_b);
+                say!("fit: A {:.1}, b {:.3}, A×b {:.1}", r.a, r.b, r.a_times_b);
             })
         }
         other => Err(format!("unknown bench '{other}' ({})", names())),

@@ -284,14 +284,14 @@ fn write(c: &Calibration, path: &std::path::Path) -> Result<(), String> {
 fn print(c: &Calibration, path: &std::path::Path) {
     let m = &c.model;
     let b = &m.breakage;
-    println!(
+    say!(
         "{} design points of scene '{}' ({} cells per rock, s = {})",
         c.provenance.points.len(),
         c.provenance.scene,
         c.provenance.fidelity.cells_per_rock,
         c.provenance.fidelity.material_scale
     );
-    println!(
+    say!(
         "residence time {:.3} s at the reference (speed exponent {:.2}, CSS exponent {:.2}); \
          chamber full at {:.3} kg",
         m.residence_s.coefficient,
@@ -299,9 +299,13 @@ fn print(c: &Calibration, path: &std::path::Path) {
         m.residence_s.css_exponent,
         m.max_holdup_kg
     );
-    println!(
+    say!(
         "classification K1 {:.2} CSS, K2 {:.2} CSS, K3 {:.2}; breakage t10 {:.3}, dust {:.3}",
-        b.k1_per_css, b.k2_per_css, b.k3, b.t10, b.dust_fraction
+        b.k1_per_css,
+        b.k2_per_css,
+        b.k3,
+        b.t10,
+        b.dust_fraction
     );
     let worst = |f: &dyn Fn(&conecrusher::surrogate::fit::Residual) -> f64| {
         c.residuals
@@ -309,7 +313,7 @@ fn print(c: &Calibration, path: &std::path::Path) {
             .map(f)
             .fold(0.0, |a: f64, x| a.max(x.abs()))
     };
-    println!(
+    say!(
         "largest residuals: residence {:.1} %, power {:.1} %, pressure {:.1} %, force {:.1} %, \
          PSD {:.3}",
         100.0 * worst(&|r| r.residence_rel),
@@ -325,10 +329,10 @@ fn print(c: &Calibration, path: &std::path::Path) {
         .filter(|p| !p.summary.steady)
         .count();
     if unsteady > 0 {
-        println!(
+        say!(
             "warning: {unsteady} of the design points were not steady: run them longer \
              (--time) or average later (--average-from)"
         );
     }
-    println!("calibration in {}", path.display());
+    say!("calibration in {}", path.display());
 }

@@ -3,6 +3,16 @@
 //! flag the command does not take or miss one it does. The commands live in their own
 //! modules: [`run_cmd`], [`sweep_cmd`], [`bench_cmd`], [`pack_cmd`].
 
+/// Print a line of the report to standard output, as `say!` does, except that a reader
+/// gone away (`conecrusher presets | head -1`) ends the output quietly instead of panicking.
+/// Defined before the command modules so that they all see it.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 pub mod bench_cmd;
 pub mod calibrate_cmd;
 pub mod feed_arg;
@@ -190,7 +200,7 @@ pub fn positive(name: &str, v: f64) -> Result<f64, String> {
 /// person.
 pub fn emit<T: serde::Serialize>(json: bool, r: &T, human: impl FnOnce()) -> Result<(), String> {
     if json {
-        println!("{}", serde_json::to_string(r).map_err(|e| e.to_string())?);
+        say!("{}", serde_json::to_string(r).map_err(|e| e.to_string())?);
     } else {
         human();
     }

@@ -48,9 +48,9 @@ pub fn run(args: &[String]) -> Result<(), String> {
         std::path::Path::new("resources"),
         &out,
     )?;
-    println!("{}: {} files", out.display(), names.len());
+    say!("{}: {} files", out.display(), names.len());
     for n in names {
-        println!("  {n}");
+        say!("  {n}");
     }
     Ok(())
 }

@@ -207,7 +207,7 @@ pub fn print_plan(
                 })
             })
             .collect();
-        println!("{rows}");
+        say!("{rows}");
         return;
     }
     for (i, t) in tasks.iter().enumerate() {
@@ -216,7 +216,7 @@ pub fn print_plan(
         } else {
             "to run"
         };
-        println!(
+        say!(
             "{}: {}: {} ({state})",
             i + 1,
             describe(&t.record),

@@ -23,13 +23,16 @@ pub fn run(args: &[String]) -> Result<(), String> {
     };
     emit(f.has("json"), &scene.presets, || {
         if scene.presets.is_empty() {
-            println!("scene '{}' names no presets", scene.name);
+            say!("scene '{}' names no presets", scene.name);
             return;
         }
         let fid = &scene.fidelity;
-        println!(
+        say!(
             "scene '{}' (its own fidelity: {} cells per rock, material scale {}, safety {})",
-            scene.name, fid.cells_per_rock, fid.material_scale, fid.time_step_safety
+            scene.name,
+            fid.cells_per_rock,
+            fid.material_scale,
+            fid.time_step_safety
         );
         // Cheapest first: fewer cells, softer rock, a longer step.
         let mut list: Vec<_> = scene.presets.iter().collect();
@@ -42,9 +45,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 .unwrap_or(std::cmp::Ordering::Equal)
         });
         for (name, p) in list {
-            println!(
+            say!(
                 "{name:>8}: {} cells per rock, material scale {}, safety {}\n{:>10}{}",
-                p.cells_per_rock, p.material_scale, p.time_step_safety, "", p.measured
+                p.cells_per_rock,
+                p.material_scale,
+                p.time_step_safety,
+                "",
+                p.measured
             );
         }
     })

@@ -505,7 +505,7 @@ fn errors_rest_on(s: &Summary) -> String {
 
 /// The summary for a person.
 fn print_summary(s: &Summary, out: &Path) {
-    println!(
+    say!(
         "{}: {:.3} s simulated in {:.1} s ({} revolutions, {:.3e} cell-steps/s)\n\
          over {}:\n\
          power {} kW (motor {} kW), pressure {} MPa (crushing force {} kN), \
@@ -536,7 +536,7 @@ fn print_summary(s: &Summary, out: &Path) {
     );
     if !s.steady {
         let over = averaged(s);
-        println!(
+        say!(
             "not steady: the hold-up changed by {:+.4} kg over {over} (more than {:.0}% of \
              what entered meanwhile), so these are not the chamber's steady responses yet; \
              run longer, or average later revolutions (--average-from S)",

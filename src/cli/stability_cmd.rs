@@ -70,7 +70,7 @@ pub fn run(f: &Flags, json: bool) -> Result<(), String> {
     }
     emit(json, &atlas, || {
         let count = |o: Outcome| atlas.cases.iter().filter(|c| c.outcome == o).count();
-        println!(
+        say!(
             "{} cases: {} finished, {} stopped by a check, {} wrong, {} panicked",
             atlas.cases.len(),
             count(Outcome::Finished),
@@ -80,12 +80,14 @@ pub fn run(f: &Flags, json: bool) -> Result<(), String> {
         );
         for o in &atlas.orders {
             if let Some(p) = o.order {
-                println!(
+                say!(
                     "  {} at {} cells: energy error ∝ dt^{p:.2} ({} runs)",
-                    o.law, o.cells, o.points
+                    o.law,
+                    o.cells,
+                    o.points
                 );
             }
         }
-        println!("table, JSON and map in {}", out.display());
+        say!("table, JSON and map in {}", out.display());
     })
 }

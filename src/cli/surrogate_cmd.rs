@@ -129,12 +129,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
         outside_calibration: outside,
     };
     emit(f.has("json"), &report, || {
-        println!(
+        say!(
             "surrogate of '{}' at CSS {css_mm} mm, {speed_rpm} rpm, {feed_tph} t/h, {} s in \
              steps of {step} s",
-            cal.provenance.scene, report.sim_s
+            cal.provenance.scene,
+            report.sim_s
         );
-        println!(
+        say!(
             "power {:.4} kW, pressure {:.4} MPa, crushing force {:.4} kN, throughput {:.4} t/h, \
              P80 {:.2} mm, hold-up {:.4} kg",
             report.mantle_power_kw,
@@ -144,10 +145,13 @@ pub fn run(args: &[String]) -> Result<(), String> {
             report.p80_mm,
             report.holdup_kg
         );
-        println!(
+        say!(
             "{} steps in {:.3e} wall s: {:.3e} simulated s per wall s; mass balance error \
              {:.1e} kg",
-            steps, wall_s, report.real_time_factor, report.mass_balance_error_kg
+            steps,
+            wall_s,
+            report.real_time_factor,
+            report.mass_balance_error_kg
         );
     })
 }

@@ -361,7 +361,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         write_all(&out, &runs, &reference)?;
     }
     emit(json, &runs, || {
-        println!(
+        say!(
             "{:>6} {:>9} {:>7} {:>10} {:>12} {:>18} {:>18} {:>18} {:>18} {:>14} {:>7}",
             "cells",
             "scale",
@@ -376,7 +376,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
             "steady"
         );
         for r in &runs {
-            println!(
+            say!(
                 "{:>6} {:>9} {:>7} {:>10.3e} {:>12.1} {:>18} {:>18} {:>18} {:>18} {:>14} {:>7}",
                 r.cells_per_rock,
                 r.material_scale,
@@ -391,8 +391,8 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 if r.steady { "yes" } else { "no" }
             );
         }
-        println!("(± one standard error from each run's averaged revolutions)");
-        println!("table, chart and each run's outputs in {}", out.display());
+        say!("(± one standard error from each run's averaged revolutions)");
+        say!("table, chart and each run's outputs in {}", out.display());
     })
 }
 
@@ -421,7 +421,7 @@ pub fn chart(args: &[String]) -> Result<(), String> {
         None => Path::new(first).with_file_name("sweep.png"),
     };
     draw_chart(&runs, &Reference::from_flags(&f)?, &out)?;
-    println!("{} points charted in {}", runs.len(), out.display());
+    say!("{} points charted in {}", runs.len(), out.display());
     Ok(())
 }
 
