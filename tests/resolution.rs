@@ -1,6 +1,8 @@
 //! Whole rocks and refinement in the crusher (`crusher::resolution`): nothing is lost, a
-//! refinement that is refused everywhere is today's crumbling to fines, bad settings are
-//! refused with a message, and the device hands such a scene to the CPU with the reason.
+//! refinement that is refused everywhere is today's crumbling to fines, a run with whole
+//! rocks is fed the rocks of the run without and their cells get the same strengths, bad
+//! settings are refused with a message, and the device hands such a scene to the CPU with
+//! the reason.
 
 use conecrusher::crusher::{BackendChoice, Crusher, Scene};
 
@@ -65,6 +67,46 @@ fn refinement_refused_everywhere_is_crumbling_to_fines() {
     assert_eq!(a.fines_kg, b.fines_kg);
     assert_eq!(a.product_kg, b.product_kg);
     assert_eq!(plain.engine.bodies.pos, refused.engine.bodies.pos);
+}
+
+/// The strengths of rock `rock`'s bond faces, sorted.
+fn strengths(c: &Crusher, rock: u32) -> Vec<f64> {
+    let (b, bo) = (&c.engine.bodies, &c.engine.bonds);
+    let mut s: Vec<f64> = (0..bo.face_count())
+        .filter(|&f| b.rock[bo.face_bodies[f].0 as usize] == rock)
+        .map(|f| bo.face_strength_n[f])
+        .collect();
+    s.sort_by(f64::total_cmp);
+    s
+}
+
+#[test]
+fn whole_rocks_are_fed_as_the_rocks_without_and_get_their_strengths() {
+    let t = 0.25;
+    let plain = run(Scene::lab(), t);
+    let mut s = Scene::lab();
+    s.fidelity.whole_rocks = true;
+    let whole = run(s, t);
+    let (a, b) = (plain.summary(1.0), whole.summary(1.0));
+    eprintln!(
+        "fed {:.6} / {:.6} kg, {} rocks whole, {} swapped",
+        a.fed_kg, b.fed_kg, b.rocks_whole_fed, b.rocks_swapped
+    );
+    assert!(b.rocks_swapped > 0, "a whole rock was swapped by {t} s");
+    assert_eq!(a.fed_kg, b.fed_kg, "the same rocks fed");
+    // Every rock swapped in the one run has the strengths the other gave it at release.
+    let swapped: std::collections::BTreeSet<u32> = (0..whole.engine.bonds.face_count())
+        .map(|f| whole.engine.bodies.rock[whole.engine.bonds.face_bodies[f].0 as usize])
+        .collect();
+    let mut compared = 0;
+    for rock in swapped {
+        let (x, y) = (strengths(&plain, rock), strengths(&whole, rock));
+        if x.len() == y.len() {
+            assert_eq!(x, y, "rock {rock}");
+            compared += 1;
+        }
+    }
+    assert!(compared > 0, "no rock kept all its faces in both runs");
 }
 
 #[test]

@@ -147,9 +147,10 @@ pub struct Feeder {
     /// [`super::resolution`]).
     #[serde(default)]
     pub whole_rocks: bool,
-    /// Rocks released whole and not yet taken note of: (rock id, template, bond seed).
+    /// Rocks released whole and not yet taken note of: (rock id, template, the random
+    /// stream its bond strengths are to be drawn from).
     #[serde(default)]
-    pub released_whole: Vec<(u32, usize, u64)>,
+    pub released_whole: Vec<(u32, usize, Rng)>,
 }
 
 impl Feeder {
@@ -418,8 +419,11 @@ impl Feeder {
                 &mut self.rng,
             )?;
             if whole {
-                let seed = self.rng.next_u64();
-                self.released_whole.push((rock, hull, seed));
+                // The strengths the rock would have drawn bonded, and the stream goes on as
+                // if it had: the run is fed as the run without whole rocks.
+                let strengths = self.rng.clone();
+                engine.skip_bond_draws(&lib.tessellated[hull].template, &mut self.rng);
+                self.released_whole.push((rock, hull, strengths));
             }
             let mass: f64 = engine.bodies.mass[before..].iter().sum();
             self.fed += mass;

@@ -7,7 +7,10 @@
 //!   contacts carry `fidelity.swap_load_fraction` of its splitting load σ_t π r_eq² through
 //!   it ([`crate::dem::Engine::whole_swap_due`]) is swapped in place for the bonded cells of
 //!   the template it came from, with the rigid-body velocity field of the body
-//!   ([`crate::dem::swap`]). Its bond strengths come from its own seed, drawn at release.
+//!   ([`crate::dem::swap`]). Its cells get the bond strengths it would have had released
+//!   bonded (the feed's random stream at its release), and the feed's stream goes on as if it
+//!   had been: a run with whole rocks is fed the rocks of the run without, so the two
+//!   compare with common random numbers.
 //! - **Refinement** (`fidelity.refine_into` = k): a cell that meets the crumbling criterion is
 //!   replaced, at the discharge pass, by its own Voronoi tessellation into k sub-cells,
 //!   tessellated once per cell shape (as rock templates are) and instanced at the cell's
@@ -33,12 +36,13 @@ use std::collections::btree_map::Entry;
 use std::collections::BTreeMap;
 
 /// A rock still travelling whole.
-#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 struct WholeRock {
     /// Index of its template in the library.
     template: usize,
-    /// Seed of its bond strengths.
-    seed: u64,
+    /// The random stream its bond strengths are drawn from: the feed's at its release, so
+    /// that its cells get the strengths it would have had released bonded.
+    strengths: Rng,
 }
 
 /// The sub-cells of one cell shape.
@@ -91,10 +95,16 @@ impl Resolution {
         self.whole.len()
     }
 
-    /// Note rock `rock`, released whole from library template `template` with bond seed
-    /// `seed`.
-    pub fn add_whole(&mut self, rock: u32, template: usize, seed: u64) {
-        self.whole.insert(rock, WholeRock { template, seed });
+    /// Note rock `rock`, released whole from library template `template`, its bond strengths
+    /// to be drawn from `strengths`.
+    pub fn add_whole(&mut self, rock: u32, template: usize, strengths: Rng) {
+        self.whole.insert(
+            rock,
+            WholeRock {
+                template,
+                strengths,
+            },
+        );
         self.rocks_released_whole += 1;
     }
 
@@ -118,7 +128,7 @@ impl Resolution {
         // One rock at a time, each with its own strengths: body indices move with each swap,
         // so each is found again by its rock id.
         for rock in due {
-            let Some(w) = self.whole.remove(&rock) else {
+            let Some(mut w) = self.whole.remove(&rock) else {
                 continue;
             };
             let Some(i) = (0..engine.bodies.len()).find(|&i| engine.bodies.rock[i] == rock) else {
@@ -127,7 +137,7 @@ impl Resolution {
             let (tess, single) = (&lib.tessellated[w.template], &lib.single[w.template]);
             let s = Swap::whole(i, &tess.template, tess.first_shape, &single.template);
             engine
-                .swap(&[s], &mut Rng::new(w.seed))
+                .swap(&[s], &mut w.strengths)
                 .map_err(|e| format!("swapping whole rock {rock} for its cells: {e}"))?;
             self.rocks_swapped += 1;
         }

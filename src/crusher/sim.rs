@@ -402,8 +402,8 @@ impl Crusher {
                 })
             })
             .map_err(|e| format!("feed at t = {t:.6} s: {e}"))?;
-        for (rock, template, seed) in std::mem::take(&mut self.feeder.released_whole) {
-            self.resolution.add_whole(rock, template, seed);
+        for (rock, template, strengths) in std::mem::take(&mut self.feeder.released_whole) {
+            self.resolution.add_whole(rock, template, strengths);
         }
         if t >= self.next_discharge {
             self.next_discharge += DISCHARGE_INTERVAL;

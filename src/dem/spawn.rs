@@ -81,19 +81,33 @@ impl Engine {
         scale: f64,
         rng: &mut Rng,
     ) {
-        let weibull = self.material.weibull_modulus;
         let grain = t.grains(self.material.cells_per_grain.unwrap_or(1));
         let boundary = self.material.grain_boundary_strength_factor;
         for f in &t.bonds {
-            let mut factor = match weibull {
-                Some(m) => rng.weibull(m) / gamma_1p(1.0 / m),
-                None => 1.0,
-            };
+            let mut factor = self.strength_scatter(rng);
             if grain[f.i] != grain[f.j] {
                 factor *= boundary;
             }
             let (sn, st) = (self.material.tensile_strength, self.material.shear_strength);
             self.add_face_bond(&placed_bond(f, base, scale, sn * factor, st * factor));
+        }
+    }
+
+    /// One face's strength factor: the material's Weibull scatter about a mean of 1, drawn
+    /// from `rng` (1, drawing nothing, without a Weibull modulus).
+    fn strength_scatter(&self, rng: &mut Rng) -> f64 {
+        match self.material.weibull_modulus {
+            Some(m) => rng.weibull(m) / gamma_1p(1.0 / m),
+            None => 1.0,
+        }
+    }
+
+    /// Draw from `rng` what bonding template `t` would draw, and nothing else: a rock
+    /// released whole keeps a copy of the stream for its bonds, and the stream goes on as if
+    /// the rock had been released bonded (so a run with whole rocks is fed as the run without).
+    pub fn skip_bond_draws(&self, t: &RockTemplate, rng: &mut Rng) {
+        for _ in &t.bonds {
+            self.strength_scatter(rng);
         }
     }
 
