@@ -3,7 +3,7 @@
 //! flag the command does not take or miss one it does. The commands live in their own
 //! modules: [`run_cmd`], [`sweep_cmd`], [`bench_cmd`], [`pack_cmd`].
 
-/// Print a line of the report to standard output, as `say!` does, except that a reader
+/// Print a line of the report to standard output, as `println!` does, except that a reader
 /// gone away (`conecrusher presets | head -1`) ends the output quietly instead of panicking.
 /// Defined before the command modules so that they all see it.
 macro_rules! say {

@@ -226,6 +226,7 @@ impl RockTemplate {
     /// of it). Approximation named: every surface cell is taken as equally likely to be met
     /// per unit of its surface. The hull's own radius when no face lies on the hull.
     pub fn surface_lever(&self) -> f64 {
+        let radius = |v: f64| (3.0 * v / (4.0 * std::f64::consts::PI)).cbrt();
         let (mut area, mut per_r) = (0.0, 0.0);
         for c in &self.cells {
             let a: f64 = c
@@ -235,7 +236,7 @@ impl RockTemplate {
                 .filter(|f| f.tag < 0)
                 .map(|f| c.shape.face_area(f))
                 .sum();
-            let r = (3.0 * c.volume / (4.0 * std::f64::consts::PI)).cbrt();
+            let r = radius(c.volume);
             if a > 0.0 && r > 0.0 {
                 area += a;
                 per_r += a / r;
@@ -244,7 +245,7 @@ impl RockTemplate {
         if per_r > 0.0 {
             area / per_r
         } else {
-            (3.0 * self.volume / (4.0 * std::f64::consts::PI)).cbrt()
+            radius(self.volume)
         }
     }
 
