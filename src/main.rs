@@ -18,6 +18,7 @@ fn main() -> ExitCode {
         Some("surrogate") => cli::surrogate_cmd::run(rest),
         Some("fit-transient") => cli::transient_cmd::run(rest),
         Some("presets") => cli::presets_cmd::run(rest),
+        Some("replicates") => cli::replicates_cmd::run(rest),
         Some("pack") => cli::pack_cmd::run(rest),
         Some("--help") | Some("-h") | Some("help") => {
             // A closed pipe (`conecrusher --help | head`) is no error.

@@ -72,6 +72,45 @@ pub fn weighted_mean(x: &[f64], w: &[f64]) -> Estimate {
     }
 }
 
+/// The mean of independent replicates, each one run's response on its own random stream, and
+/// its standard error s/√n, s the sample standard deviation (n − 1 in its denominator).
+/// Non-finite values are left out; fewer than two leave no error.
+pub fn replicate_mean(x: &[f64]) -> Estimate {
+    let x: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
+    let n = x.len();
+    if n == 0 {
+        return Estimate {
+            mean: 0.0,
+            se: None,
+            n,
+        };
+    }
+    let mean = x.iter().sum::<f64>() / n as f64;
+    if n < 2 {
+        return Estimate { mean, se: None, n };
+    }
+    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    Estimate {
+        mean,
+        se: Some((var / n as f64).sqrt()),
+        n,
+    }
+}
+
+/// The mean difference `a − b` of paired replicates (pair i ran on the same random stream:
+/// common random numbers) and its standard error from the spread of the differences, which
+/// leaves out the part of the scatter the pair shares. Pairs with a non-finite side are left
+/// out; `a` and `b` pair by position, the shorter one setting the count.
+pub fn paired_difference(a: &[f64], b: &[f64]) -> Estimate {
+    let d: Vec<f64> = a
+        .iter()
+        .zip(b)
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .map(|(x, y)| x - y)
+        .collect();
+    replicate_mean(&d)
+}
+
 /// The standard error of `f(m)` for an estimate `m` and a function of slope `slope` there
 /// (the delta method, exact for a linear `f`).
 pub fn scaled(se: Option<f64>, slope: f64) -> Option<f64> {
@@ -196,5 +235,57 @@ mod tests {
         assert_eq!((e.mean, e.n), (2.5, 2));
         assert!(e.se.is_some_and(f64::is_finite));
         assert_eq!(scaled(Some(2.0), -0.5), Some(1.0));
+    }
+
+    #[test]
+    fn replicates_give_the_textbook_mean_and_error() {
+        // 1, 2, 3, 4: mean 2.5, s² = 5/3, SE = √(5/12).
+        let e = replicate_mean(&[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!((e.mean, e.n), (2.5, 4));
+        assert!((e.se.unwrap() - (5.0f64 / 12.0).sqrt()).abs() < 1e-15);
+        assert_eq!(replicate_mean(&[7.0]).se, None);
+        assert_eq!(replicate_mean(&[]).mean, 0.0);
+        assert_eq!(replicate_mean(&[1.0, f64::NAN, 3.0]).mean, 2.0);
+        // Over 2000 sets of 5 independent N(0, 1) draws, the 95 % interval of Student's t
+        // with 4 degrees of freedom (2.776 SE) covers the true mean 0 about 95 % of the time.
+        let mut rng = Rng::new(11);
+        let covered = (0..2000)
+            .filter(|_| {
+                let x: Vec<f64> = (0..5).map(|_| rng.normal()).collect();
+                let e = replicate_mean(&x);
+                e.mean.abs() <= 2.776 * e.se.unwrap()
+            })
+            .count() as f64
+            / 2000.0;
+        assert!((0.93..=0.97).contains(&covered), "coverage {covered}");
+    }
+
+    #[test]
+    fn pairing_takes_out_the_scatter_the_pair_shares() {
+        // b = a + 0.5 exactly: the difference is known without error however much a scatters.
+        let a = [3.0, -1.0, 8.0, 0.5];
+        let b: Vec<f64> = a.iter().map(|x| x + 0.5).collect();
+        let d = paired_difference(&a, &b);
+        assert_eq!((d.mean, d.se, d.n), (-0.5, Some(0.0), 4));
+        // Pairs that share a common part c plus their own noise: the paired error is the
+        // noise's √(2/n) σ, far below the unpaired √(2/n) √(σ_c² + σ²).
+        let mut rng = Rng::new(12);
+        let (mut xa, mut xb) = (Vec::new(), Vec::new());
+        for _ in 0..400 {
+            let c = 10.0 * rng.normal();
+            xa.push(c + 0.1 * rng.normal());
+            xb.push(c + 0.1 * rng.normal());
+        }
+        let se = paired_difference(&xa, &xb).se.unwrap();
+        let expected = (2.0f64 / 400.0).sqrt() * 0.1;
+        assert!(
+            (se / expected - 1.0).abs() < 0.15,
+            "{se} against {expected}"
+        );
+        let unpaired = replicate_mean(&xa)
+            .se
+            .unwrap()
+            .hypot(replicate_mean(&xb).se.unwrap());
+        assert!(unpaired > 50.0 * se);
     }
 }

@@ -1,7 +1,8 @@
 //! The command line: each command declares its flags once ([`Command`]), and both its parser
 //! and its line of the usage text are made from that declaration, so the usage cannot list a
 //! flag the command does not take or miss one it does. The commands live in their own
-//! modules: [`run_cmd`], [`sweep_cmd`], [`bench_cmd`], [`pack_cmd`].
+//! modules: [`run_cmd`], [`sweep_cmd`], [`bench_cmd`], [`pack_cmd`], [`replicates_cmd`] and
+//! the rest.
 
 /// Print a line of the report to standard output, as `println!` does, except that a reader
 /// gone away (`conecrusher presets | head -1`) ends the output quietly instead of panicking.
@@ -19,6 +20,7 @@ pub mod feed_arg;
 pub mod pack_cmd;
 pub mod point_task;
 pub mod presets_cmd;
+pub mod replicates_cmd;
 pub mod run_cmd;
 pub mod stability_cmd;
 pub mod surrogate_cmd;
@@ -141,6 +143,7 @@ pub fn usage() -> String {
     lines.push(sweep_cmd::SWEEP.usage());
     lines.push(sweep_cmd::CHART.usage());
     lines.push(presets_cmd::PRESETS.usage());
+    lines.push(replicates_cmd::REPLICATES.usage());
     lines.push(calibrate_cmd::CALIBRATE.usage());
     lines.push(surrogate_cmd::SURROGATE.usage());
     lines.push(transient_cmd::FIT_TRANSIENT.usage());
@@ -227,6 +230,7 @@ mod tests {
             &sweep_cmd::SWEEP,
             &pack_cmd::PACK,
             &presets_cmd::PRESETS,
+            &replicates_cmd::REPLICATES,
             &calibrate_cmd::CALIBRATE,
             &surrogate_cmd::SURROGATE,
             &transient_cmd::FIT_TRANSIENT,

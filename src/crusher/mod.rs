@@ -15,6 +15,7 @@ pub mod machine;
 pub mod on_device;
 pub mod preset;
 pub mod psd;
+pub mod replicates;
 pub mod report;
 pub mod resolution;
 pub mod scene;

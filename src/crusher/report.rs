@@ -9,7 +9,7 @@ use serde::Serialize;
 use std::path::Path;
 
 /// PSD in the summary.
-#[derive(Clone, Debug, Serialize, PartialEq, serde::Deserialize)]
+#[derive(Clone, Debug, Default, Serialize, PartialEq, serde::Deserialize)]
 pub struct PsdReport {
     /// Sieve sizes, mm.
     pub sieves_mm: Vec<f64>,
@@ -41,7 +41,7 @@ pub enum Window {
 /// Each averaged response has a standard error (`…_se`, in its unit) estimated from the
 /// revolutions with their correlation taken into account ([`crate::stats::weighted_mean`]):
 /// `null` where fewer than two revolutions (of product, for P80 and the PSD) were averaged.
-#[derive(Clone, Debug, Serialize, PartialEq, serde::Deserialize)]
+#[derive(Clone, Debug, Default, Serialize, PartialEq, serde::Deserialize)]
 pub struct Summary {
     /// Scene name.
     pub scene: String,
@@ -159,6 +159,11 @@ pub struct Summary {
     /// field ran at the scenes' 0.5).
     #[serde(default = "half")]
     pub time_step_safety: f64,
+    /// The scene's random seed (`--seed`: the feed's sizes and shapes, the bonds' strengths);
+    /// `null` for the reduced-order crusher, which draws none, and in summaries written before
+    /// this field. Runs that differ only in it are replicates (`conecrusher replicates`).
+    #[serde(default)]
+    pub seed: Option<u64>,
     /// Rocks fed.
     pub rocks_fed: u64,
     /// Product particles.
@@ -324,6 +329,7 @@ impl Crusher {
             cells_per_rock: self.scene.fidelity.cells_per_rock,
             material_scale: self.scene.fidelity.material_scale,
             time_step_safety: self.scene.fidelity.time_step_safety,
+            seed: Some(self.scene.seed),
             rocks_fed: self.feeder.rocks,
             product_particles: self.products.len(),
             whole_rocks: self.scene.fidelity.whole_rocks,

@@ -96,6 +96,7 @@ pub fn surrogate_summary(
         cells_per_rock: 0,
         material_scale: fid.material_scale,
         time_step_safety: fid.time_step_safety,
+        seed: None,
         rocks_fed: 0,
         product_particles: 0,
         whole_rocks: false,
