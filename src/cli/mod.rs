@@ -190,6 +190,16 @@ impl Flags {
     }
 }
 
+/// `args` split at the first flag: the positional arguments before it (file paths, say), and
+/// the flags from it on.
+pub fn positional(args: &[String]) -> (&[String], &[String]) {
+    let split = args
+        .iter()
+        .position(|a| a.starts_with("--"))
+        .unwrap_or(args.len());
+    args.split_at(split)
+}
+
 /// `v` if it is a positive number; an error naming flag `name` otherwise.
 pub fn positive(name: &str, v: f64) -> Result<f64, String> {
     if v.is_finite() && v > 0.0 {

@@ -4,7 +4,7 @@
 //! ([`conecrusher::crusher::replicates`]). It runs nothing: it reads the runs' summaries.
 
 use super::run_cmd::shared::JSON;
-use super::{emit, flag, Command};
+use super::{emit, flag, positional, Command};
 use conecrusher::crusher::replicates::{pool, Pooled};
 use conecrusher::crusher::report::Summary;
 use std::path::Path;
@@ -107,11 +107,7 @@ fn print(p: &Pooled) {
 
 /// Run the command.
 pub fn run(args: &[String]) -> Result<(), String> {
-    let split = args
-        .iter()
-        .position(|a| a.starts_with("--"))
-        .unwrap_or(args.len());
-    let (paths, rest) = args.split_at(split);
+    let (paths, rest) = positional(args);
     let f = REPLICATES.parse(rest)?;
     let runs = paths
         .iter()

@@ -400,11 +400,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
 /// anew from the `sweep.json` lists of one or more sweeps (their points joined), without
 /// running anything. The chart goes next to the first list unless `--out` names it.
 pub fn chart(args: &[String]) -> Result<(), String> {
-    let split = args
-        .iter()
-        .position(|a| a.starts_with("--"))
-        .unwrap_or(args.len());
-    let (lists, rest) = args.split_at(split);
+    let (lists, rest) = super::positional(args);
     let f = CHART.parse(rest)?;
     let first = lists
         .first()
