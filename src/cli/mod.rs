@@ -238,6 +238,7 @@ mod tests {
         for c in bench_cmd::BENCHES.iter().chain([
             &run_cmd::RUN,
             &sweep_cmd::SWEEP,
+            &sweep_cmd::CHART,
             &pack_cmd::PACK,
             &presets_cmd::PRESETS,
             &replicates_cmd::REPLICATES,

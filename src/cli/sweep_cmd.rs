@@ -8,6 +8,7 @@ use super::point_task::{points_done, print_plan, task_flags, How, PointTask};
 use super::run_cmd::shared::*;
 use super::run_cmd::{backend, material_scale, pm, scene_with_overrides, split_scene, window};
 use super::{emit, flag, positive, Command, Flags};
+use conecrusher::crusher::accuracy::Cost;
 use conecrusher::crusher::report::Summary;
 use conecrusher::crusher::report::Window;
 use conecrusher::surrogate::calibration::scene_digest;
@@ -55,7 +56,11 @@ const REFERENCE: super::Flag = flag("reference", "SUMMARY.json");
 pub const CHART: Command = Command {
     name: "sweep-chart",
     args: "SWEEP.json [MORE.json ..]",
-    flags: &[flag("out", "FILE.png"), REFERENCE],
+    flags: &[
+        flag("out", "FILE.png"),
+        REFERENCE,
+        flag("cost", "wall|work"),
+    ],
 };
 
 /// The chart's reference: the run of `--reference` (a `summary.json`) when given, otherwise
@@ -94,9 +99,14 @@ impl Reference {
 }
 
 /// Draw the chart of `runs` against `reference` to `path`.
-fn draw_chart(runs: &[Summary], reference: &Reference, path: &Path) -> Result<(), String> {
+fn draw_chart(
+    runs: &[Summary],
+    reference: &Reference,
+    cost: Cost,
+    path: &Path,
+) -> Result<(), String> {
     let (r, name) = reference.pick(runs).ok_or("no runs to chart")?;
-    conecrusher::crusher::sweep_chart::write_sweep_chart(runs, r, &name, path)
+    conecrusher::crusher::sweep_chart::write_sweep_chart(runs, r, &name, cost, path)
 }
 
 /// Columns of `sweep.csv`, in the order of [`row`].
@@ -226,7 +236,7 @@ fn write_all(out: &Path, runs: &[Summary], reference: &Reference) -> Result<(), 
     let text = serde_json::to_string_pretty(runs).map_err(|e| e.to_string())?;
     std::fs::write(out.join("sweep.json"), text + "\n")
         .map_err(|e| format!("cannot write sweep.json: {e}"))?;
-    if let Err(e) = draw_chart(runs, reference, &out.join("sweep.png")) {
+    if let Err(e) = draw_chart(runs, reference, Cost::Wall, &out.join("sweep.png")) {
         eprintln!("warning: no sweep chart written: {e}");
     }
     Ok(())
@@ -396,9 +406,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
     })
 }
 
-/// `conecrusher sweep-chart SWEEP.json [MORE.json ..] [--out FILE.png]`: the sweep chart drawn
-/// anew from the `sweep.json` lists of one or more sweeps (their points joined), without
-/// running anything. The chart goes next to the first list unless `--out` names it.
+/// `conecrusher sweep-chart SWEEP.json [MORE.json ..] [--out FILE.png] [--cost wall|work]`: the
+/// sweep chart drawn anew from the `sweep.json` lists of one or more sweeps (their points
+/// joined), without running anything, against the wall time (default) or the work. The chart
+/// goes next to the first list unless `--out` names it.
 pub fn chart(args: &[String]) -> Result<(), String> {
     let (lists, rest) = super::positional(args);
     let f = CHART.parse(rest)?;
@@ -416,7 +427,11 @@ pub fn chart(args: &[String]) -> Result<(), String> {
         Some(o) => PathBuf::from(o),
         None => Path::new(first).with_file_name("sweep.png"),
     };
-    draw_chart(&runs, &Reference::from_flags(&f)?, &out)?;
+    let cost = match f.get::<String>("cost")? {
+        Some(name) => Cost::parse(&name)?,
+        None => Cost::Wall,
+    };
+    draw_chart(&runs, &Reference::from_flags(&f)?, cost, &out)?;
     say!("{} points charted in {}", runs.len(), out.display());
     Ok(())
 }

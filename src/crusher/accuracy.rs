@@ -74,9 +74,43 @@ pub fn pareto(points: &[(f64, f64)]) -> Vec<bool> {
         .collect()
 }
 
-/// A run's cost: wall seconds per simulated second.
-pub fn cost(r: &Summary) -> f64 {
-    r.wall_s / r.sim_s.max(1e-12)
+/// What a chart's cost axis measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Cost {
+    /// Wall seconds per simulated second: what the run took on its machine, under whatever
+    /// else the machine ran meanwhile.
+    Wall,
+    /// Cell-steps per simulated second: the engine's work, the same on any machine and under
+    /// any load (the reduced-order crusher steps no cells and has none).
+    Work,
+}
+
+impl Cost {
+    /// `wall` or `work`; anything else is refused with the names.
+    pub fn parse(name: &str) -> Result<Self, String> {
+        match name {
+            "wall" => Ok(Cost::Wall),
+            "work" => Ok(Cost::Work),
+            other => Err(format!("cost '{other}': use wall or work")),
+        }
+    }
+
+    /// Run `r`'s cost; not finite or not positive where there is none to chart.
+    pub fn of(self, r: &Summary) -> f64 {
+        let wall = r.wall_s / r.sim_s.max(1e-12);
+        match self {
+            Cost::Wall => wall,
+            Cost::Work => r.cell_steps_per_s * wall,
+        }
+    }
+
+    /// The axis's label.
+    pub fn axis(self) -> &'static str {
+        match self {
+            Cost::Wall => "wall s per simulated s",
+            Cost::Work => "cell-steps per simulated s",
+        }
+    }
 }
 
 #[cfg(test)]
@@ -150,5 +184,16 @@ mod tests {
         assert_eq!(pareto(&pts), vec![true, true, false, true, false, false]);
         // Two equal points: neither beats the other.
         assert_eq!(pareto(&[(1.0, 1.0), (1.0, 1.0)]), vec![true, true]);
+    }
+
+    #[test]
+    fn the_work_is_the_cell_steps_a_simulated_second_took() {
+        // 2e5 cell-steps per wall second for 30 wall s over 3 simulated s: 2e6 per simulated s.
+        let mut r = run(8, 1.0, 1e-6);
+        (r.cell_steps_per_s, r.wall_s, r.sim_s) = (2e5, 30.0, 3.0);
+        assert_eq!(Cost::Wall.of(&r), 10.0);
+        assert_eq!(Cost::Work.of(&r), 2e6);
+        assert_eq!(Cost::parse("work"), Ok(Cost::Work));
+        assert!(Cost::parse("cpu").unwrap_err().contains("wall or work"));
     }
 }

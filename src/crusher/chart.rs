@@ -67,6 +67,17 @@ pub(super) fn log_axis(lo: f64, hi: f64) -> WithKeyPoints<LogCoord<f64>> {
         .with_light_points(light)
 }
 
+/// A log axis's label for `x` (one of its 1, 2, 5 points): plain from 0.01 to 10,000
+/// (`0.05`, `200`), in exponent form beyond (`2e7`), so that no label runs to nine digits.
+pub(super) fn tick(x: f64) -> String {
+    if x != 0.0 && !(0.01..1e5).contains(&x.abs()) {
+        let e = x.abs().log10().floor();
+        let m = x / 10f64.powf(e);
+        return format!("{}e{}", (m * 10.0).round() / 10.0, e);
+    }
+    format!("{}", (x * 1e6).round() / 1e6)
+}
+
 /// One time-series panel over 0..`t1` s.
 fn series(
     area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
@@ -203,5 +214,16 @@ mod tests {
         assert_eq!(light.last(), Some(&200.0));
         assert_eq!(light.len(), 8 + 2);
         assert_eq!(log_axis(3.0, 9.0).key_points(BoldPoints(100)), vec![5.0]);
+    }
+
+    #[test]
+    fn a_label_is_plain_or_in_exponent_form_never_nine_digits() {
+        assert_eq!(tick(200.0), "200");
+        assert_eq!(tick(0.05), "0.05");
+        assert_eq!(tick(5000.0), "5000");
+        assert_eq!(tick(2e7), "2e7");
+        assert_eq!(tick(5e7), "5e7");
+        assert_eq!(tick(1e8), "1e8");
+        assert_eq!(tick(0.002), "2e-3");
     }
 }

@@ -1,13 +1,13 @@
 //! The fidelity sweep's chart (PNG): speed against accuracy. Each machine response of each run
 //! of `conecrusher sweep` is drawn as its relative difference from a reference run (the
 //! sweep's finest, or one the user names) with an error bar of one standard error of the
-//! difference (both runs' errors), against the run's cost in wall seconds per simulated second
-//! on a log axis. Points are labelled with their cells per rock, one colour per softened-rock
+//! difference (both runs' errors), against the run's cost ([`Cost`]: wall seconds or
+//! cell-steps per simulated second) on a log axis. Points are labelled with their cells per rock, one colour per softened-rock
 //! factor and time-step safety; the Pareto front (no run cheaper and closer) is ringed. The last panel is the
 //! largest of the five differences, with its front joined: the presets are read off it.
 
-use super::accuracy::{cost, pareto, relative, Difference, RESPONSES};
-use super::chart::{err, font, log_axis};
+use super::accuracy::{pareto, relative, Cost, Difference, RESPONSES};
+use super::chart::{err, font, log_axis, tick};
 use super::report::Summary;
 use crate::surrogate::summary::SURROGATE;
 use plotters::prelude::*;
@@ -80,6 +80,7 @@ struct Point {
 fn panel(
     area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
     title: &str,
+    x_desc: &str,
     y_desc: &str,
     rows: &[Summary],
     points: &[Option<Point>],
@@ -102,7 +103,8 @@ fn panel(
         .build_cartesian_2d(log_axis(x0, x1), (lo - pad)..(hi + pad))
         .map_err(err)?;
     c.configure_mesh()
-        .x_desc("wall s per simulated s")
+        .x_desc(x_desc)
+        .x_label_formatter(&|x| tick(*x))
         .y_desc(y_desc)
         .draw()
         .map_err(err)?;
@@ -186,12 +188,16 @@ fn panel(
 
 /// The differences of every run from `reference` for one response: per cent and its error.
 /// The reference, when it is one of the runs, differs from itself by exactly 0: no bar.
-fn differences(rows: &[Summary], reference: &Summary, k: usize) -> Vec<Option<Point>> {
+fn differences(rows: &[Summary], reference: &Summary, k: usize, cost: Cost) -> Vec<Option<Point>> {
     let f = RESPONSES[k].2;
     rows.iter()
         .map(|r| {
+            let c = cost.of(r);
+            if !(c.is_finite() && c > 0.0) {
+                return None;
+            }
             relative(f(r), f(reference)).map(|Difference { rel, se }| Point {
-                cost: cost(r),
+                cost: c,
                 y: 100.0 * rel,
                 se: se
                     .filter(|_| !std::ptr::eq(r, reference))
@@ -202,11 +208,13 @@ fn differences(rows: &[Summary], reference: &Summary, k: usize) -> Vec<Option<Po
 }
 
 /// Write the sweep's chart of `rows` (one summary per run) to `path`, each response relative
-/// to `reference`, described in the title as `reference_name`.
+/// to `reference`, described in the title as `reference_name`, against `cost`. A run without
+/// that cost (the reduced-order crusher's work) is left off.
 pub fn write_sweep_chart(
     rows: &[Summary],
     reference: &Summary,
     reference_name: &str,
+    cost: Cost,
     path: &Path,
 ) -> Result<(), String> {
     if rows.is_empty() {
@@ -225,12 +233,13 @@ pub fn write_sweep_chart(
         .map_err(err)?;
     let panels = root.split_evenly((2, 3));
     let all: Vec<Vec<Option<Point>>> = (0..RESPONSES.len())
-        .map(|k| differences(rows, reference, k))
+        .map(|k| differences(rows, reference, k, cost))
         .collect();
     for (k, (name, _, _)) in RESPONSES.iter().enumerate() {
         panel(
             &panels[k],
             name,
+            cost.axis(),
             "% from the reference",
             rows,
             &all[k],
@@ -242,7 +251,7 @@ pub fn write_sweep_chart(
         .map(|i| {
             let ys: Vec<f64> = all.iter().filter_map(|d| d[i].map(|p| p.y.abs())).collect();
             (!ys.is_empty()).then(|| Point {
-                cost: cost(&rows[i]),
+                cost: cost.of(&rows[i]),
                 y: ys.iter().copied().fold(0.0, f64::max),
                 se: None,
             })
@@ -251,6 +260,7 @@ pub fn write_sweep_chart(
     panel(
         &panels[5],
         "largest difference of the five",
+        cost.axis(),
         "|% from the reference|",
         rows,
         &worst,
