@@ -10,7 +10,9 @@
 //!   ([`crate::dem::swap`]). Its cells get the bond strengths it would have had released
 //!   bonded (the feed's random stream at its release), and the feed's stream goes on as if it
 //!   had been: a run with whole rocks is fed the rocks of the run without, so the two
-//!   compare with common random numbers.
+//!   compare with common random numbers, until the feeder finds a release spot taken in one
+//!   run and free in the other (a hull takes other room than its cells) and draws another
+//!   from the same stream.
 //! - **Refinement** (`fidelity.refine_into` = k): a cell that meets the crumbling criterion is
 //!   replaced, at the discharge pass, by its own Voronoi tessellation into k sub-cells,
 //!   tessellated once per cell shape (as rock templates are) and instanced at the cell's
