@@ -147,11 +147,6 @@ fn missing(se: Option<f64>) -> f64 {
 
 /// One run's line of `sweep.csv`; a standard error without a value is an empty field.
 fn row(s: &Summary) -> Vec<f64> {
-    let fines = if s.product_kg > 0.0 {
-        s.fines_kg / s.product_kg
-    } else {
-        0.0
-    };
     vec![
         s.cells_per_rock as f64,
         s.material_scale,
@@ -159,7 +154,7 @@ fn row(s: &Summary) -> Vec<f64> {
         s.dt_s,
         s.sim_s,
         s.wall_s,
-        s.wall_s / s.sim_s.max(1e-12),
+        Cost::Wall.of(s),
         s.cells_max as f64,
         s.cell_steps_per_s,
         s.power_kw,
@@ -172,7 +167,7 @@ fn row(s: &Summary) -> Vec<f64> {
         missing(s.throughput_tph_se),
         s.p80_mm,
         missing(s.p80_mm_se),
-        fines,
+        s.fines_share(),
         s.holdup_kg,
         s.lost_kg,
         s.mass_balance_error_kg,
@@ -392,7 +387,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 r.material_scale,
                 r.time_step_safety,
                 r.dt_s,
-                r.wall_s / r.sim_s.max(1e-12),
+                Cost::Wall.of(r),
                 pm(r.power_kw, r.power_kw_se, 4),
                 pm(r.pressure_mpa, r.pressure_mpa_se, 4),
                 pm(r.crushing_force_kn, r.crushing_force_kn_se, 4),

@@ -10,7 +10,7 @@
 //! of the feed's and the strengths' streams, which the seed alone sets), so the mean's error is
 //! s/√n with n − 1 degrees of freedom; with five replicates a 95 % interval is ± 2.78 SE.
 
-use super::accuracy::RESPONSES;
+use super::accuracy::{Cost, RESPONSES};
 use super::report::Summary;
 use crate::stats::{paired_difference, replicate_mean};
 use serde::Serialize;
@@ -57,32 +57,16 @@ pub struct Pooled {
     pub responses: Vec<PooledResponse>,
 }
 
-/// A run's cost in cell-steps per simulated second (the same work on any machine).
-fn work(r: &Summary) -> f64 {
-    r.cell_steps_per_s * r.wall_s / r.sim_s.max(1e-12)
-}
-
-/// The share of the product that left as fines of crumbled cells (0 without product).
-fn fines_share(r: &Summary) -> f64 {
-    if r.product_kg > 0.0 {
-        r.fines_kg / r.product_kg
-    } else {
-        0.0
-    }
-}
-
 /// Every response pooled: the sweep's five with their own errors, then the fines share, the
 /// hold-up at the end and the two costs, which runs give no errors for.
 fn responses() -> Vec<(&'static str, &'static str, super::accuracy::Response)> {
     let mut list: Vec<(&str, &str, super::accuracy::Response)> = RESPONSES.to_vec();
     list.push(("fines share", "share of the product", |r| {
-        (fines_share(r), None)
+        (r.fines_share(), None)
     }));
     list.push(("hold-up at the end", "kg", |r| (r.holdup_kg, None)));
-    list.push(("work", "cell-steps per simulated s", |r| (work(r), None)));
-    list.push(("wall time", "wall s per simulated s", |r| {
-        (r.wall_s / r.sim_s.max(1e-12), None)
-    }));
+    list.push(("work", Cost::Work.axis(), |r| (Cost::Work.of(r), None)));
+    list.push(("wall time", Cost::Wall.axis(), |r| (Cost::Wall.of(r), None)));
     list
 }
 
@@ -183,14 +167,13 @@ pub fn pool(
             first.1
         ));
     }
-    let as_ref = |r: &(Summary, String)| (r.0.clone(), r.1.clone());
     for r in &runs[1..] {
         differs(operating_point, (&first.0, &first.1), (&r.0, &r.1))?;
         same_time((&first.0, &first.1), (&r.0, &r.1))?;
         differs(fidelity, (&first.0, &first.1), (&r.0, &r.1))?;
     }
     let seeds = distinct_seeds(runs)?;
-    let paired: Option<(Vec<(Summary, String)>, &str)> = match against {
+    let paired: Option<(Vec<&(Summary, String)>, &str)> = match against {
         None => None,
         Some(other) => {
             if other.len() != runs.len() {
@@ -219,11 +202,11 @@ pub fn pool(
                             s.unwrap_or_default()
                         )
                     })?;
-                    ordered.push(as_ref(m));
+                    ordered.push(m);
                 }
                 Some((ordered, "seed"))
             } else {
-                Some((other.iter().map(as_ref).collect(), "order"))
+                Some((other.iter().collect(), "order"))
             }
         }
     };

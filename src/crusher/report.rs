@@ -193,6 +193,15 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// The share of the product that left as fines of crumbled cells (0 without product).
+    pub fn fines_share(&self) -> f64 {
+        if self.product_kg > 0.0 {
+            self.fines_kg / self.product_kg
+        } else {
+            0.0
+        }
+    }
+
     /// ", whole rocks", ", refined into k", both or neither: how the run resolved its rocks,
     /// for legends.
     pub fn resolution_words(&self) -> String {
