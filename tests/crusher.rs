@@ -233,6 +233,10 @@ fn empty_machine_draws_no_power_and_sits_at_the_shaft_weight() {
         "{} vs {p}",
         o.pressure_mpa
     );
+    // No step rises above it, and the relief (0.15 MPa) never opens.
+    let summary = c.summary(0.0);
+    assert!((summary.pressure_peak_mpa - p).abs() < 1e-12 * p);
+    assert_eq!((summary.relief_s, summary.relief_events), (0.0, 0));
     // The chart is a real PNG of the stated size.
     let dir = std::env::temp_dir().join(format!("conecrusher-chart-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -248,6 +252,52 @@ fn empty_machine_draws_no_power_and_sits_at_the_shaft_weight() {
     let dim = |k: usize| u32::from_be_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]);
     assert_eq!((dim(16), dim(20)), (1500, 900));
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A relief pressure below the bare shaft's own opens the relief from the first step: the
+/// mantle gives way at the relief rate R to the end of its travel, in (h₀ + travel) / R, and
+/// then chatters there, one step down at R for every R / S steps back up at the setting rate
+/// S, so it spends S / (R + S) of the rest of the run in relief and enters it once a cycle.
+/// The summary's time in relief is checked against that within one cycle (R / S + 1 steps),
+/// and its count of entries within two: the count is of entries, so chatter counts each.
+#[test]
+fn below_the_shaft_pressure_the_relief_opens_to_the_end_of_travel_and_chatters_there() {
+    let mut s = Scene::lab();
+    s.feed.rate_tph = 0.0;
+    s.machine.relief_pressure_mpa = 0.01;
+    let run_s = 0.25;
+    let c = short_run(s.clone(), run_s);
+    let (r, v) = (
+        s.machine.relief_rate_mm_s * 1e-3,
+        s.machine.setting_rate_mm_s * 1e-3,
+    );
+    let travel = s.machine.mantle_travel_mm * 1e-3;
+    let h0 = c.machine.offset_for_css(s.css_mm * 1e-3).unwrap();
+    let dt = c.engine.dt();
+    let t_open = (h0 + travel) / r;
+    let cycle = (1.0 + r / v) * dt;
+    let expected = t_open + (run_s - t_open) * v / (r + v);
+    let summary = c.summary(0.0);
+    assert!(
+        (summary.relief_s - expected).abs() < cycle,
+        "in relief {} s, expected {expected} s (a cycle {cycle} s)",
+        summary.relief_s
+    );
+    let cycles = (run_s - t_open) / cycle;
+    assert!(
+        (summary.relief_events as f64 - (1.0 + cycles)).abs() <= 2.0,
+        "{} entries, expected {cycles} cycles and the first",
+        summary.relief_events
+    );
+    // The mantle is at the end of its travel, within one relief step.
+    assert!((c.mantle_offset() + travel).abs() <= r * dt * 1.000001);
+    // The pressure never rose above the bare shaft's.
+    let d = s.machine.piston_diameter_mm * 1e-3;
+    let p = s.machine.shaft_mass_kg * 9.81 / (std::f64::consts::PI * d * d / 4.0) / 1e6;
+    assert!((summary.pressure_peak_mpa - p).abs() < 1e-12 * p);
+    // The revolutions' rows add up to the run's time in relief.
+    let rows: f64 = c.sensors.revolutions.iter().map(|x| x.relief_s).sum();
+    assert!(rows <= summary.relief_s && summary.relief_s - rows < run_s);
 }
 
 #[test]

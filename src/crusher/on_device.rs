@@ -191,7 +191,8 @@ impl Crusher {
             }
             self.relieving = r.relieving;
             let pressure = self.machine.pressure(r.force_z, g);
-            self.sensors.sample(dt, r.power, pressure, r.normal_force);
+            self.sensors
+                .sample(dt, r.power, pressure, r.normal_force, r.relieving);
             let (machine, choked) = (&self.machine, self.feeder.choked);
             self.sensors.maybe_close(phase, || WindowEnd {
                 t: ts,

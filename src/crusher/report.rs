@@ -129,8 +129,17 @@ pub struct Summary {
     pub steady: bool,
     /// The feed was choked at the end.
     pub choked: bool,
-    /// Times the hydraulics went into relief (tramp release).
+    /// Times the hydraulics went into relief (tramp release): every step that enters relief
+    /// from a step out of it, so a mantle chattering at the relief pressure counts each entry.
     pub relief_events: usize,
+    /// Simulated time the hydraulics spent in relief over the whole run, s.
+    #[serde(default)]
+    pub relief_s: f64,
+    /// Highest hydrostatic pressure of any step over the whole run, MPa (the relief opens
+    /// above the scene's `relief_pressure_mpa`; 0 from the reduced-order crusher, which has
+    /// no steps).
+    #[serde(default)]
+    pub pressure_peak_mpa: f64,
     /// Simulated time, s.
     pub sim_s: f64,
     /// Wall-clock time, s.
@@ -325,6 +334,8 @@ impl Crusher {
             steady,
             choked: self.feeder.choked,
             relief_events: self.relief_events,
+            relief_s: self.sensors.relief_time(),
+            pressure_peak_mpa: self.sensors.pressure_peak() / 1e6,
             sim_s: self.time(),
             wall_s,
             cells_max: self.cells_max,
@@ -403,12 +414,14 @@ impl Crusher {
             "t_end_s",
             "power_kw",
             "pressure_mpa",
+            "pressure_peak_mpa",
             "crushing_force_kn",
             "throughput_tph",
             "p80_mm",
             "holdup_kg",
             "cells",
             "css_mm",
+            "relief_s",
             "choked",
         ];
         header.extend(sieves.iter().map(String::as_str));
@@ -423,12 +436,14 @@ impl Crusher {
                     r.t_end,
                     r.power_w / 1e3,
                     r.pressure_pa / 1e6,
+                    r.pressure_peak_pa / 1e6,
                     r.crushing_force_n / 1e3,
                     r.throughput_kg_s * 3.6,
                     r.p80_m.map_or(0.0, |p| p * 1e3),
                     r.holdup_kg,
                     r.cells as f64,
                     r.css_m * 1e3,
+                    r.relief_s,
                     if r.choked { 1.0 } else { 0.0 },
                 ];
                 row.extend(&r.passing);

@@ -20,6 +20,13 @@ pub struct Revolution {
     pub power_w: f64,
     /// Mean hydrostatic pressure, Pa.
     pub pressure_pa: f64,
+    /// Highest hydrostatic pressure of any step in the window, Pa (0 in files written before
+    /// it was kept).
+    #[serde(default)]
+    pub pressure_peak_pa: f64,
+    /// Time the hydraulics spent in relief in the window, s.
+    #[serde(default)]
+    pub relief_s: f64,
     /// Mean crushing force: the sum of the mantle's contact forces along its surface normal,
     /// N.
     #[serde(default)]
@@ -54,6 +61,10 @@ pub struct Sensors {
     pressure_int: f64,
     #[serde(default)]
     crushing_int: f64,
+    #[serde(default)]
+    pressure_peak: f64,
+    #[serde(default)]
+    relief_time: f64,
     duration: f64,
     product: Vec<(f64, f64)>,
     /// Eccentric angle at the start of the window, rad.
@@ -88,13 +99,32 @@ impl Sensors {
     }
 
     /// Add one step of `dt` seconds with mantle power `power` (W), piston pressure
-    /// `pressure` (Pa) and crushing force `crushing` (N).
-    pub fn sample(&mut self, dt: f64, power: f64, pressure: f64, crushing: f64) {
+    /// `pressure` (Pa) and crushing force `crushing` (N); `relieving`: the hydraulics were in
+    /// relief over the step.
+    pub fn sample(&mut self, dt: f64, power: f64, pressure: f64, crushing: f64, relieving: bool) {
         self.energy += power * dt;
         self.pressure_int += pressure * dt;
         self.crushing_int += crushing * dt;
+        self.pressure_peak = self.pressure_peak.max(pressure);
+        if relieving {
+            self.relief_time += dt;
+        }
         self.duration += dt;
         self.last_power = power;
+    }
+
+    /// Highest hydrostatic pressure of any step so far, closed revolutions and the open
+    /// window together, Pa.
+    pub fn pressure_peak(&self) -> f64 {
+        self.revolutions
+            .iter()
+            .map(|r| r.pressure_peak_pa)
+            .fold(self.pressure_peak, f64::max)
+    }
+
+    /// Time spent in relief so far, closed revolutions and the open window together, s.
+    pub fn relief_time(&self) -> f64 {
+        self.relief_time + self.revolutions.iter().map(|r| r.relief_s).sum::<f64>()
     }
 
     /// Mean mantle power over the revolution in progress so far, W; the last closed
@@ -132,6 +162,8 @@ impl Sensors {
             t_end: end.t,
             power_w: self.energy / d,
             pressure_pa: self.pressure_int / d,
+            pressure_peak_pa: self.pressure_peak,
+            relief_s: self.relief_time,
             crushing_force_n: self.crushing_int / d,
             throughput_kg_s: product_kg / d,
             product_kg,
@@ -151,6 +183,8 @@ impl Sensors {
         self.energy = 0.0;
         self.pressure_int = 0.0;
         self.crushing_int = 0.0;
+        self.pressure_peak = 0.0;
+        self.relief_time = 0.0;
         self.duration = 0.0;
         self.product.clear();
         true
@@ -178,14 +212,14 @@ mod tests {
         let mut s = Sensors::new(vec![0.01], 0.0, 0.0);
         assert_eq!(s.window_power(), 0.0);
         // 1 kW for 0.1 s, then 4 kW for 0.3 s: (100 + 1200) J / 0.4 s = 3250 W.
-        s.sample(0.1, 1000.0, 0.0, 0.0);
-        s.sample(0.3, 4000.0, 0.0, 0.0);
+        s.sample(0.1, 1000.0, 0.0, 0.0, false);
+        s.sample(0.3, 4000.0, 0.0, 0.0, false);
         assert!((s.window_power() - 3250.0).abs() < 1e-9);
         assert_eq!(s.last_power, 4000.0);
         assert!(s.maybe_close(2.0 * std::f64::consts::PI, || end(0.4)));
         assert!((s.revolutions[0].power_w - 3250.0).abs() < 1e-9);
         assert!((s.window_power() - 3250.0).abs() < 1e-9);
-        s.sample(0.2, 500.0, 0.0, 0.0);
+        s.sample(0.2, 500.0, 0.0, 0.0, false);
         assert!((s.window_power() - 500.0).abs() < 1e-9);
         // The windows had no product: their throughput is 0, not −0.
         assert!(s.revolutions[0].throughput_kg_s.is_sign_positive());

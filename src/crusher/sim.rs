@@ -360,7 +360,8 @@ impl Crusher {
         let pressure = self.machine.pressure(w.force.z, g);
         let power = w.power;
         let phase = w.gyration.map_or(0.0, |g| g.phase);
-        self.sensors.sample(dt, power, pressure, w.normal_force);
+        self.sensors
+            .sample(dt, power, pressure, w.normal_force, relieving);
         let (engine, feeder, machine, mantle) =
             (&self.engine, &self.feeder, &self.machine, self.mantle);
         self.sensors.maybe_close(phase, || WindowEnd {

@@ -83,6 +83,8 @@ pub fn surrogate_summary(
         steady: st.time_s >= 5.0 * tau,
         choked: o.choked,
         relief_events: 0,
+        relief_s: 0.0,
+        pressure_peak_mpa: 0.0,
         sim_s: st.time_s,
         wall_s,
         cells_max: 0,
