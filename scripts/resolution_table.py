@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Tabulate sweeps run with and without whole rocks and refinement (resources/README.md,
 "Whole rocks and refinement") as a Markdown table: one row per run, its fidelity, cost and
-responses with their standard errors, and what the two options did. The cost is given twice:
+responses with their standard errors, the tramp relief (its entries, time and the peak
+pressure, blank for summaries written before the last two were kept), and what the two
+options did. The cost is given twice:
 wall seconds per simulated second (the machine's, noisy where runs share cores) and
 cell-steps per simulated second (the work itself, the same on any machine).
 
@@ -44,7 +46,8 @@ def main(paths):
         return 2
     head = [
         "variant", "cells/rock", "wall s / sim s", "cell-steps / sim s", "cells max", "fines share", "P80 mm",
-        "power kW", "pressure MPa", "throughput t/h", "hold-up kg", "steady",
+        "power kW", "pressure MPa", "crushing force kN", "throughput t/h", "hold-up kg", "steady",
+        "relief events", "relief s", "peak pressure MPa",
         "swapped", "refined", "refused", "swap energy / (power × time)",
     ]
     print("| " + " | ".join(head) + " |")
@@ -63,9 +66,13 @@ def main(paths):
             pm(s["p80_mm"], s.get("p80_mm_se"), 1),
             pm(s["power_kw"], s.get("power_kw_se"), 3 if s["power_kw"] < 1 else 1),
             pm(s["pressure_mpa"], s.get("pressure_mpa_se"), 4 if s["pressure_mpa"] < 0.1 else 3),
+            pm(s["crushing_force_kn"], s.get("crushing_force_kn_se"), 0),
             pm(s["throughput_tph"], s.get("throughput_tph_se"), 3 if s["throughput_tph"] < 1 else 0),
             f"{s['holdup_kg']:.3g}",
             "yes" if s.get("steady") else "no",
+            str(s.get("relief_events", 0)),
+            f"{s['relief_s']:.4f}" if "relief_s" in s else "",
+            f"{s['pressure_peak_mpa']:.2f}" if "pressure_peak_mpa" in s else "",
             str(s.get("rocks_swapped", 0)),
             str(s.get("cells_refined", 0)),
             str(s.get("refinements_refused", 0)),
