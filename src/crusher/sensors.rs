@@ -206,9 +206,10 @@ mod tests {
     }
 
     /// The window's power is the time-weighted mean of the steps' powers (worked by hand),
-    /// and the closed revolution's power once it closes.
+    /// and the closed revolution's power once it closes; each window keeps its own peak
+    /// pressure and time in relief, and the run's add the open window to the closed ones.
     #[test]
-    fn the_window_power_is_the_mean_over_the_revolution_so_far() {
+    fn the_windows_keep_their_mean_power_peak_pressure_and_time_in_relief() {
         let mut s = Sensors::new(vec![0.01], 0.0, 0.0);
         assert_eq!(s.window_power(), 0.0);
         // 1 kW for 0.1 s, then 4 kW for 0.3 s: (100 + 1200) J / 0.4 s = 3250 W.
@@ -221,6 +222,20 @@ mod tests {
         assert!((s.window_power() - 3250.0).abs() < 1e-9);
         s.sample(0.2, 500.0, 0.0, 0.0, false);
         assert!((s.window_power() - 500.0).abs() < 1e-9);
+        // The peak pressure and the time in relief are each window's own, and the run's
+        // combine the closed windows with the open one.
+        s.sample(0.1, 0.0, 3e6, 0.0, true);
+        s.sample(0.1, 0.0, 1e6, 0.0, false);
+        assert!(s.maybe_close(4.0 * std::f64::consts::PI, || end(0.8)));
+        s.sample(0.05, 0.0, 2e6, 0.0, true);
+        assert_eq!(s.revolutions[0].pressure_peak_pa, 0.0);
+        assert_eq!(
+            (s.revolutions[0].relief_s, s.revolutions[1].relief_s),
+            (0.0, 0.1)
+        );
+        assert_eq!(s.revolutions[1].pressure_peak_pa, 3e6);
+        assert_eq!(s.pressure_peak(), 3e6);
+        assert!((s.relief_time() - 0.15).abs() < 1e-15);
         // The windows had no product: their throughput is 0, not −0.
         assert!(s.revolutions[0].throughput_kg_s.is_sign_positive());
         assert!(s.revolutions[0].passing[0].is_sign_positive());
