@@ -225,9 +225,7 @@ fn empty_machine_draws_no_power_and_sits_at_the_shaft_weight() {
     assert_eq!(c.feeder.fed, 0.0);
     // Only the idle (no-load) power of the drive remains at the motor.
     assert_eq!(c.summary(0.0).motor_power_kw, s.machine.no_load_power_kw);
-    // Hydrostatic pressure of the bare shaft: m g / (π d² / 4).
-    let d = s.machine.piston_diameter_mm * 1e-3;
-    let p = s.machine.shaft_mass_kg * 9.81 / (std::f64::consts::PI * d * d / 4.0) / 1e6;
+    let p = bare_shaft_pressure_mpa(&s);
     assert!(
         (o.pressure_mpa - p).abs() < 1e-12 * p,
         "{} vs {p}",
@@ -252,6 +250,12 @@ fn empty_machine_draws_no_power_and_sits_at_the_shaft_weight() {
     let dim = |k: usize| u32::from_be_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]);
     assert_eq!((dim(16), dim(20)), (1500, 900));
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Hydrostatic pressure of the bare shaft, m g / (π d² / 4), MPa, from the scene's numbers.
+fn bare_shaft_pressure_mpa(s: &Scene) -> f64 {
+    let d = s.machine.piston_diameter_mm * 1e-3;
+    s.machine.shaft_mass_kg * 9.81 / (std::f64::consts::PI * d * d / 4.0) / 1e6
 }
 
 /// A relief pressure below the bare shaft's own opens the relief from the first step: the
@@ -292,12 +296,17 @@ fn below_the_shaft_pressure_the_relief_opens_to_the_end_of_travel_and_chatters_t
     // The mantle is at the end of its travel, within one relief step.
     assert!((c.mantle_offset() + travel).abs() <= r * dt * 1.000001);
     // The pressure never rose above the bare shaft's.
-    let d = s.machine.piston_diameter_mm * 1e-3;
-    let p = s.machine.shaft_mass_kg * 9.81 / (std::f64::consts::PI * d * d / 4.0) / 1e6;
+    let p = bare_shaft_pressure_mpa(&s);
     assert!((summary.pressure_peak_mpa - p).abs() < 1e-12 * p);
-    // The revolutions' rows add up to the run's time in relief.
+    // The revolutions' rows hold all of it but the open window's, which is at most that
+    // window's length.
     let rows: f64 = c.sensors.revolutions.iter().map(|x| x.relief_s).sum();
-    assert!(rows <= summary.relief_s && summary.relief_s - rows < run_s);
+    let open_s = run_s - c.sensors.revolutions.last().map_or(0.0, |x| x.t_end);
+    let rest = summary.relief_s - rows;
+    assert!(
+        (-1e-15..=open_s + dt).contains(&rest),
+        "{rest} s in relief outside the revolutions, whose last ended {open_s} s before the end"
+    );
 }
 
 #[test]
