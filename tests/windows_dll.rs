@@ -15,9 +15,11 @@ mod common;
 
 use common::importer::{c_source, compile, fmi3_headers, fmu_path, linux_c_importer, rows};
 use common::importer::{scratch, unpack};
+use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::OnceLock;
+use std::process::{Command, Output, Stdio};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::{Duration, Instant};
 
 /// Communication steps of 0.02 s compared: 0.4 s of the lab scene, the feed in the chamber
 /// by 0.08 s and the first product out at 0.30 s.
@@ -119,20 +121,110 @@ fn wine_path(p: &Path) -> String {
     format!("Z:{}", p.display()).replace('/', "\\")
 }
 
+/// The longest a single importer run under wine may take, s: a first run that makes the
+/// prefix takes about 10 s and the lab steps a few more, so past this wine has hung (it
+/// waits on a dialog or on another wine process) rather than run slowly.
+const WINE_DEADLINE_S: u64 = 300;
+
+/// Wine runs one at a time: the first run makes the prefix, and two first runs at once make
+/// it twice over.
+static WINE: Mutex<()> = Mutex::new(());
+
 /// The Windows importer under wine, `steps` steps on `backend`, with the host environment
-/// changed by `env`.
+/// changed by `env`. Wine Mono and Gecko are left out of the prefix (`WINEDLLOVERRIDES`):
+/// their installers ask on a dialog, which nobody answers here. A run past
+/// [`WINE_DEADLINE_S`] is killed with the prefix's wine server and run once more, saying so;
+/// a second hang fails the test, naming it.
 fn under_wine(steps: usize, backend: &str, env: &[(&str, &str)]) -> Output {
+    let _one_at_a_time = WINE.lock().unwrap_or_else(|e| e.into_inner());
+    for attempt in 1..=2 {
+        match wine_once(steps, backend, env) {
+            Ok(out) => return out,
+            Err(log) if attempt == 1 => eprintln!(
+                "the Windows importer under wine ({backend}, {steps} steps) ran past \
+                 {WINE_DEADLINE_S} s and was killed; running it once more\n{log}"
+            ),
+            Err(log) => panic!(
+                "the Windows importer under wine ({backend}, {steps} steps) ran past \
+                 {WINE_DEADLINE_S} s twice: wine hangs here\n{log}"
+            ),
+        }
+    }
+    unreachable!("the second attempt returns or fails")
+}
+
+/// One run of the importer under wine: its output, or what it had written to stderr when it
+/// was killed at the deadline.
+fn wine_once(steps: usize, backend: &str, env: &[(&str, &str)]) -> Result<Output, String> {
     let s = setup();
+    let prefix = s.work.join("prefix");
     let mut cmd = Command::new(&s.wine);
     cmd.arg(&s.windows_exe)
         .arg(wine_path(&s.unpacked))
         .arg(conecrusher::fmi::variables::INSTANTIATION_TOKEN)
         .arg(steps.to_string())
         .arg(backend)
-        .env("WINEPREFIX", s.work.join("prefix"))
+        .env("WINEPREFIX", &prefix)
         .env("WINEDEBUG", "-all")
-        .envs(env.iter().copied());
-    cmd.output().expect("wine runs")
+        .env("WINEDLLOVERRIDES", "mscoree,mshtml=")
+        .envs(env.iter().copied())
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    let mut child = cmd.spawn().expect("wine starts");
+    let out = child.stdout.take().expect("piped stdout");
+    let err = child.stderr.take().expect("piped stderr");
+    // Each pipe read into a buffer as it comes, so that a killed run's stderr so far can be
+    // shown without waiting on the pipe's end.
+    let read = |mut r: Box<dyn Read + Send>| {
+        let buf = Arc::new(Mutex::new(Vec::new()));
+        let into = Arc::clone(&buf);
+        let reader = std::thread::spawn(move || {
+            let mut chunk = [0u8; 4096];
+            while let Ok(n) = r.read(&mut chunk) {
+                if n == 0 {
+                    break;
+                }
+                into.lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .extend_from_slice(&chunk[..n]);
+            }
+        });
+        (reader, buf)
+    };
+    let taken = |buf: &Arc<Mutex<Vec<u8>>>| {
+        std::mem::take(&mut *buf.lock().unwrap_or_else(|e| e.into_inner()))
+    };
+    let ((out_reader, out), (err_reader, err)) = (read(Box::new(out)), read(Box::new(err)));
+    let start = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().expect("wine's status") {
+            let _ = (out_reader.join(), err_reader.join());
+            return Ok(Output {
+                status,
+                stdout: taken(&out),
+                stderr: taken(&err),
+            });
+        }
+        if start.elapsed() > Duration::from_secs(WINE_DEADLINE_S) {
+            let _ = child.kill();
+            let _ = child.wait();
+            // The wine server of the prefix, wherever this wine keeps it; its end closes the
+            // pipes of whatever wine started.
+            for server in [
+                s.wine.with_file_name("wineserver"),
+                s.wine.with_file_name("wineserver64"),
+                PathBuf::from("wineserver"),
+            ] {
+                let _ = Command::new(server)
+                    .arg("-k")
+                    .env("WINEPREFIX", &prefix)
+                    .status();
+            }
+            return Err(String::from_utf8_lossy(&taken(&err)).into_owned());
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }
 
 fn relative(a: f64, b: f64) -> f64 {
