@@ -35,7 +35,11 @@ fn show(label: &str, o: &Outputs) {
     );
 }
 
+/// Left out of the suite for its cost (0.3 s of the lab on the device, about 6 min on
+/// lavapipe, the suite's longest test): `cargo test --release --test gpu_crusher --
+/// --ignored` runs it. The next test checks the same sums from the same states every run.
 #[test]
+#[ignore = "about 6 min on lavapipe: cargo test --release --test gpu_crusher -- --ignored"]
 fn the_lab_crusher_averages_agree_on_cpu_and_device() -> Result<(), String> {
     let mut start = Crusher::new(Scene::lab())?;
     start.advance_to(0.5)?;

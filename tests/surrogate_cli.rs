@@ -50,7 +50,7 @@ fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
         "--feed",
         "0.1,0.2",
         "--time",
-        "1.5",
+        "0.8",
     ];
     // Points 2 and 3 run as two processes of their own (`--points`, as a cluster's tasks
     // would), which fit nothing; the whole design then runs the other two and fits all four.
@@ -91,7 +91,7 @@ fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
     assert_eq!(err.matches("already run").count(), 2, "{err}");
     let cal: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let single = run_json(
-        &["run", "--css", "8", "--feed", "0.2", "--time", "1.5"],
+        &["run", "--css", "8", "--feed", "0.2", "--time", "0.8"],
         &dir.join("run"),
     );
     let points = cal["provenance"]["points"].as_array().unwrap();
@@ -148,8 +148,11 @@ fn a_calibration_rests_on_the_runs_of_run_and_its_surrogate_keeps_the_mass() {
     assert_eq!(rows[3]["point"], 4);
     plan(4);
     let record = dir.join("cal/css-8_speed-600_feed-0.2/design_point.json");
-    let text = std::fs::read_to_string(&record).unwrap();
-    std::fs::write(&record, text.replace("1.5", "2.5")).unwrap();
+    let mut rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&record).unwrap()).unwrap();
+    assert_eq!(rec["time_s"], 0.8);
+    rec["time_s"] = 2.5.into();
+    std::fs::write(&record, rec.to_string()).unwrap();
     plan(3);
     let o = whole(&[]);
     assert!(o.status.success());

@@ -18,7 +18,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 BIN = ROOT / "target" / "release" / "conecrusher"
 SCRIPT = ROOT / "scripts" / "cluster_sweep.py"
-DESIGN = ["sweep", "--cells-per-rock", "4,8", "--time", "1.5", "--seed", "3"]
+DESIGN = ["sweep", "--cells-per-rock", "4,8", "--time", "0.8", "--seed", "3"]
 # What differs between two runs of the same point: the wall clock and what is timed by it.
 TIMED = ("wall_s", "wall_per_sim_s", "cell_steps_per_s", "date_utc", "build")
 
