@@ -19,6 +19,7 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::sync::{Arc, Mutex, OnceLock};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// Communication steps of 0.02 s compared: 0.4 s of the lab scene, the feed in the chamber
@@ -137,20 +138,36 @@ static WINE: Mutex<()> = Mutex::new(());
 /// a second hang fails the test, naming it.
 fn under_wine(steps: usize, backend: &str, env: &[(&str, &str)]) -> Output {
     let _one_at_a_time = WINE.lock().unwrap_or_else(|e| e.into_inner());
-    for attempt in 1..=2 {
-        match wine_once(steps, backend, env) {
-            Ok(out) => return out,
-            Err(log) if attempt == 1 => eprintln!(
-                "the Windows importer under wine ({backend}, {steps} steps) ran past \
-                 {WINE_DEADLINE_S} s and was killed; running it once more\n{log}"
-            ),
-            Err(log) => panic!(
-                "the Windows importer under wine ({backend}, {steps} steps) ran past \
-                 {WINE_DEADLINE_S} s twice: wine hangs here\n{log}"
-            ),
+    let what = format!("the Windows importer under wine ({backend}, {steps} steps)");
+    wine_once(steps, backend, env)
+        .or_else(|log| {
+            eprintln!("{what} ran past {WINE_DEADLINE_S} s and was killed; once more\n{log}");
+            wine_once(steps, backend, env)
+        })
+        .unwrap_or_else(|log| {
+            panic!("{what} ran past {WINE_DEADLINE_S} s twice: wine hangs\n{log}")
+        })
+}
+
+/// A pipe read into a buffer as it comes, so that a killed run's output so far can be taken
+/// without waiting on the pipe's end.
+fn collect(mut r: impl Read + Send + 'static) -> (JoinHandle<()>, Arc<Mutex<Vec<u8>>>) {
+    let buf = Arc::new(Mutex::new(Vec::new()));
+    let into = Arc::clone(&buf);
+    let reader = std::thread::spawn(move || {
+        let mut chunk = [0u8; 4096];
+        while let Ok(n @ 1..) = r.read(&mut chunk) {
+            into.lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .extend_from_slice(&chunk[..n]);
         }
-    }
-    unreachable!("the second attempt returns or fails")
+    });
+    (reader, buf)
+}
+
+/// What [`collect`] has read so far.
+fn taken(buf: &Mutex<Vec<u8>>) -> Vec<u8> {
+    std::mem::take(&mut *buf.lock().unwrap_or_else(|e| e.into_inner()))
 }
 
 /// One run of the importer under wine: its output, or what it had written to stderr when it
@@ -172,30 +189,8 @@ fn wine_once(steps: usize, backend: &str, env: &[(&str, &str)]) -> Result<Output
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
     let mut child = cmd.spawn().expect("wine starts");
-    let out = child.stdout.take().expect("piped stdout");
-    let err = child.stderr.take().expect("piped stderr");
-    // Each pipe read into a buffer as it comes, so that a killed run's stderr so far can be
-    // shown without waiting on the pipe's end.
-    let read = |mut r: Box<dyn Read + Send>| {
-        let buf = Arc::new(Mutex::new(Vec::new()));
-        let into = Arc::clone(&buf);
-        let reader = std::thread::spawn(move || {
-            let mut chunk = [0u8; 4096];
-            while let Ok(n) = r.read(&mut chunk) {
-                if n == 0 {
-                    break;
-                }
-                into.lock()
-                    .unwrap_or_else(|e| e.into_inner())
-                    .extend_from_slice(&chunk[..n]);
-            }
-        });
-        (reader, buf)
-    };
-    let taken = |buf: &Arc<Mutex<Vec<u8>>>| {
-        std::mem::take(&mut *buf.lock().unwrap_or_else(|e| e.into_inner()))
-    };
-    let ((out_reader, out), (err_reader, err)) = (read(Box::new(out)), read(Box::new(err)));
+    let (out_reader, out) = collect(child.stdout.take().expect("piped stdout"));
+    let (err_reader, err) = collect(child.stderr.take().expect("piped stderr"));
     let start = Instant::now();
     loop {
         if let Some(status) = child.try_wait().expect("wine's status") {
