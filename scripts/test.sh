@@ -2,7 +2,7 @@
 # Runs every test of the project on a fresh machine: installs what the suite needs
 # (scripts/setup.sh), checks formatting and lints, builds, cross-builds the Windows DLL, packs
 # the FMU with both binaries, runs the Rust tests (the FMU importers among them, and the DLL
-# under wine) and the Python suite (fmpy, FMU checkers, VTK). Used by .ci/run.
+# under wine) and, beside them, the Python suite (fmpy, FMU checkers, VTK). Used by .ci/run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -17,5 +17,19 @@ cargo build --release --all-targets
 # The FMU with both binaries, as scripts/pack.sh writes it, from the build above.
 bash scripts/windows_dll.sh
 ./target/release/conecrusher pack --windows-dll target/x86_64-pc-windows-gnu/release/ConeCrusher.dll
-cargo test --release
-.venv/bin/python -m pytest -q tests/python
+# The Rust tests and the Python suite run side by side: each keeps about one of the two cores
+# busy (BENCHMARKS.md), and the Python suite reads only the FMU packed above and the CLI. Its
+# report is printed when both are done; either one failing fails the run.
+py_log=$(mktemp)
+.venv/bin/python -m pytest -q tests/python >"$py_log" 2>&1 &
+py_pid=$!
+trap 'kill "$py_pid" 2>/dev/null || true; rm -f "$py_log"' EXIT
+rust_rc=0
+cargo test --release || rust_rc=$?
+py_rc=0
+wait "$py_pid" || py_rc=$?
+echo "--- the Python suite (pytest tests/python) ---"
+cat "$py_log"
+[ "$rust_rc" -eq 0 ] || echo "the Rust tests failed (exit $rust_rc)" >&2
+[ "$py_rc" -eq 0 ] || echo "the Python suite failed (exit $py_rc)" >&2
+[ "$rust_rc" -eq 0 ] && [ "$py_rc" -eq 0 ]
