@@ -18,8 +18,9 @@ cargo build --release --all-targets
 bash scripts/windows_dll.sh
 ./target/release/conecrusher pack --windows-dll target/x86_64-pc-windows-gnu/release/ConeCrusher.dll
 # The Rust tests and the Python suite run side by side: each keeps about one of the two cores
-# busy (BENCHMARKS.md), and the Python suite reads only the FMU packed above and the CLI. Its
-# report is printed when both are done; either one failing fails the run.
+# busy (BENCHMARKS.md). The Python suite writes only under pytest's tmp_path and reads the FMU
+# packed above, the CLI, scripts/ and resources/, none of which cargo test writes. Its report
+# is printed when both are done; either one failing fails the run.
 py_log=$(mktemp)
 .venv/bin/python -m pytest -q tests/python >"$py_log" 2>&1 &
 py_pid=$!
