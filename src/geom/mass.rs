@@ -18,15 +18,32 @@ pub struct MassProps {
 /// Exact volume, centroid and inertia of `p`. Each tetrahedron (r0, a, b, c) adds its signed
 /// volume det/6 and its second moment det/120 · (aaᵀ + bbᵀ + ccᵀ + (a+b+c)(a+b+c)ᵀ).
 pub fn mass_properties(p: &Polyhedron) -> MassProps {
-    let r0 = p.vertex_mean();
+    mass_of_loops(&p.vertices, p.faces.iter().map(|f| &f.verts[..]))
+}
+
+/// Mean of `vertices` (not the centroid), m; the origin for none.
+pub fn vertex_mean(vertices: &[V3]) -> V3 {
+    let mut s = V3::zeros();
+    for v in vertices {
+        s += v;
+    }
+    s / vertices.len().max(1) as f64
+}
+
+/// [`mass_properties`] of the polyhedron with `vertices` and the face loops `loops`, in order.
+pub(crate) fn mass_of_loops<'a>(
+    vertices: &[V3],
+    loops: impl Iterator<Item = &'a [usize]>,
+) -> MassProps {
+    let r0 = vertex_mean(vertices);
     let mut vol = 0.0;
     let mut first = V3::zeros();
     let mut cov = M3::zeros();
-    for f in &p.faces {
-        let a = p.vertices[f.verts[0]] - r0;
-        for k in 1..f.verts.len().saturating_sub(1) {
-            let b = p.vertices[f.verts[k]] - r0;
-            let c = p.vertices[f.verts[k + 1]] - r0;
+    for verts in loops {
+        let a = vertices[verts[0]] - r0;
+        for k in 1..verts.len().saturating_sub(1) {
+            let b = vertices[verts[k]] - r0;
+            let c = vertices[verts[k + 1]] - r0;
             let det = a.dot(&b.cross(&c));
             vol += det / 6.0;
             let s = a + b + c;

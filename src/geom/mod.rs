@@ -1,6 +1,7 @@
 //! Geometry, kept apart from dynamics: convex polyhedra, half-space clipping, exact mass
 //! properties, convex hulls and mesh/point-cloud readers. Lengths in metres.
 
+pub mod clip;
 pub mod hull;
 pub mod mass;
 pub mod meshio;

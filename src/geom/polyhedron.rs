@@ -3,7 +3,14 @@
 //! hull clipped by bisector planes) and behind contact (the overlap of two cells is one cell
 //! clipped by the other's face planes).
 
+use super::clip::{cut_into, CutKind, CutScratch, FlatPoly, CAP};
 use super::V3;
+use std::cell::RefCell;
+
+thread_local! {
+    /// The buffers of [`Polyhedron::cut`], reused from one cut to the next on each thread.
+    static CUT_BUFFERS: RefCell<(FlatPoly, CutScratch)> = RefCell::default();
+}
 
 /// Tag for faces that come from no particular plane (boxes, raw hulls).
 pub const TAG_NONE: i64 = -1;
@@ -98,34 +105,17 @@ impl Polyhedron {
 
     /// A length scale of the polyhedron (largest vertex coordinate spread), metres.
     pub fn scale(&self) -> f64 {
-        let mut lo = V3::repeat(f64::INFINITY);
-        let mut hi = V3::repeat(f64::NEG_INFINITY);
-        for v in &self.vertices {
-            lo = lo.inf(v);
-            hi = hi.sup(v);
-        }
-        (hi - lo).max().max(f64::MIN_POSITIVE)
+        super::clip::spread(&self.vertices)
     }
 
     /// Mean of the vertices (not the centroid), metres.
     pub fn vertex_mean(&self) -> V3 {
-        let mut s = V3::zeros();
-        for v in &self.vertices {
-            s += v;
-        }
-        s / self.vertices.len().max(1) as f64
+        super::mass::vertex_mean(&self.vertices)
     }
 
     /// Area vector of face `f` (area × outward normal, m²), from a triangle fan.
     pub fn face_area_vector(&self, f: &Face) -> V3 {
-        let mut a = V3::zeros();
-        let p0 = self.vertices[f.verts[0]];
-        for k in 1..f.verts.len().saturating_sub(1) {
-            let p1 = self.vertices[f.verts[k]];
-            let p2 = self.vertices[f.verts[k + 1]];
-            a += (p1 - p0).cross(&(p2 - p0));
-        }
-        0.5 * a
+        super::clip::fan_area_vector(&self.vertices, &f.verts)
     }
 
     /// Area of face `f`, m².
@@ -157,79 +147,36 @@ impl Polyhedron {
         }
     }
 
-    /// Like [`Polyhedron::clip`], but says "unchanged" instead of copying.
+    /// Like [`Polyhedron::clip`], but says "unchanged" instead of copying. The kernel is
+    /// [`super::clip::cut_into`]; its result is copied out into faces of their own.
     pub fn cut(&self, plane: &Plane) -> Cut {
-        let eps = 1e-12 * self.scale();
-        let s: Vec<f64> = self.vertices.iter().map(|v| plane.distance(v)).collect();
-        if s.iter().all(|&x| x <= eps) {
-            return Cut::Unchanged;
-        }
-        if s.iter().all(|&x| x >= -eps) {
-            return Cut::Empty;
-        }
-        let mut vertices: Vec<V3> = Vec::with_capacity(self.vertices.len() + 4);
-        let mut map = vec![usize::MAX; self.vertices.len()];
-        let mut cap: Vec<usize> = Vec::new();
-        for (i, v) in self.vertices.iter().enumerate() {
-            if s[i] <= eps {
-                map[i] = vertices.len();
-                vertices.push(*v);
-                if s[i] >= -eps {
-                    cap.push(map[i]);
-                }
+        CUT_BUFFERS.with(|cell| {
+            let (out, scratch) = &mut *cell.borrow_mut();
+            let faces = self.faces.iter().map(|f| (&f.verts[..], f.tag));
+            match cut_into(&self.vertices, faces, plane, out, scratch) {
+                CutKind::Unchanged => Cut::Unchanged,
+                CutKind::Empty => Cut::Empty,
+                CutKind::Clipped => Cut::Clipped(Polyhedron {
+                    vertices: out.vertices.clone(),
+                    faces: out
+                        .faces
+                        .iter()
+                        .map(|f| {
+                            let (normal, offset) = match f.source {
+                                CAP => (plane.normal, plane.offset),
+                                k => (self.faces[k].normal, self.faces[k].offset),
+                            };
+                            Face {
+                                verts: out.face_loop(f).to_vec(),
+                                normal,
+                                offset,
+                                tag: f.tag,
+                            }
+                        })
+                        .collect(),
+                }),
             }
-        }
-        // Cut points, one per crossing edge (keyed by its sorted end indices).
-        let mut cuts: Vec<((usize, usize), usize)> = Vec::new();
-        let mut faces = Vec::with_capacity(self.faces.len() + 1);
-        for f in &self.faces {
-            let n = f.verts.len();
-            let mut loop_: Vec<usize> = Vec::with_capacity(n + 2);
-            for k in 0..n {
-                let a = f.verts[k];
-                let b = f.verts[(k + 1) % n];
-                if s[a] <= eps {
-                    loop_.push(map[a]);
-                }
-                let crosses = (s[a] < -eps && s[b] > eps) || (s[a] > eps && s[b] < -eps);
-                if crosses {
-                    let key = (a.min(b), a.max(b));
-                    let idx = match cuts.iter().find(|(k2, _)| *k2 == key) {
-                        Some((_, idx)) => *idx,
-                        None => {
-                            let t = s[a] / (s[a] - s[b]);
-                            let p = self.vertices[a] + t * (self.vertices[b] - self.vertices[a]);
-                            let idx = vertices.len();
-                            vertices.push(p);
-                            cuts.push((key, idx));
-                            cap.push(idx);
-                            idx
-                        }
-                    };
-                    loop_.push(idx);
-                }
-            }
-            if loop_.len() >= 3 {
-                faces.push(Face {
-                    verts: loop_,
-                    normal: f.normal,
-                    offset: f.offset,
-                    tag: f.tag,
-                });
-            }
-        }
-        if cap.len() >= 3 {
-            faces.push(Face {
-                verts: order_about(&vertices, cap, &plane.normal),
-                normal: plane.normal,
-                offset: plane.offset,
-                tag: plane.tag,
-            });
-        }
-        if faces.len() < 4 {
-            return Cut::Empty;
-        }
-        Cut::Clipped(Polyhedron { vertices, faces })
+        })
     }
 
     /// Clip by several half-spaces in turn; `None` as soon as nothing is left. Planes that
@@ -344,24 +291,6 @@ pub enum Cut {
     Empty,
     /// The part inside.
     Clipped(Polyhedron),
-}
-
-/// Order points of a planar convex polygon counter-clockwise about `normal`.
-fn order_about(vertices: &[V3], mut idx: Vec<usize>, normal: &V3) -> Vec<usize> {
-    idx.sort_unstable();
-    idx.dedup();
-    let c: V3 = idx.iter().map(|&i| vertices[i]).sum::<V3>() / idx.len() as f64;
-    let u = any_perpendicular(normal);
-    let v = normal.cross(&u);
-    let mut keyed: Vec<(f64, usize)> = idx
-        .iter()
-        .map(|&i| {
-            let d = vertices[i] - c;
-            (d.dot(&v).atan2(d.dot(&u)), i)
-        })
-        .collect();
-    keyed.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    keyed.into_iter().map(|(_, i)| i).collect()
 }
 
 /// A unit vector perpendicular to `n`.

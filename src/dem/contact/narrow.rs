@@ -11,7 +11,9 @@
 //! foundation: pressure k_v × depth), with stored energy k_v V d_c, d_c the centroid's depth.
 
 use crate::dem::shapes::Shape;
-use crate::geom::{mass_properties, Plane, Polyhedron, M3, V3};
+use crate::geom::clip::{clip_all_into, cut_into, CutKind, CutScratch, FlatPoly};
+use crate::geom::{Plane, Polyhedron, M3, V3};
+use std::cell::RefCell;
 
 const TAG_A: i64 = 0;
 const TAG_B: i64 = 1;
@@ -47,7 +49,7 @@ impl WorldPoly {
     pub fn new(shape: &Shape, pos: &V3, rot: &M3, scale: f64) -> Self {
         let mut poly = shape.poly.clone();
         for v in &mut poly.vertices {
-            *v = rot * (*v * scale) + pos;
+            *v = place(v, pos, rot, scale);
         }
         for f in &mut poly.faces {
             f.normal = rot * f.normal;
@@ -130,40 +132,126 @@ pub fn separating_axis(a: &Placed, b: &Placed, hint: Option<V3>) -> Option<(V3, 
     None
 }
 
+/// The buffers of the placed narrow phase, reused from one pair to the next on each thread.
+#[derive(Default)]
+struct NarrowBuffers {
+    a: FlatPoly,
+    b_vertices: Vec<V3>,
+    planes: Vec<Plane>,
+    clipped: [FlatPoly; 2],
+    scratch: CutScratch,
+}
+
+thread_local! {
+    static NARROW: RefCell<NarrowBuffers> = RefCell::default();
+}
+
+/// World position of body-frame vertex `v` of a cell placed at `pos`, turned by `rot` and
+/// scaled by `scale`: rot · (v · scale) + pos.
+fn place(v: &V3, pos: &V3, rot: &M3, scale: f64) -> V3 {
+    rot * (*v * scale) + pos
+}
+
 /// Contact geometry of two cells, or `None` when they do not overlap.
 pub fn poly_poly(a: &WorldPoly, b: &WorldPoly) -> Option<ContactGeometry> {
-    let d = b.center - a.center;
-    if d.norm() > a.radius + b.radius {
+    if (b.center - a.center).norm() > a.radius + b.radius {
         return None;
     }
+    let planes: Vec<Plane> = b.poly.planes(TAG_B);
+    let mut clipped = <[FlatPoly; 2]>::default();
+    overlap_geometry(
+        &FlatPoly::from(&a.poly),
+        &b.poly.vertices,
+        &planes,
+        &(b.center - a.center),
+        &mut clipped,
+        &mut CutScratch::default(),
+    )
+}
+
+/// [`poly_poly`] of two placed cells, without placing copies of them: a's vertices and b's
+/// face planes go into buffers kept on the thread, so a pair allocates nothing once the
+/// buffers have grown. The same numbers as [`poly_poly`] of their [`WorldPoly`]s, to the bit.
+pub fn poly_poly_placed(a: &Placed, b: &Placed) -> Option<ContactGeometry> {
+    let d = b.pos - a.pos;
+    if d.norm() > a.radius() + b.radius() {
+        return None;
+    }
+    NARROW.with(|cell| {
+        let buf = &mut *cell.borrow_mut();
+        place_flat(a, &mut buf.a);
+        buf.b_vertices.clear();
+        buf.b_vertices.extend(
+            b.shape
+                .poly
+                .vertices
+                .iter()
+                .map(|v| place(v, &b.pos, &b.rot, b.scale)),
+        );
+        buf.planes.clear();
+        for f in &b.shape.poly.faces {
+            let normal = b.rot * f.normal;
+            buf.planes.push(Plane {
+                normal,
+                offset: normal.dot(&buf.b_vertices[f.verts[0]]),
+                tag: TAG_B,
+            });
+        }
+        overlap_geometry(
+            &buf.a,
+            &buf.b_vertices,
+            &buf.planes,
+            &d,
+            &mut buf.clipped,
+            &mut buf.scratch,
+        )
+    })
+}
+
+/// The cell `p` placed in the world as a [`FlatPoly`] in `out`, every face tagged a's.
+fn place_flat(p: &Placed, out: &mut FlatPoly) {
+    out.clear();
+    out.vertices.extend(
+        p.shape
+            .poly
+            .vertices
+            .iter()
+            .map(|v| place(v, &p.pos, &p.rot, p.scale)),
+    );
+    for (k, f) in p.shape.poly.faces.iter().enumerate() {
+        out.push_face(&f.verts, TAG_A, k);
+    }
+}
+
+/// The overlap of `a` (faces tagged a's) with the cell whose world vertices are `b_vertices`
+/// and face planes `b_planes` (tagged b's), `d` the line from a's centre to b's.
+fn overlap_geometry(
+    a: &FlatPoly,
+    b_vertices: &[V3],
+    b_planes: &[Plane],
+    d: &V3,
+    clipped: &mut [FlatPoly; 2],
+    scratch: &mut CutScratch,
+) -> Option<ContactGeometry> {
     // Cheap separating-axis test along the line of centres before clipping.
     let max_a = a
-        .poly
         .vertices
         .iter()
-        .map(|v| v.dot(&d))
+        .map(|v| v.dot(d))
         .fold(f64::NEG_INFINITY, f64::max);
-    let min_b = b
-        .poly
-        .vertices
+    let min_b = b_vertices
         .iter()
-        .map(|v| v.dot(&d))
+        .map(|v| v.dot(d))
         .fold(f64::INFINITY, f64::min);
     if max_a < min_b {
         return None;
     }
-    let planes: Vec<Plane> = b
-        .poly
-        .faces
-        .iter()
-        .map(|f| Plane {
-            normal: f.normal,
-            offset: f.offset,
-            tag: TAG_B,
-        })
-        .collect();
-    let overlap = a.poly.clip_all(&planes)?;
-    let mp = mass_properties(&overlap);
+    let mut at = None;
+    if !clip_all_into(a, b_planes, clipped, &mut at, scratch) {
+        return None;
+    }
+    let overlap = at.map_or(a, |k| &clipped[k]);
+    let mp = overlap.mass_properties();
     if mp.volume <= 0.0 || mp.volume.is_nan() {
         return None;
     }
@@ -187,13 +275,50 @@ pub fn poly_halfspace(a: &WorldPoly, p: &V3, n: &V3) -> Option<ContactGeometry> 
     if n.dot(&(a.center - p)) > a.radius {
         return None;
     }
+    let mut out = FlatPoly::default();
+    wall_geometry(
+        &FlatPoly::from(&a.poly),
+        p,
+        n,
+        &mut out,
+        &mut CutScratch::default(),
+    )
+}
+
+/// [`poly_halfspace`] of a placed cell, with buffers kept on the thread (as
+/// [`poly_poly_placed`]); the same numbers to the bit.
+pub fn poly_halfspace_placed(a: &Placed, p: &V3, n: &V3) -> Option<ContactGeometry> {
+    if n.dot(&(a.pos - p)) > a.radius() {
+        return None;
+    }
+    NARROW.with(|cell| {
+        let buf = &mut *cell.borrow_mut();
+        place_flat(a, &mut buf.a);
+        let [out, _] = &mut buf.clipped;
+        wall_geometry(&buf.a, p, n, out, &mut buf.scratch)
+    })
+}
+
+/// The part of `a` inside the wall {x : n·(x − p) < 0}, reduced to a contact geometry.
+fn wall_geometry(
+    a: &FlatPoly,
+    p: &V3,
+    n: &V3,
+    out: &mut FlatPoly,
+    scratch: &mut CutScratch,
+) -> Option<ContactGeometry> {
     let plane = Plane {
         normal: *n,
         offset: n.dot(p),
         tag: TAG_B,
     };
-    let overlap = a.poly.clip(&plane)?;
-    let mp = mass_properties(&overlap);
+    let faces = a.faces.iter().map(|f| (a.face_loop(f), f.tag));
+    let overlap = match cut_into(&a.vertices, faces, &plane, out, scratch) {
+        CutKind::Unchanged => a,
+        CutKind::Empty => return None,
+        CutKind::Clipped => &*out,
+    };
+    let mp = overlap.mass_properties();
     if mp.volume <= 0.0 || mp.volume.is_nan() {
         return None;
     }
@@ -275,5 +400,106 @@ mod tests {
         assert!((g.area - 1.0).abs() < 1e-12);
         // Winkler energy ∫ k_v h dV = k_v · V · depth(centroid) = k_v · 0.1 · 0.05.
         assert!((g.elastic_factor - 0.05).abs() < 1e-12);
+    }
+
+    /// Bit patterns of every field, so that two geometries compare to the bit.
+    fn bits(g: &Option<ContactGeometry>) -> Option<[u64; 9]> {
+        g.map(|g| {
+            [
+                g.normal.x,
+                g.normal.y,
+                g.normal.z,
+                g.point.x,
+                g.point.y,
+                g.point.z,
+                g.volume,
+                g.area,
+                g.elastic_factor,
+            ]
+            .map(f64::to_bits)
+        })
+    }
+
+    #[test]
+    fn placed_cells_give_their_world_copies_geometry_to_the_bit() {
+        // Random convex cells (hulls of 12 to 30 points, a seeded stream) in random poses,
+        // many of them overlapping; larger and smaller cells alternate, so the thread's
+        // buffers are reused after holding more than the next pair needs.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut shapes = Vec::new();
+        for k in 0..8 {
+            let n = 12 + 6 * (k % 4);
+            let pts: Vec<V3> = (0..n)
+                .map(|_| V3::new(uniform(), uniform(), uniform()))
+                .collect();
+            shapes.push(Shape::new(crate::geom::hull::convex_hull(&pts).unwrap()));
+        }
+        let (mut pairs, mut walls) = (0, 0);
+        for t in 0..400 {
+            let place = |k: usize, uniform: &mut dyn FnMut() -> f64| Placed {
+                shape: &shapes[k],
+                pos: V3::new(uniform(), uniform(), uniform()) * 0.8 + V3::repeat(t as f64),
+                rot: nalgebra::Rotation3::from_euler_angles(
+                    6.0 * uniform(),
+                    6.0 * uniform(),
+                    6.0 * uniform(),
+                )
+                .into_inner(),
+                scale: 1.0 + uniform(),
+            };
+            let a = place(t % 8, &mut uniform);
+            let b = place((t * 3 + 1) % 8, &mut uniform);
+            let world = |p: &Placed| WorldPoly::new(p.shape, &p.pos, &p.rot, p.scale);
+            let want = poly_poly(&world(&a), &world(&b));
+            assert_eq!(bits(&poly_poly_placed(&a, &b)), bits(&want), "pair {t}");
+            pairs += usize::from(want.is_some());
+            let n = V3::new(uniform(), uniform(), uniform()).normalize();
+            let p = a.pos + 0.3 * n;
+            let want = poly_halfspace(&world(&a), &p, &n);
+            assert_eq!(
+                bits(&poly_halfspace_placed(&a, &p, &n)),
+                bits(&want),
+                "wall {t}"
+            );
+            walls += usize::from(want.is_some());
+        }
+        // Enough of them touch for the comparison to mean something.
+        assert!(
+            pairs > 100 && walls > 300,
+            "{pairs} pairs and {walls} walls touched"
+        );
+    }
+
+    #[test]
+    fn placed_turned_cubes_give_the_slab() {
+        let big = Shape::new(Polyhedron::cuboid(-V3::repeat(0.5), V3::repeat(0.5), 0));
+        let small = Shape::new(Polyhedron::cuboid(-V3::repeat(0.3), V3::repeat(0.3), 0));
+        let rot = nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.0).into_inner();
+        let at = V3::new(-2.0, 5.0, 1.0);
+        let a = Placed {
+            shape: &big,
+            pos: at,
+            rot,
+            scale: 1.0,
+        };
+        // The small cube pressed 0.05 into a's +x face, in a's frame: the slab of the test
+        // above, turned and moved.
+        let b = Placed {
+            shape: &small,
+            pos: at + rot * V3::new(0.75, 0.1, 0.0),
+            rot,
+            scale: 1.0,
+        };
+        let g = poly_poly_placed(&a, &b).unwrap();
+        assert!((g.volume - 0.018).abs() < 1e-12);
+        assert!((g.normal - rot * V3::x()).norm() < 1e-12);
+        assert!((g.area - 0.36).abs() < 1e-12);
+        assert!((g.point - (at + rot * V3::new(0.475, 0.1, 0.0))).norm() < 1e-12);
     }
 }

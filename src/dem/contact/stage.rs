@@ -4,9 +4,7 @@
 
 use super::keys::{pair_key, wall_key};
 use super::narrow::{separating_axis, Placed};
-use super::{
-    contact_force, narrow, ContactGeometry, ContactOutput, ContactParams, WorldPoly, LEVER_RATIO,
-};
+use super::{contact_force, narrow, ContactGeometry, ContactOutput, ContactParams, LEVER_RATIO};
 use crate::dem::engine::Engine;
 use crate::dem::state::Motion;
 use crate::geom::{M3, V3};
@@ -61,14 +59,6 @@ impl Engine {
         let history = |key: u64| match old.binary_search_by_key(&key, |c| c.0) {
             Ok(k) => old[k].1,
             Err(_) => V3::zeros(),
-        };
-        let world = |i: usize| {
-            WorldPoly::new(
-                &self.shapes.shapes[b.shape[i] as usize],
-                &b.pos[i],
-                &rot[i],
-                b.scale[i],
-            )
         };
         let vel_at = |i: usize, p: &V3| b.vel[i] + b.angvel[i].cross(&(p - b.pos[i]));
         // Boxed: most candidates do not touch, and the outcome lists stay small.
@@ -125,7 +115,7 @@ impl Engine {
                 {
                     return (None, Some((key, axis, gap)));
                 }
-                let Some(g) = narrow::poly_poly(&world(iu), &world(ju)) else {
+                let Some(g) = narrow::poly_poly_placed(&placed(iu), &placed(ju)) else {
                     return (None, None);
                 };
                 let mut ft = history(key);
@@ -158,7 +148,7 @@ impl Engine {
                     if d > r {
                         return None;
                     }
-                    let g = narrow::poly_halfspace(&world(i), &point, &normal)?;
+                    let g = narrow::poly_halfspace_placed(&placed(i), &point, &normal)?;
                     let key = wall_key(w, i as u32);
                     let mut ft = history(key);
                     let v_rel = vel_at(i, &g.point) - wall.velocity_at(&g.point);
