@@ -96,11 +96,26 @@ impl Placed<'_> {
         (c + self.scale * lo, c + self.scale * hi)
     }
 
-    /// The gap between the two along unit axis `d` (m, positive when apart).
-    fn gap_along(&self, other: &Placed, d: &V3) -> f64 {
+    /// The gap between the two along unit axis `d` (m), when it is positive: `None` when they
+    /// overlap along `d`. Other's vertices are scanned only until they are seen to reach past
+    /// both ends of self's extent; a gap found is the full scan's, to the bit (x ↦ c + s·x is
+    /// monotone in floating point for s > 0, so a partial extent bounds the full one).
+    fn gap_along(&self, other: &Placed, d: &V3) -> Option<f64> {
         let (alo, ahi) = self.extent(d);
-        let (blo, bhi) = other.extent(d);
-        (blo - ahi).max(alo - bhi)
+        let db = other.rot.transpose() * d;
+        let c = other.pos.dot(d);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (k, v) in other.shape.poly.vertices.iter().enumerate() {
+            let x = v.dot(&db);
+            lo = lo.min(x);
+            hi = hi.max(x);
+            if k % 4 == 3 && c + other.scale * lo <= ahi && c + other.scale * hi >= alo {
+                return None;
+            }
+        }
+        let (blo, bhi) = (c + other.scale * lo, c + other.scale * hi);
+        let g = (blo - ahi).max(alo - bhi);
+        (g > 0.0).then_some(g)
     }
 }
 
@@ -109,10 +124,7 @@ impl Placed<'_> {
 /// of both. `None` means they may overlap (edge–edge separations are left to the clipper). No
 /// allocation: vertices are projected in the body frames.
 pub fn separating_axis(a: &Placed, b: &Placed, hint: Option<V3>) -> Option<(V3, f64)> {
-    let try_axis = |d: V3| {
-        let g = a.gap_along(b, &d);
-        (g > 0.0).then_some((d, g))
-    };
+    let try_axis = |d: V3| a.gap_along(b, &d).map(|g| (d, g));
     if let Some(h) = hint.and_then(try_axis) {
         return Some(h);
     }
@@ -421,7 +433,7 @@ mod tests {
     }
 
     #[test]
-    fn placed_cells_give_their_world_copies_geometry_to_the_bit() {
+    fn placed_cells_give_their_world_copies_geometry_and_full_scans_gaps_to_the_bit() {
         // Random convex cells (hulls of 12 to 30 points, a seeded stream) in random poses,
         // many of them overlapping; larger and smaller cells alternate, so the thread's
         // buffers are reused after holding more than the next pair needs.
@@ -440,7 +452,7 @@ mod tests {
                 .collect();
             shapes.push(Shape::new(crate::geom::hull::convex_hull(&pts).unwrap()));
         }
-        let (mut pairs, mut walls) = (0, 0);
+        let (mut pairs, mut walls, mut apart) = (0, 0, 0);
         for t in 0..400 {
             let place = |k: usize, uniform: &mut dyn FnMut() -> f64| Placed {
                 shape: &shapes[k],
@@ -455,6 +467,18 @@ mod tests {
             };
             let a = place(t % 8, &mut uniform);
             let b = place((t * 3 + 1) % 8, &mut uniform);
+            // The gap along an axis, its scan cut short, is the full scan's: b moved off
+            // along the axis, so that about half the axes separate.
+            let d = V3::new(uniform(), uniform(), uniform()).normalize();
+            let off = Placed {
+                pos: b.pos + (1.0 + uniform()) * d,
+                ..b
+            };
+            let ((alo, ahi), (blo, bhi)) = (a.extent(&d), off.extent(&d));
+            let full = (blo - ahi).max(alo - bhi);
+            let want = (full > 0.0).then_some(full.to_bits());
+            assert_eq!(a.gap_along(&off, &d).map(f64::to_bits), want, "axis {t}");
+            apart += usize::from(want.is_some());
             let world = |p: &Placed| WorldPoly::new(p.shape, &p.pos, &p.rot, p.scale);
             let want = poly_poly(&world(&a), &world(&b));
             assert_eq!(bits(&poly_poly_placed(&a, &b)), bits(&want), "pair {t}");
@@ -474,6 +498,7 @@ mod tests {
             pairs > 100 && walls > 300,
             "{pairs} pairs and {walls} walls touched"
         );
+        assert!(apart > 50 && apart < 350, "{apart} of 400 axes separate");
     }
 
     #[test]
