@@ -1,7 +1,7 @@
 //! The clipping kernel: a convex polyhedron cut by a half-space, written into buffers that are
 //! reused from one cut to the next. The contact narrow phase clips once per touching pair per
-//! step; with one `Vec` per face (as [`Polyhedron`] keeps them) a fifth of the engine's time
-//! went to the allocator. Here the face loops of a polyhedron sit end to end in one `Vec`, so a
+//! step, and with one `Vec` per face (as [`Polyhedron`] keeps them) the allocator would take a
+//! large share of the engine's time. Here the face loops of a polyhedron sit end to end in one `Vec`, so a
 //! cut into a [`FlatPoly`] that has been used before allocates nothing. [`Polyhedron::cut`] is
 //! this same kernel with its result copied out, so the two give the same numbers to the bit.
 
@@ -219,14 +219,11 @@ pub fn clip_all_into(
 ) -> bool {
     *at = None;
     for pl in planes {
+        // Cut from the last result (or `poly`) into the other buffer.
         let next = at.map_or(0, |k| 1 - k);
         let [b0, b1] = buffers;
-        let (cur, out) = match (*at, next) {
-            (None, 0) => (poly, b0),
-            (Some(0), 1) => (&*b0, b1),
-            (Some(1), 0) => (&*b1, b0),
-            _ => unreachable!("the two buffers alternate"),
-        };
+        let (last, out) = if next == 0 { (&*b1, b0) } else { (&*b0, b1) };
+        let cur = if at.is_some() { last } else { poly };
         let faces = cur.faces.iter().map(|f| (cur.face_loop(f), f.tag));
         match cut_into(&cur.vertices, faces, pl, out, scratch) {
             CutKind::Unchanged => continue,

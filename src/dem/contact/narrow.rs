@@ -12,7 +12,7 @@
 
 use crate::dem::shapes::Shape;
 use crate::geom::clip::{clip_all_into, cut_into, CutKind, CutScratch, FlatPoly};
-use crate::geom::{Plane, Polyhedron, M3, V3};
+use crate::geom::{Face, Plane, Polyhedron, M3, V3};
 use std::cell::RefCell;
 
 const TAG_A: i64 = 0;
@@ -52,8 +52,7 @@ impl WorldPoly {
             *v = place(v, pos, rot, scale);
         }
         for f in &mut poly.faces {
-            f.normal = rot * f.normal;
-            f.offset = f.normal.dot(&poly.vertices[f.verts[0]]);
+            (f.normal, f.offset) = place_plane(f, rot, &poly.vertices);
             f.tag = TAG_A;
         }
         WorldPoly {
@@ -164,6 +163,13 @@ fn place(v: &V3, pos: &V3, rot: &M3, scale: f64) -> V3 {
     rot * (*v * scale) + pos
 }
 
+/// World normal and offset (m) of body-frame face `f` of a cell turned by `rot`, whose world
+/// vertices are `world`.
+fn place_plane(f: &Face, rot: &M3, world: &[V3]) -> (V3, f64) {
+    let normal = rot * f.normal;
+    (normal, normal.dot(&world[f.verts[0]]))
+}
+
 /// Contact geometry of two cells, or `None` when they do not overlap.
 pub fn poly_poly(a: &WorldPoly, b: &WorldPoly) -> Option<ContactGeometry> {
     if (b.center - a.center).norm() > a.radius + b.radius {
@@ -202,10 +208,10 @@ pub fn poly_poly_placed(a: &Placed, b: &Placed) -> Option<ContactGeometry> {
         );
         buf.planes.clear();
         for f in &b.shape.poly.faces {
-            let normal = b.rot * f.normal;
+            let (normal, offset) = place_plane(f, &b.rot, &buf.b_vertices);
             buf.planes.push(Plane {
                 normal,
-                offset: normal.dot(&buf.b_vertices[f.verts[0]]),
+                offset,
                 tag: TAG_B,
             });
         }
