@@ -118,6 +118,11 @@ pub struct Engine {
     pub(in crate::dem) contacts: Vec<(u64, V3)>,
     pub(in crate::dem) settle: Vec<(usize, Partner, V3, ContactOutput)>,
     pub(in crate::dem) separations: Vec<(u64, V3, f64)>,
+    /// Each body pair's overlap centroid at the last evaluation (m), sorted by key: a point
+    /// that proves the pair still overlaps while it lies inside both. Only a shortcut to the
+    /// same answer, so it is not saved with a checkpoint.
+    #[serde(skip)]
+    pub(in crate::dem) witnesses: Vec<(u64, V3)>,
     pub(in crate::dem) pair_list: VerletList,
     /// The Verlet list's pairs not joined by a face, and those joined by one (with the face),
     /// split when the list is rebuilt.
@@ -194,6 +199,7 @@ impl Engine {
             contacts: Vec::new(),
             settle: Vec::new(),
             separations: Vec::new(),
+            witnesses: Vec::new(),
             pair_list: VerletList::default(),
             free_pairs: Vec::new(),
             bonded_pairs: Vec::new(),
@@ -252,6 +258,7 @@ impl Engine {
         self.overlap = overlap;
         self.cell_overlap = cell_overlap;
         self.separations.clear();
+        self.witnesses.clear();
         self.settle.clear();
         self.pair_list.invalidate();
         self.bond_stage.invalidate();

@@ -210,6 +210,12 @@ impl Engine {
             .filter_map(|&(k, a, gap)| remap(k).map(|k| (k, a, gap)))
             .collect();
         self.separations.sort_by_key(|c| c.0);
+        self.witnesses = self
+            .witnesses
+            .iter()
+            .filter_map(|&(k, p)| remap(k).map(|k| (k, p)))
+            .collect();
+        self.witnesses.sort_by_key(|c| c.0);
         self.settle.clear();
         self.pair_list.invalidate();
         self.bond_stage.invalidate();

@@ -118,6 +118,36 @@ impl Placed<'_> {
     }
 }
 
+/// Relative margin of [`overlap_witnessed`]: the ball it asks to lie inside both cells has
+/// this radius times the sum of their bounding radii, a thousand times the hull's and the
+/// clipper's own tolerances (1e-9 and 1e-12 of a size) and far above rounding.
+const WITNESS_MARGIN: f64 = 1e-6;
+
+impl Placed<'_> {
+    /// Whether the ball of radius `margin` (m) about world point `p` lies inside the cell by
+    /// every face plane (each through its face's first vertex).
+    fn contains_ball(&self, p: &V3, margin: f64) -> bool {
+        let q = self.rot.transpose() * (p - self.pos);
+        let vertices = &self.shape.poly.vertices;
+        self.shape
+            .poly
+            .faces
+            .iter()
+            .all(|f| f.normal.dot(&q) - self.scale * f.normal.dot(&vertices[f.verts[0]]) <= -margin)
+    }
+}
+
+/// Whether world point `p` (m) proves that `a` and `b` overlap: a small ball about it lies
+/// inside both, so no axis separates them and [`separating_axis`] would answer `None`. The
+/// last step's overlap centroid is such a point for most pairs in contact, and testing it
+/// costs one plane per face instead of a projection of both cells per axis. A point that
+/// proves nothing (stale, or near a surface) only sends the pair to the full test.
+pub fn overlap_witnessed(a: &Placed, b: &Placed, p: &V3) -> bool {
+    // The margin also covers the rounding of positions far from the origin (1e-12 of them).
+    let margin = WITNESS_MARGIN * (a.radius() + b.radius()) + 1e-12 * (a.pos.norm() + b.pos.norm());
+    a.contains_ball(p, margin) && b.contains_ball(p, margin)
+}
+
 /// A unit world axis along which `a` and `b` are apart, with the gap (m), trying `hint` first
 /// (the axis that separated them last time), then the line of centres, then every face normal
 /// of both. `None` means they may overlap (edge–edge separations are left to the clipper). No
@@ -443,36 +473,12 @@ mod tests {
         // Random convex cells (hulls of 12 to 30 points, a seeded stream) in random poses,
         // many of them overlapping; larger and smaller cells alternate, so the thread's
         // buffers are reused after holding more than the next pair needs.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut uniform = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let mut shapes = Vec::new();
-        for k in 0..8 {
-            let n = 12 + 6 * (k % 4);
-            let pts: Vec<V3> = (0..n)
-                .map(|_| V3::new(uniform(), uniform(), uniform()))
-                .collect();
-            shapes.push(Shape::new(crate::geom::hull::convex_hull(&pts).unwrap()));
-        }
+        let mut uniform = uniform_stream(0x2545_f491_4f6c_dd1d);
+        let shapes = random_shapes(&mut uniform);
         let (mut pairs, mut walls, mut apart) = (0, 0, 0);
         for t in 0..400 {
-            let place = |k: usize, uniform: &mut dyn FnMut() -> f64| Placed {
-                shape: &shapes[k],
-                pos: V3::new(uniform(), uniform(), uniform()) * 0.8 + V3::repeat(t as f64),
-                rot: nalgebra::Rotation3::from_euler_angles(
-                    6.0 * uniform(),
-                    6.0 * uniform(),
-                    6.0 * uniform(),
-                )
-                .into_inner(),
-                scale: 1.0 + uniform(),
-            };
-            let a = place(t % 8, &mut uniform);
-            let b = place((t * 3 + 1) % 8, &mut uniform);
+            let a = random_pose(&shapes[t % 8], t, &mut uniform);
+            let b = random_pose(&shapes[(t * 3 + 1) % 8], t, &mut uniform);
             // The gap along an axis, its scan cut short, is the full scan's: b moved off
             // along the axis, so that about half the axes separate.
             let d = V3::new(uniform(), uniform(), uniform()).normalize();
@@ -505,6 +511,114 @@ mod tests {
             "{pairs} pairs and {walls} walls touched"
         );
         assert!(apart > 50 && apart < 350, "{apart} of 400 axes separate");
+    }
+
+    /// A seeded stream of numbers uniform on [−0.5, 0.5) (xorshift).
+    fn uniform_stream(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
+    /// Eight random convex cells: hulls of 12 to 30 points.
+    fn random_shapes(uniform: &mut impl FnMut() -> f64) -> Vec<Shape> {
+        (0..8)
+            .map(|k| {
+                let pts: Vec<V3> = (0..12 + 6 * (k % 4))
+                    .map(|_| V3::new(uniform(), uniform(), uniform()))
+                    .collect();
+                Shape::new(crate::geom::hull::convex_hull(&pts).unwrap())
+            })
+            .collect()
+    }
+
+    /// `shape` in a random pose near (t, t, t), scaled by 0.5 to 1.5.
+    fn random_pose<'a>(
+        shape: &'a Shape,
+        t: usize,
+        uniform: &mut impl FnMut() -> f64,
+    ) -> Placed<'a> {
+        Placed {
+            shape,
+            pos: V3::new(uniform(), uniform(), uniform()) * 0.8 + V3::repeat(t as f64),
+            rot: nalgebra::Rotation3::from_euler_angles(
+                6.0 * uniform(),
+                6.0 * uniform(),
+                6.0 * uniform(),
+            )
+            .into_inner(),
+            scale: 1.0 + uniform(),
+        }
+    }
+
+    #[test]
+    fn a_witness_inside_both_cells_by_the_margin_proves_overlap() {
+        // Unit cubes 0.9 apart along x overlap in the slab 0.4 ≤ x ≤ 0.5.
+        let s = Shape::new(Polyhedron::cuboid(-V3::repeat(0.5), V3::repeat(0.5), 0));
+        let at = |x: f64| Placed {
+            shape: &s,
+            pos: V3::new(x, 0.0, 0.0),
+            rot: M3::identity(),
+            scale: 1.0,
+        };
+        let (a, b) = (at(0.0), at(0.9));
+        let margin = WITNESS_MARGIN * 2.0 * s.radius + 1e-12 * 0.9;
+        let witnessed = |x: f64| overlap_witnessed(&a, &b, &V3::new(x, 0.1, -0.2));
+        assert!(witnessed(0.45));
+        assert!(witnessed(0.4 + 2.0 * margin) && witnessed(0.5 - 2.0 * margin));
+        assert!(!witnessed(0.4 + 0.5 * margin) && !witnessed(0.5 - 0.5 * margin));
+        assert!(!witnessed(0.3) && !witnessed(0.6));
+        // Touching cubes share no ball, whatever the point.
+        assert!(!overlap_witnessed(&a, &at(1.0), &V3::new(0.5, 0.0, 0.0)));
+    }
+
+    #[test]
+    fn a_witnessed_pair_has_no_separating_axis_and_overlap_centroids_are_witnesses() {
+        // Random hull pairs in random poses: wherever a point is accepted as a witness, the
+        // full axis scan finds no separation; the overlap's own centroid is accepted for
+        // nearly every overlapping pair, and no point is for a pair the scan separates.
+        let mut uniform = uniform_stream(0x9e37_79b9_7f4a_7c15);
+        let shapes = random_shapes(&mut uniform);
+        let (mut overlapping, mut centroids, mut separated, mut accepted) = (0, 0, 0, 0);
+        for t in 0..400 {
+            let a = random_pose(&shapes[t % 8], t, &mut uniform);
+            let b = random_pose(&shapes[(t * 5 + 3) % 8], t, &mut uniform);
+            // Moved off along a random direction, so that a fair share come apart.
+            let d = V3::new(uniform(), uniform(), uniform()).normalize();
+            let b = Placed {
+                pos: b.pos + (0.5 + uniform()) * d,
+                ..b
+            };
+            let scan = separating_axis(&a, &b, None);
+            separated += usize::from(scan.is_some());
+            let centroid = poly_poly_placed(&a, &b).map(|g| g.point);
+            if let Some(p) = centroid {
+                overlapping += 1;
+                centroids += usize::from(overlap_witnessed(&a, &b, &p));
+            }
+            let others = [a.pos, b.pos, (a.pos + b.pos) / 2.0];
+            for p in centroid.iter().chain(&others) {
+                if overlap_witnessed(&a, &b, p) {
+                    accepted += 1;
+                    assert!(
+                        scan.is_none(),
+                        "pair {t}: witness {p:?} of a separated pair"
+                    );
+                }
+            }
+        }
+        assert!(
+            overlapping > 100 && separated > 100,
+            "{overlapping} overlap, {separated} apart"
+        );
+        assert!(
+            centroids * 20 >= overlapping * 19,
+            "{centroids} of {overlapping} centroids"
+        );
+        assert!(accepted > centroids, "{accepted} points accepted");
     }
 
     #[test]

@@ -78,24 +78,14 @@ impl Engine {
             scale: b.scale[i],
         };
         type Outcome = (Option<Hit>, Option<(u64, V3, f64)>);
-        // Where each candidate's last separation proof sits (both lists are sorted by key).
-        let mut proof_at = Vec::with_capacity(pairs.len());
-        let mut k = 0;
-        for &(i, j) in pairs {
-            let key = pair_key(i, j);
-            while k < seps.len() && seps[k].0 < key {
-                k += 1;
-            }
-            proof_at.push(if k < seps.len() && seps[k].0 == key {
-                k as u32
-            } else {
-                u32::MAX
-            });
-        }
+        // Where each candidate's last separation proof and last overlap centroid sit.
+        let proof_at = positions_in(pairs, seps, |s| s.0);
+        let witnesses = &self.witnesses;
+        let witness_at = positions_in(pairs, witnesses, |w| w.0);
         let outcomes: Vec<Outcome> = pairs
             .par_iter()
-            .zip(&proof_at)
-            .map(|(&(i, j), &at)| {
+            .zip(proof_at.par_iter().zip(&witness_at))
+            .map(|(&(i, j), (&at, &wat))| {
                 let (iu, ju) = (i as usize, j as usize);
                 let key = pair_key(i, j);
                 // A pair proven apart keeps its proof while the gap outlasts how far any point
@@ -110,10 +100,17 @@ impl Engine {
                         return (None, Some((key, axis, gap - reach)));
                     }
                 }
-                if let Some((axis, gap)) =
-                    separating_axis(&placed(iu), &placed(ju), last.map(|l| l.1))
-                {
-                    return (None, Some((key, axis, gap)));
+                // Last step's overlap centroid, still inside both, proves they overlap: the
+                // axis scan would find nothing.
+                let witnessed = (wat != u32::MAX).then(|| witnesses[wat as usize].1);
+                let overlapping = witnessed
+                    .is_some_and(|p| narrow::overlap_witnessed(&placed(iu), &placed(ju), &p));
+                if !overlapping {
+                    if let Some((axis, gap)) =
+                        separating_axis(&placed(iu), &placed(ju), last.map(|l| l.1))
+                    {
+                        return (None, Some((key, axis, gap)));
+                    }
                 }
                 let Some(g) = narrow::poly_poly_placed(&placed(iu), &placed(ju)) else {
                     return (None, None);
@@ -134,6 +131,11 @@ impl Engine {
             }
         }
         self.separations = separations;
+        self.witnesses = body_hits
+            .iter()
+            .flatten()
+            .map(|h| (h.0, h.3.point))
+            .collect();
         let b = &self.bodies;
         let mut wall_hits: Vec<Option<Hit>> = Vec::new();
         for (w, wall) in self.walls.iter().enumerate() {
@@ -232,4 +234,23 @@ impl Engine {
         }
         self.energy.contact_dissipated += d;
     }
+}
+
+/// Where each of `pairs` (sorted by [`pair_key`]) sits in `list` (sorted by `key`), u32::MAX
+/// where it is absent: one merge of the two sorted lists.
+fn positions_in<T>(pairs: &[(u32, u32)], list: &[T], key: impl Fn(&T) -> u64) -> Vec<u32> {
+    let mut at = Vec::with_capacity(pairs.len());
+    let mut k = 0;
+    for &(i, j) in pairs {
+        let want = pair_key(i, j);
+        while k < list.len() && key(&list[k]) < want {
+            k += 1;
+        }
+        at.push(if k < list.len() && key(&list[k]) == want {
+            k as u32
+        } else {
+            u32::MAX
+        });
+    }
+    at
 }
