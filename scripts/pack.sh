@@ -1,11 +1,14 @@
 #!/usr/bin/env bash
 # Builds the FMU's shared libraries and writes fmu/ConeCrusher.fmu: modelDescription.xml,
-# binaries/x86_64-linux/ConeCrusher.so, binaries/x86_64-windows/ConeCrusher.dll (cross-built
-# and checked by scripts/windows_dll.sh) and resources/. fmi-sys generates its bindings with
-# bindgen, which needs libclang (Debian: libclang-dev); scripts/setup.sh installs what both
-# builds need.
+# binaries/x86_64-linux/ConeCrusher.so (stripped), binaries/x86_64-windows/ConeCrusher.dll
+# (cross-built, stripped and checked by scripts/windows_dll.sh) and resources/. fmi-sys
+# generates its bindings with bindgen, which needs libclang (Debian: libclang-dev);
+# scripts/setup.sh installs what both builds need.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --lib --bin conecrusher
 bash scripts/windows_dll.sh
-./target/release/conecrusher pack --windows-dll target/x86_64-pc-windows-gnu/release/ConeCrusher.dll
+# The release profile keeps line tables for profiling (Cargo.toml); the FMU ships without them.
+strip -o target/release/ConeCrusher.so target/release/libconecrusher.so
+./target/release/conecrusher pack --lib target/release/ConeCrusher.so \
+    --windows-dll target/x86_64-pc-windows-gnu/release/ConeCrusher.dll
