@@ -3,7 +3,8 @@
 # libclang (fmi-sys generates its FMI 3.0 bindings with bindgen), a TrueType font (chart
 # text), a Vulkan loader and Mesa's drivers (lavapipe: the software GPU the GPU tests run on
 # where there is no real one), the Windows cross-build (the Rust target x86_64-pc-windows-gnu,
-# Debian's mingw-w64) and wine64 to run the Windows DLL in the tests, and the Python venv with
+# Debian's mingw-w64) and wine64 to run the Windows DLL in the tests, binutils' strip for the
+# FMU's Linux library, and the Python venv with
 # the pinned packages of tests/python/requirements.txt. Whatever cannot be installed stops the
 # set-up with a message saying which.
 set -euo pipefail
@@ -16,7 +17,7 @@ fi
 
 need=()
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need+=(fonts-dejavu-core)
-for p in libclang-dev libvulkan1 mesa-vulkan-drivers gcc-mingw-w64-x86-64 wine64; do
+for p in binutils libclang-dev libvulkan1 mesa-vulkan-drivers gcc-mingw-w64-x86-64 wine64; do
   dpkg -s "$p" >/dev/null 2>&1 || need+=("$p")
 done
 if [ ${#need[@]} -gt 0 ]; then
