@@ -118,10 +118,10 @@ impl Placed<'_> {
     }
 }
 
-/// Relative margin of [`overlap_witnessed`]: the ball it asks to lie inside both cells has
-/// this radius times the sum of their bounding radii, a thousand times the hull's and the
+/// Relative margin of the narrow phase's shortcuts ([`overlap_witnessed`], [`may_cut`]): a
+/// length of this times the cells' bounding radii, a thousand times the hull's and the
 /// clipper's own tolerances (1e-9 and 1e-12 of a size) and far above rounding.
-const WITNESS_MARGIN: f64 = 1e-6;
+const SHORTCUT_MARGIN: f64 = 1e-6;
 
 impl Placed<'_> {
     /// Whether the ball of radius `margin` (m) about world point `p` lies inside the cell by
@@ -144,8 +144,17 @@ impl Placed<'_> {
 /// proves nothing (stale, or near a surface) only sends the pair to the full test.
 pub fn overlap_witnessed(a: &Placed, b: &Placed, p: &V3) -> bool {
     // The margin also covers the rounding of positions far from the origin (1e-12 of them).
-    let margin = WITNESS_MARGIN * (a.radius() + b.radius()) + 1e-12 * (a.pos.norm() + b.pos.norm());
+    let margin =
+        SHORTCUT_MARGIN * (a.radius() + b.radius()) + 1e-12 * (a.pos.norm() + b.pos.norm());
     a.contains_ball(p, margin) && b.contains_ball(p, margin)
+}
+
+/// Whether the plane {x : normal·x = offset} may cut a cell held in the ball of radius `r`
+/// (m) about `c`. A ball inside the plane by the margin leaves the cell, and every part of it
+/// the clipper makes, strictly inside, so the cut would leave it unchanged and is skipped: the
+/// overlap is the same to the bit for a fraction of the distance passes.
+fn may_cut(normal: &V3, offset: f64, c: &V3, r: f64) -> bool {
+    normal.dot(c) - offset + r * (1.0 + SHORTCUT_MARGIN) + 1e-12 * c.norm() >= 0.0
 }
 
 /// A unit world axis along which `a` and `b` are apart, with the gap (m), trying `hint` first
@@ -205,7 +214,9 @@ pub fn poly_poly(a: &WorldPoly, b: &WorldPoly) -> Option<ContactGeometry> {
     if (b.center - a.center).norm() > a.radius + b.radius {
         return None;
     }
-    let planes: Vec<Plane> = b.poly.planes(TAG_B);
+    let planes: Vec<Plane> = (b.poly.planes(TAG_B).into_iter())
+        .filter(|p| may_cut(&p.normal, p.offset, &a.center, a.radius))
+        .collect();
     let mut clipped = <[FlatPoly; 2]>::default();
     overlap_geometry(
         &FlatPoly::from(&a.poly),
@@ -239,11 +250,13 @@ pub fn poly_poly_placed(a: &Placed, b: &Placed) -> Option<ContactGeometry> {
         buf.planes.clear();
         for f in &b.shape.poly.faces {
             let (normal, offset) = place_plane(f, &b.rot, &buf.b_vertices);
-            buf.planes.push(Plane {
-                normal,
-                offset,
-                tag: TAG_B,
-            });
+            if may_cut(&normal, offset, &a.pos, a.radius()) {
+                buf.planes.push(Plane {
+                    normal,
+                    offset,
+                    tag: TAG_B,
+                });
+            }
         }
         overlap_geometry(
             &buf.a,
@@ -381,270 +394,4 @@ fn wall_geometry(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn cube(center: V3, half: f64) -> WorldPoly {
-        let s = Shape::new(Polyhedron::cuboid(-V3::repeat(half), V3::repeat(half), 0));
-        WorldPoly::new(&s, &center, &M3::identity(), 1.0)
-    }
-
-    #[test]
-    fn overlapping_cubes_give_slab_volume_and_face_normal() {
-        let a = cube(V3::zeros(), 0.5);
-        // A smaller cube pressed into a's +x face: overlap slab 0.05 × 0.6 × 0.6.
-        let b = cube(V3::new(0.75, 0.1, 0.0), 0.3);
-        let g = poly_poly(&a, &b).unwrap();
-        assert!((g.volume - 0.018).abs() < 1e-12);
-        assert!((g.normal - V3::x()).norm() < 1e-12);
-        assert!((g.area - 0.36).abs() < 1e-12);
-        assert!((g.point - V3::new(0.475, 0.1, 0.0)).norm() < 1e-12);
-        assert!(poly_poly(&a, &cube(V3::new(1.01, 0.0, 0.0), 0.5)).is_none());
-    }
-
-    #[test]
-    fn separating_axis_is_found_for_apart_cubes_and_not_for_touching() {
-        let s = Shape::new(Polyhedron::cuboid(-V3::repeat(0.5), V3::repeat(0.5), 0));
-        let r = nalgebra::Rotation3::from_euler_angles(0.0, 0.0, 0.7).into_inner();
-        let a = Placed {
-            shape: &s,
-            pos: V3::zeros(),
-            rot: M3::identity(),
-            scale: 1.0,
-        };
-        let far = Placed {
-            shape: &s,
-            pos: V3::new(1.3, 0.4, 0.0),
-            rot: r,
-            scale: 1.0,
-        };
-        let (axis, gap) = separating_axis(&a, &far, None).unwrap();
-        assert!(gap > 0.0);
-        assert!(poly_poly(
-            &WorldPoly::new(&s, &a.pos, &a.rot, 1.0),
-            &WorldPoly::new(&s, &far.pos, &r, 1.0)
-        )
-        .is_none());
-        // The found axis works again as a hint.
-        assert_eq!(separating_axis(&a, &far, Some(axis)), Some((axis, gap)));
-        // Along x, the gap to a unit cube 1.3 away turned by 0.7 rad about z is known.
-        let (_, gx) = separating_axis(&a, &far, Some(V3::x())).unwrap();
-        let half = 0.5 * (0.7f64.cos() + 0.7f64.sin());
-        assert!((gx - (1.3 - 0.5 - half)).abs() < 1e-12);
-        let near = Placed {
-            shape: &s,
-            pos: V3::new(0.9, 0.0, 0.0),
-            rot: M3::identity(),
-            scale: 1.0,
-        };
-        assert!(separating_axis(&a, &near, None).is_none());
-    }
-
-    #[test]
-    fn cube_in_floor_gives_depth_and_winkler_energy() {
-        let a = cube(V3::new(0.0, 0.0, 0.4), 0.5);
-        let g = poly_halfspace(&a, &V3::zeros(), &V3::z()).unwrap();
-        assert!((g.volume - 0.1).abs() < 1e-12);
-        assert!((g.area - 1.0).abs() < 1e-12);
-        // Winkler energy ∫ k_v h dV = k_v · V · depth(centroid) = k_v · 0.1 · 0.05.
-        assert!((g.elastic_factor - 0.05).abs() < 1e-12);
-    }
-
-    /// Bit patterns of every field, so that two geometries compare to the bit.
-    fn bits(g: &Option<ContactGeometry>) -> Option<[u64; 9]> {
-        g.map(|g| {
-            [
-                g.normal.x,
-                g.normal.y,
-                g.normal.z,
-                g.point.x,
-                g.point.y,
-                g.point.z,
-                g.volume,
-                g.area,
-                g.elastic_factor,
-            ]
-            .map(f64::to_bits)
-        })
-    }
-
-    #[test]
-    fn placed_cells_give_their_world_copies_geometry_and_full_scans_gaps_to_the_bit() {
-        // Random convex cells (hulls of 12 to 30 points, a seeded stream) in random poses,
-        // many of them overlapping; larger and smaller cells alternate, so the thread's
-        // buffers are reused after holding more than the next pair needs.
-        let mut uniform = uniform_stream(0x2545_f491_4f6c_dd1d);
-        let shapes = random_shapes(&mut uniform);
-        let (mut pairs, mut walls, mut apart) = (0, 0, 0);
-        for t in 0..400 {
-            let a = random_pose(&shapes[t % 8], t, &mut uniform);
-            let b = random_pose(&shapes[(t * 3 + 1) % 8], t, &mut uniform);
-            // The gap along an axis, its scan cut short, is the full scan's: b moved off
-            // along the axis, so that about half the axes separate.
-            let d = V3::new(uniform(), uniform(), uniform()).normalize();
-            let off = Placed {
-                pos: b.pos + (1.0 + uniform()) * d,
-                ..b
-            };
-            let ((alo, ahi), (blo, bhi)) = (a.extent(&d), off.extent(&d));
-            let full = (blo - ahi).max(alo - bhi);
-            let want = (full > 0.0).then_some(full.to_bits());
-            assert_eq!(a.gap_along(&off, &d).map(f64::to_bits), want, "axis {t}");
-            apart += usize::from(want.is_some());
-            let world = |p: &Placed| WorldPoly::new(p.shape, &p.pos, &p.rot, p.scale);
-            let want = poly_poly(&world(&a), &world(&b));
-            assert_eq!(bits(&poly_poly_placed(&a, &b)), bits(&want), "pair {t}");
-            pairs += usize::from(want.is_some());
-            let n = V3::new(uniform(), uniform(), uniform()).normalize();
-            let p = a.pos + 0.3 * n;
-            let want = poly_halfspace(&world(&a), &p, &n);
-            assert_eq!(
-                bits(&poly_halfspace_placed(&a, &p, &n)),
-                bits(&want),
-                "wall {t}"
-            );
-            walls += usize::from(want.is_some());
-        }
-        // Enough of them touch for the comparison to mean something.
-        assert!(
-            pairs > 100 && walls > 300,
-            "{pairs} pairs and {walls} walls touched"
-        );
-        assert!(apart > 50 && apart < 350, "{apart} of 400 axes separate");
-    }
-
-    /// A seeded stream of numbers uniform on [−0.5, 0.5) (xorshift).
-    fn uniform_stream(mut state: u64) -> impl FnMut() -> f64 {
-        move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        }
-    }
-
-    /// Eight random convex cells: hulls of 12 to 30 points.
-    fn random_shapes(uniform: &mut impl FnMut() -> f64) -> Vec<Shape> {
-        (0..8)
-            .map(|k| {
-                let pts: Vec<V3> = (0..12 + 6 * (k % 4))
-                    .map(|_| V3::new(uniform(), uniform(), uniform()))
-                    .collect();
-                Shape::new(crate::geom::hull::convex_hull(&pts).unwrap())
-            })
-            .collect()
-    }
-
-    /// `shape` in a random pose near (t, t, t), scaled by 0.5 to 1.5.
-    fn random_pose<'a>(
-        shape: &'a Shape,
-        t: usize,
-        uniform: &mut impl FnMut() -> f64,
-    ) -> Placed<'a> {
-        Placed {
-            shape,
-            pos: V3::new(uniform(), uniform(), uniform()) * 0.8 + V3::repeat(t as f64),
-            rot: nalgebra::Rotation3::from_euler_angles(
-                6.0 * uniform(),
-                6.0 * uniform(),
-                6.0 * uniform(),
-            )
-            .into_inner(),
-            scale: 1.0 + uniform(),
-        }
-    }
-
-    #[test]
-    fn a_witness_inside_both_cells_by_the_margin_proves_overlap() {
-        // Unit cubes 0.9 apart along x overlap in the slab 0.4 ≤ x ≤ 0.5.
-        let s = Shape::new(Polyhedron::cuboid(-V3::repeat(0.5), V3::repeat(0.5), 0));
-        let at = |x: f64| Placed {
-            shape: &s,
-            pos: V3::new(x, 0.0, 0.0),
-            rot: M3::identity(),
-            scale: 1.0,
-        };
-        let (a, b) = (at(0.0), at(0.9));
-        let margin = WITNESS_MARGIN * 2.0 * s.radius + 1e-12 * 0.9;
-        let witnessed = |x: f64| overlap_witnessed(&a, &b, &V3::new(x, 0.1, -0.2));
-        assert!(witnessed(0.45));
-        assert!(witnessed(0.4 + 2.0 * margin) && witnessed(0.5 - 2.0 * margin));
-        assert!(!witnessed(0.4 + 0.5 * margin) && !witnessed(0.5 - 0.5 * margin));
-        assert!(!witnessed(0.3) && !witnessed(0.6));
-        // Touching cubes share no ball, whatever the point.
-        assert!(!overlap_witnessed(&a, &at(1.0), &V3::new(0.5, 0.0, 0.0)));
-    }
-
-    #[test]
-    fn a_witnessed_pair_has_no_separating_axis_and_overlap_centroids_are_witnesses() {
-        // Random hull pairs in random poses: wherever a point is accepted as a witness, the
-        // full axis scan finds no separation; the overlap's own centroid is accepted for
-        // nearly every overlapping pair, and no point is for a pair the scan separates.
-        let mut uniform = uniform_stream(0x9e37_79b9_7f4a_7c15);
-        let shapes = random_shapes(&mut uniform);
-        let (mut overlapping, mut centroids, mut separated, mut accepted) = (0, 0, 0, 0);
-        for t in 0..400 {
-            let a = random_pose(&shapes[t % 8], t, &mut uniform);
-            let b = random_pose(&shapes[(t * 5 + 3) % 8], t, &mut uniform);
-            // Moved off along a random direction, so that a fair share come apart.
-            let d = V3::new(uniform(), uniform(), uniform()).normalize();
-            let b = Placed {
-                pos: b.pos + (0.5 + uniform()) * d,
-                ..b
-            };
-            let scan = separating_axis(&a, &b, None);
-            separated += usize::from(scan.is_some());
-            let centroid = poly_poly_placed(&a, &b).map(|g| g.point);
-            if let Some(p) = centroid {
-                overlapping += 1;
-                centroids += usize::from(overlap_witnessed(&a, &b, &p));
-            }
-            let others = [a.pos, b.pos, (a.pos + b.pos) / 2.0];
-            for p in centroid.iter().chain(&others) {
-                if overlap_witnessed(&a, &b, p) {
-                    accepted += 1;
-                    assert!(
-                        scan.is_none(),
-                        "pair {t}: witness {p:?} of a separated pair"
-                    );
-                }
-            }
-        }
-        assert!(
-            overlapping > 100 && separated > 100,
-            "{overlapping} overlap, {separated} apart"
-        );
-        assert!(
-            centroids * 20 >= overlapping * 19,
-            "{centroids} of {overlapping} centroids"
-        );
-        assert!(accepted > centroids, "{accepted} points accepted");
-    }
-
-    #[test]
-    fn placed_turned_cubes_give_the_slab() {
-        let big = Shape::new(Polyhedron::cuboid(-V3::repeat(0.5), V3::repeat(0.5), 0));
-        let small = Shape::new(Polyhedron::cuboid(-V3::repeat(0.3), V3::repeat(0.3), 0));
-        let rot = nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.0).into_inner();
-        let at = V3::new(-2.0, 5.0, 1.0);
-        let a = Placed {
-            shape: &big,
-            pos: at,
-            rot,
-            scale: 1.0,
-        };
-        // The small cube pressed 0.05 into a's +x face, in a's frame: the slab of the test
-        // above, turned and moved.
-        let b = Placed {
-            shape: &small,
-            pos: at + rot * V3::new(0.75, 0.1, 0.0),
-            rot,
-            scale: 1.0,
-        };
-        let g = poly_poly_placed(&a, &b).unwrap();
-        assert!((g.volume - 0.018).abs() < 1e-12);
-        assert!((g.normal - rot * V3::x()).norm() < 1e-12);
-        assert!((g.area - 0.36).abs() < 1e-12);
-        assert!((g.point - (at + rot * V3::new(0.475, 0.1, 0.0))).norm() < 1e-12);
-    }
-}
+mod tests;
