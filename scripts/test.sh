@@ -14,9 +14,8 @@ cargo clippy --release --all-targets -- -D warnings
 # (scripts/pack.sh builds without them, and cargo test would then build wgpu and the rest a
 # second time: 6 min 15 s for this build against 3 min 44 s + 4 min 13 s, BENCHMARKS.md.)
 cargo build --release --all-targets
-# The FMU with both binaries, as scripts/pack.sh writes it, from the build above.
-bash scripts/windows_dll.sh
-./target/release/conecrusher pack --windows-dll target/x86_64-pc-windows-gnu/release/ConeCrusher.dll
+# The FMU with both binaries, stripped, from the build above: the one packing path.
+bash scripts/pack.sh --built
 # The Rust tests and the Python suite run side by side: each keeps about one of the two cores
 # busy (BENCHMARKS.md). The Python suite writes only under pytest's tmp_path and reads the FMU
 # packed above, the CLI, scripts/ and resources/, none of which cargo test writes. Its report
