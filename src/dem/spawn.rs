@@ -198,24 +198,14 @@ impl Engine {
                 }
             }
         };
-        self.contacts = self
-            .contacts
-            .iter()
-            .filter_map(|&(k, xi)| remap(k).map(|k| (k, xi)))
-            .collect();
-        self.contacts.sort_by_key(|c| c.0);
+        self.contacts = remap_keyed(&self.contacts, remap);
+        self.witnesses = remap_keyed(&self.witnesses, remap);
         self.separations = self
             .separations
             .iter()
             .filter_map(|&(k, a, gap)| remap(k).map(|k| (k, a, gap)))
             .collect();
         self.separations.sort_by_key(|c| c.0);
-        self.witnesses = self
-            .witnesses
-            .iter()
-            .filter_map(|&(k, p)| remap(k).map(|k| (k, p)))
-            .collect();
-        self.witnesses.sort_by_key(|c| c.0);
         self.settle.clear();
         self.pair_list.invalidate();
         self.bond_stage.invalidate();
@@ -281,4 +271,15 @@ mod tests {
         assert!((gamma_1p(1.0) - 1.0).abs() < 1e-12);
         assert!((gamma_1p(0.5) - std::f64::consts::PI.sqrt() / 2.0).abs() < 1e-12);
     }
+}
+
+/// The entries of a list of (contact key, vector) whose bodies survive, under their new keys
+/// (`remap`), sorted by key again: the tangential springs and the overlap witnesses.
+fn remap_keyed(list: &[(u64, V3)], remap: impl Fn(u64) -> Option<u64>) -> Vec<(u64, V3)> {
+    let mut out: Vec<(u64, V3)> = list
+        .iter()
+        .filter_map(|&(k, v)| remap(k).map(|k| (k, v)))
+        .collect();
+    out.sort_by_key(|c| c.0);
+    out
 }
