@@ -262,17 +262,6 @@ fn gamma_1p(x: f64) -> f64 {
     (2.0 * std::f64::consts::PI).sqrt() * t.powf(z + 0.5) * (-t).exp() * a
 }
 
-#[cfg(test)]
-mod tests {
-    use super::gamma_1p;
-
-    #[test]
-    fn gamma_matches_known_values() {
-        assert!((gamma_1p(1.0) - 1.0).abs() < 1e-12);
-        assert!((gamma_1p(0.5) - std::f64::consts::PI.sqrt() / 2.0).abs() < 1e-12);
-    }
-}
-
 /// The entries of a list of (contact key, vector) whose bodies survive, under their new keys
 /// (`remap`), sorted by key again: the tangential springs and the overlap witnesses.
 fn remap_keyed(list: &[(u64, V3)], remap: impl Fn(u64) -> Option<u64>) -> Vec<(u64, V3)> {
@@ -282,4 +271,15 @@ fn remap_keyed(list: &[(u64, V3)], remap: impl Fn(u64) -> Option<u64>) -> Vec<(u
         .collect();
     out.sort_by_key(|c| c.0);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::gamma_1p;
+
+    #[test]
+    fn gamma_matches_known_values() {
+        assert!((gamma_1p(1.0) - 1.0).abs() < 1e-12);
+        assert!((gamma_1p(0.5) - std::f64::consts::PI.sqrt() / 2.0).abs() < 1e-12);
+    }
 }
