@@ -116,14 +116,7 @@ impl Placed<'_> {
         let g = (blo - ahi).max(alo - bhi);
         (g > 0.0).then_some(g)
     }
-}
 
-/// Relative margin of the narrow phase's shortcuts ([`overlap_witnessed`], [`may_cut`]): a
-/// length of this times the cells' bounding radii, a thousand times the hull's and the
-/// clipper's own tolerances (1e-9 and 1e-12 of a size) and far above rounding.
-const SHORTCUT_MARGIN: f64 = 1e-6;
-
-impl Placed<'_> {
     /// Whether the ball of radius `margin` (m) about world point `p` lies inside the cell by
     /// every face plane (each through its face's first vertex).
     fn contains_ball(&self, p: &V3, margin: f64) -> bool {
@@ -137,15 +130,25 @@ impl Placed<'_> {
     }
 }
 
+/// Relative margin of the narrow phase's shortcuts ([`overlap_witnessed`], [`may_cut`]): a
+/// length of this times the cells' bounding radii, a thousand times the hull's and the
+/// clipper's own tolerances (1e-9 and 1e-12 of a size) and far above rounding.
+const SHORTCUT_MARGIN: f64 = 1e-6;
+
+/// The length (m) by which a shortcut's test must clear: [`SHORTCUT_MARGIN`] of the bounding
+/// radii `radii` (m), plus 1e-12 of `reach` (m), the distance of the points tested from the
+/// origin, for the rounding of positions far from it.
+fn shortcut_margin(radii: f64, reach: f64) -> f64 {
+    SHORTCUT_MARGIN * radii + 1e-12 * reach
+}
+
 /// Whether world point `p` (m) proves that `a` and `b` overlap: a small ball about it lies
 /// inside both, so no axis separates them and [`separating_axis`] would answer `None`. The
 /// last step's overlap centroid is such a point for most pairs in contact, and testing it
 /// costs one plane per face instead of a projection of both cells per axis. A point that
 /// proves nothing (stale, or near a surface) only sends the pair to the full test.
 pub fn overlap_witnessed(a: &Placed, b: &Placed, p: &V3) -> bool {
-    // The margin also covers the rounding of positions far from the origin (1e-12 of them).
-    let margin =
-        SHORTCUT_MARGIN * (a.radius() + b.radius()) + 1e-12 * (a.pos.norm() + b.pos.norm());
+    let margin = shortcut_margin(a.radius() + b.radius(), a.pos.norm() + b.pos.norm());
     a.contains_ball(p, margin) && b.contains_ball(p, margin)
 }
 
@@ -154,7 +157,7 @@ pub fn overlap_witnessed(a: &Placed, b: &Placed, p: &V3) -> bool {
 /// the clipper makes, strictly inside, so the cut would leave it unchanged and is skipped: the
 /// overlap is the same to the bit for a fraction of the distance passes.
 fn may_cut(normal: &V3, offset: f64, c: &V3, r: f64) -> bool {
-    normal.dot(c) - offset + r * (1.0 + SHORTCUT_MARGIN) + 1e-12 * c.norm() >= 0.0
+    normal.dot(c) - offset + r + shortcut_margin(r, c.norm()) >= 0.0
 }
 
 /// A unit world axis along which `a` and `b` are apart, with the gap (m), trying `hint` first
@@ -214,9 +217,8 @@ pub fn poly_poly(a: &WorldPoly, b: &WorldPoly) -> Option<ContactGeometry> {
     if (b.center - a.center).norm() > a.radius + b.radius {
         return None;
     }
-    let planes: Vec<Plane> = (b.poly.planes(TAG_B).into_iter())
-        .filter(|p| may_cut(&p.normal, p.offset, &a.center, a.radius))
-        .collect();
+    let mut planes: Vec<Plane> = b.poly.planes(TAG_B);
+    planes.retain(|p| may_cut(&p.normal, p.offset, &a.center, a.radius));
     let mut clipped = <[FlatPoly; 2]>::default();
     overlap_geometry(
         &FlatPoly::from(&a.poly),

@@ -100,11 +100,7 @@ fn placed_cells_give_their_world_copies_geometry_and_full_scans_gaps_to_the_bit(
         let b = random_pose(&shapes[(t * 3 + 1) % 8], t, &mut uniform);
         // The gap along an axis, its scan cut short, is the full scan's: b moved off
         // along the axis, so that about half the axes separate.
-        let d = V3::new(uniform(), uniform(), uniform()).normalize();
-        let off = Placed {
-            pos: b.pos + (1.0 + uniform()) * d,
-            ..b
-        };
+        let (off, d) = moved_off(b, 1.0, &mut uniform);
         let ((alo, ahi), (blo, bhi)) = (a.extent(&d), off.extent(&d));
         let full = (blo - ahi).max(alo - bhi);
         let want = (full > 0.0).then_some(full.to_bits());
@@ -169,6 +165,13 @@ fn random_pose<'a>(shape: &'a Shape, t: usize, uniform: &mut impl FnMut() -> f64
     }
 }
 
+/// `p` moved by `least` to `least` + 1 along a random direction, and that direction.
+fn moved_off<'a>(p: Placed<'a>, least: f64, uniform: &mut impl FnMut() -> f64) -> (Placed<'a>, V3) {
+    let d = V3::new(uniform(), uniform(), uniform()).normalize();
+    let pos = p.pos + (least + uniform()) * d;
+    (Placed { pos, ..p }, d)
+}
+
 #[test]
 fn a_witness_inside_both_cells_by_the_margin_proves_overlap() {
     // Unit cubes 0.9 apart along x overlap in the slab 0.4 ≤ x ≤ 0.5.
@@ -180,7 +183,7 @@ fn a_witness_inside_both_cells_by_the_margin_proves_overlap() {
         scale: 1.0,
     };
     let (a, b) = (at(0.0), at(0.9));
-    let margin = SHORTCUT_MARGIN * 2.0 * s.radius + 1e-12 * 0.9;
+    let margin = shortcut_margin(2.0 * s.radius, 0.9);
     let witnessed = |x: f64| overlap_witnessed(&a, &b, &V3::new(x, 0.1, -0.2));
     assert!(witnessed(0.45));
     assert!(witnessed(0.4 + 2.0 * margin) && witnessed(0.5 - 2.0 * margin));
@@ -202,11 +205,7 @@ fn a_witnessed_pair_has_no_separating_axis_and_overlap_centroids_are_witnesses()
         let a = random_pose(&shapes[t % 8], t, &mut uniform);
         let b = random_pose(&shapes[(t * 5 + 3) % 8], t, &mut uniform);
         // Moved off along a random direction, so that a fair share come apart.
-        let d = V3::new(uniform(), uniform(), uniform()).normalize();
-        let b = Placed {
-            pos: b.pos + (0.5 + uniform()) * d,
-            ..b
-        };
+        let (b, _) = moved_off(b, 0.5, &mut uniform);
         let scan = separating_axis(&a, &b, None);
         separated += usize::from(scan.is_some());
         let centroid = poly_poly_placed(&a, &b).map(|g| g.point);
