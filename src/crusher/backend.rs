@@ -100,8 +100,9 @@ impl Crusher {
     }
 
     /// Why only the CPU can step this scene, if it cannot run on the device: the device
-    /// step neither swaps whole rocks for their cells nor refines crumbling cells (both
-    /// change the bodies within a batch of device steps).
+    /// step neither swaps whole rocks for their cells (checked after every step, within a
+    /// batch of device steps) nor refines crumbling cells (the beds of sub-cells exhaust
+    /// lavapipe's loop budget, and no GPU has run them yet: docs/gpu.md).
     pub fn cpu_only(&self) -> Option<&'static str> {
         let f = &self.scene.fidelity;
         match (f.whole_rocks, f.refine_into > 0) {

@@ -409,6 +409,16 @@ impl DeviceEngine {
         let flag = self.gpu.download(&self.l()?.guard, 8)?;
         let first = u32::from_le_bytes([flag[0], flag[1], flag[2], flag[3]]);
         let overflow = u32::from_le_bytes([flag[4], flag[5], flag[6], flag[7]]);
+        if overflow == 3 {
+            return Err(format!(
+                "the device's compiler ended a contact stage's loops before their end by step \
+                 {}: it stops every loop of an invocation after a fixed number of iterations \
+                 in all (lavapipe: 65,535), and a cell with this many neighbours needs more, \
+                 so contacts would be missed; run the scene on the CPU (--backend cpu) or on \
+                 a GPU without that limit",
+                self.steps
+            ));
+        }
         if overflow != 0 {
             return Err(format!(
                 "a cell had more contact partners than the device keeps ({} candidates or \

@@ -200,7 +200,8 @@ struct Node {
 // bodies' list starts (n_bodies + 1) and the lists (face << 1 | side).
 @group(0) @binding(6) var<storage, read> geom_u32: array<u32>;
 // guard[0]: 1 + index of the first body found non-finite (0: all finite); guard[1]: contact
-// slots overflowed; guard[2]: a body the discharge pass may remove (see Params.watch).
+// slots overflowed (1: candidates, 2: contacts, 3: an invocation ran out of loop iterations,
+// see `loops_completed`); guard[2]: a body the discharge pass may remove (see Params.watch).
 @group(0) @binding(7) var<storage, read_write> guard: array<atomic<u32>>;
 // Cell vertices in their body frames at unit scale, xyz; from prm.geom_planes the cell faces'
 // planes (outward normal xyz, offset w at unit scale), in the faces' order.
@@ -289,4 +290,23 @@ fn half_kick(b: ptr<function, Body>, h: f32) {
     var pi = qinv_rot(q, (*b).w.xyz) * inertia;
     pi += qinv_rot(q, (*b).torque.xyz) * h;
     (*b).w = vec4<f32>(qrot(q, pi / inertia), (*b).w.w);
+}
+
+// Whether this invocation's loops can still iterate: a loop of two iterations, whose count the
+// compiler cannot know (it is `prm.n_bodies`, capped), run to its end. Some drivers end every
+// loop of an invocation once all of its loops together have iterated a fixed number of times
+// (llvmpipe, lavapipe's compiler: 65,535 iterations an invocation, shared by all its loops),
+// with no error: a cell with many candidates then leaves the rest of them, and a clip its
+// last faces, undone. Called after an invocation's loops, this loop stops short only if the
+// budget is spent, so whatever was cut is known.
+fn loops_completed() -> bool {
+    let want = min(prm.n_bodies, 2u);
+    var done = 0u;
+    loop {
+        done++;
+        if (done >= want) {
+            break;
+        }
+    }
+    return done >= want;
 }
