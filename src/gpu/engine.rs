@@ -191,6 +191,22 @@ struct Ledger {
     run_dissipated: f64,
 }
 
+/// What the guard says when a contact stage's loops were cut short (`loops_completed` in
+/// shaders/step/common.wgsl): some drivers end every loop of an invocation after a fixed
+/// number of iterations in all, and a cell with many neighbours needs more.
+const LOOPS_CUT: &str = "the device's compiler ended a contact stage's loops before their end: \
+    it stops every loop of an invocation after a fixed number of iterations in all (lavapipe: \
+    65,535), and a cell with this many neighbours needs more, so contacts were missed";
+
+/// The clause added to an instability when the loops were cut too (which may be its cause).
+fn cut_too(cut: bool) -> String {
+    if cut {
+        format!("; and {LOOPS_CUT}, which may be why")
+    } else {
+        String::new()
+    }
+}
+
 impl Ledger {
     /// Close this upload's account into the run's and start a new one.
     fn next_upload(&mut self) {
@@ -364,8 +380,15 @@ impl DeviceEngine {
         while left > 0 {
             let k = left.min(walls::RECORD_STEPS as u64 / 2);
             self.submit(k)?;
-            self.check_flags()?;
-            self.check_energy()?;
+            let cut = self.check_flags()?;
+            self.check_energy(cut)?;
+            if cut {
+                return Err(format!(
+                    "{} by step {}; run the scene on the CPU (--backend cpu) or on a GPU \
+                     without that limit",
+                    LOOPS_CUT, self.steps
+                ));
+            }
             left -= k;
         }
         Ok(())
@@ -405,21 +428,15 @@ impl DeviceEngine {
         Ok(())
     }
 
-    fn check_flags(&self) -> Result<(), String> {
+    /// The guard flags: an error for a cell with more partners than the device keeps and for
+    /// a non-finite body; `Ok(true)` when a contact stage's loops were cut short (reported
+    /// after the energy guard, whose message then says so too: see [`LOOPS_CUT`]).
+    fn check_flags(&self) -> Result<bool, String> {
         let flag = self.gpu.download(&self.l()?.guard, 8)?;
         let first = u32::from_le_bytes([flag[0], flag[1], flag[2], flag[3]]);
         let overflow = u32::from_le_bytes([flag[4], flag[5], flag[6], flag[7]]);
-        if overflow == 3 {
-            return Err(format!(
-                "the device's compiler ended a contact stage's loops before their end by step \
-                 {}: it stops every loop of an invocation after a fixed number of iterations \
-                 in all (lavapipe: 65,535), and a cell with this many neighbours needs more, \
-                 so contacts would be missed; run the scene on the CPU (--backend cpu) or on \
-                 a GPU without that limit",
-                self.steps
-            ));
-        }
-        if overflow != 0 {
+        let cut = overflow == 3;
+        if overflow != 0 && !cut {
             return Err(format!(
                 "a cell had more contact partners than the device keeps ({} candidates or \
                  {MAX_PAIRS} contacts with cells of larger index) by step {}",
@@ -428,16 +445,17 @@ impl DeviceEngine {
         }
         if first != 0 {
             return Err(format!(
-                "the device step went unstable: body {} is no longer finite after step {}",
+                "the device step went unstable: body {} is no longer finite after step {}{}",
                 first - 1,
-                self.steps
+                self.steps,
+                cut_too(cut)
             ));
         }
-        Ok(())
+        Ok(cut)
     }
 
     /// The energy guard over the records of the steps not checked yet.
-    fn check_energy(&mut self) -> Result<(), String> {
+    fn check_energy(&mut self, cut: bool) -> Result<(), String> {
         let m = self.machine()?;
         let l = self.l()?;
         let fresh = (self.steps - self.ledger.checked) as usize;
@@ -478,7 +496,8 @@ impl DeviceEngine {
         Err(format!(
             "the device step went unstable: the energy grew by {gain:.3e} J with no work put \
              in (the run's scale {scale:.3e} J) by step {at}; fastest body {body}; dt = \
-             {dt:.3e} s, dt_crit = {dt_crit:.3e} s"
+             {dt:.3e} s, dt_crit = {dt_crit:.3e} s{}",
+            cut_too(cut)
         ))
     }
 
