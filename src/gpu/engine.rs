@@ -191,7 +191,7 @@ struct Ledger {
     run_dissipated: f64,
 }
 
-/// What the guard says when a contact stage's loops were cut short (`loops_completed` in
+/// What the guard says when a contact stage's loops were cut short (`flag_if_loops_cut` in
 /// shaders/step/common.wgsl): some drivers end every loop of an invocation after a fixed
 /// number of iterations in all, and a cell with many neighbours needs more.
 const LOOPS_CUT: &str = "the device's compiler ended a contact stage's loops before their end: \

@@ -201,7 +201,7 @@ struct Node {
 @group(0) @binding(6) var<storage, read> geom_u32: array<u32>;
 // guard[0]: 1 + index of the first body found non-finite (0: all finite); guard[1]: contact
 // slots overflowed (1: candidates, 2: contacts, 3: an invocation ran out of loop iterations,
-// see `loops_completed`); guard[2]: a body the discharge pass may remove (see Params.watch).
+// see `flag_if_loops_cut`); guard[2]: a body the discharge pass may remove (see Params.watch).
 @group(0) @binding(7) var<storage, read_write> guard: array<atomic<u32>>;
 // Cell vertices in their body frames at unit scale, xyz; from prm.geom_planes the cell faces'
 // planes (outward normal xyz, offset w at unit scale), in the faces' order.
@@ -298,8 +298,8 @@ fn half_kick(b: ptr<function, Body>, h: f32) {
 // (llvmpipe, lavapipe's compiler: 65,535 iterations an invocation, shared by all its loops),
 // with no error: a cell with many candidates then leaves the rest of them, and a clip its
 // last faces, undone. Called after an invocation's loops, this loop stops short only if the
-// budget is spent, so whatever was cut is known.
-fn loops_completed() -> bool {
+// budget is spent, and then guard[1] says so (3), so whatever was cut is known.
+fn flag_if_loops_cut() {
     let want = min(prm.n_bodies, 2u);
     var done = 0u;
     loop {
@@ -308,5 +308,7 @@ fn loops_completed() -> bool {
             break;
         }
     }
-    return done >= want;
+    if (done < want) {
+        atomicMax(&guard[1], 3u);
+    }
 }

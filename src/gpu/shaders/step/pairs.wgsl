@@ -380,9 +380,7 @@ fn pairs_stage(@builtin(global_invocation_id) id: vec3<u32>) {
     for (var t = used; t < MAX_PAIRS; t++) {
         hist[(k * MAX_PAIRS + t) * SLOT] = vec4<f32>(0.0);
     }
-    if (!loops_completed()) {
-        atomicMax(&guard[1], 3u);
-    }
+    flag_if_loops_cut();
     // Only these two fields of body k are written here; other invocations read the others.
     bodies[k].cforce = vec4<f32>(force, volume);
     bodies[k].ctorque = vec4<f32>(torque, energy);
@@ -416,9 +414,7 @@ fn contacts_stage(@builtin(global_invocation_id) id: vec3<u32>) {
             }
         }
     }
-    if (!loops_completed()) {
-        atomicMax(&guard[1], 3u);
-    }
+    flag_if_loops_cut();
     bodies[k].cforce = f;
     bodies[k].ctorque = vec4<f32>(torque, bodies[k].ctorque.w);
 }
