@@ -44,11 +44,19 @@ const STEP_WGSL: [&str; 8] = [
     include_str!("shaders/step/gather.wgsl"),
 ];
 
-/// The step's shader: the registry's law constants, the bond laws, the step's stages.
+/// The step's shader: the registry's law constants, the bond laws, the host's slot counts
+/// and guard bits (so the two sides cannot disagree), the step's stages.
 pub(crate) fn shader() -> String {
+    let host = format!(
+        "const MAX_PAIRS: u32 = {MAX_PAIRS}u;\nconst MAX_CANDIDATES: u32 = {MAX_CANDIDATES}u;\n\
+         const GUARD_CANDIDATES: u32 = {GUARD_CANDIDATES}u;\n\
+         const GUARD_CONTACTS: u32 = {GUARD_CONTACTS}u;\n\
+         const GUARD_LOOPS_CUT: u32 = {GUARD_LOOPS_CUT}u;\n"
+    );
     let laws = [
         crate::dem::bondlaw::wgsl_law_constants().as_str(),
         super::bond_laws::LAWS_WGSL,
+        host.as_str(),
     ]
     .concat();
     std::iter::once(laws.as_str())
@@ -78,6 +86,14 @@ const NODE_BYTES: usize = std::mem::size_of::<layout::Node>();
 const STATE_BYTES: usize = std::mem::size_of::<layout::State>();
 /// Contact slots per body (partners of larger index).
 pub(super) const MAX_PAIRS: usize = 12;
+/// Broad-phase candidates a cell keeps per step.
+const MAX_CANDIDATES: usize = 48;
+/// guard[1]'s bits: a cell had more candidates than [`MAX_CANDIDATES`], more contacts than
+/// [`MAX_PAIRS`], or an invocation's loops were cut short ([`LOOPS_CUT`]). Bits, so that
+/// one kind of trouble never hides another.
+const GUARD_CANDIDATES: u32 = 1;
+const GUARD_CONTACTS: u32 = 2;
+const GUARD_LOOPS_CUT: u32 = 4;
 /// Bytes of one cell-contact slot (spring and partner, force and volume, partner's torque).
 const SLOT_BYTES: usize = std::mem::size_of::<layout::ContactSlot>();
 
@@ -430,17 +446,31 @@ impl DeviceEngine {
 
     /// The guard flags: an error for a cell with more partners than the device keeps and for
     /// a non-finite body; `Ok(true)` when a contact stage's loops were cut short (reported
-    /// after the energy guard, whose message then says so too: see [`LOOPS_CUT`]).
+    /// after the energy guard, whose message then says so too: see [`LOOPS_CUT`]). Each kind
+    /// of trouble has its own bit (`GUARD_*` in shaders/step/common.wgsl), so every one found
+    /// is named.
     fn check_flags(&self) -> Result<bool, String> {
         let flag = self.gpu.download(&self.l()?.guard, 8)?;
         let first = u32::from_le_bytes([flag[0], flag[1], flag[2], flag[3]]);
-        let overflow = u32::from_le_bytes([flag[4], flag[5], flag[6], flag[7]]);
-        let cut = overflow == 3;
-        if overflow != 0 && !cut {
+        let bits = u32::from_le_bytes([flag[4], flag[5], flag[6], flag[7]]);
+        let cut = bits & GUARD_LOOPS_CUT != 0;
+        let full = [
+            (GUARD_CANDIDATES, format!("{MAX_CANDIDATES} candidates")),
+            (
+                GUARD_CONTACTS,
+                format!("{MAX_PAIRS} contacts with cells of larger index"),
+            ),
+        ]
+        .into_iter()
+        .filter(|(bit, _)| bits & bit != 0)
+        .map(|(_, what)| what)
+        .collect::<Vec<_>>();
+        if !full.is_empty() {
             return Err(format!(
-                "a cell had more contact partners than the device keeps ({} candidates or \
-                 {MAX_PAIRS} contacts with cells of larger index) by step {}",
-                48, self.steps
+                "a cell had more contact partners than the device keeps ({}) by step {}{}",
+                full.join(" and "),
+                self.steps,
+                cut_too(cut)
             ));
         }
         if first != 0 {

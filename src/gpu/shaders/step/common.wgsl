@@ -199,9 +199,12 @@ struct Node {
 // vertex indices (counter-clockwise about the outward normal); from prm.geom_incidence the
 // bodies' list starts (n_bodies + 1) and the lists (face << 1 | side).
 @group(0) @binding(6) var<storage, read> geom_u32: array<u32>;
-// guard[0]: 1 + index of the first body found non-finite (0: all finite); guard[1]: contact
-// slots overflowed (1: candidates, 2: contacts, 3: an invocation ran out of loop iterations,
-// see `flag_if_loops_cut`); guard[2]: a body the discharge pass may remove (see Params.watch).
+// guard[0]: 1 + index of the first body found non-finite (0: all finite); guard[1]: a bit
+// for each kind of trouble, so that one never hides another (GUARD_CANDIDATES: a cell had
+// more candidates than it keeps; GUARD_CONTACTS: more contacts; GUARD_LOOPS_CUT: an
+// invocation ran out of loop iterations, see `flag_if_loops_cut`); guard[2]: a body the
+// discharge pass may remove (see Params.watch).
+// (MAX_PAIRS, MAX_CANDIDATES and the GUARD_* bits come from the host: `shader()` in engine.rs.)
 @group(0) @binding(7) var<storage, read_write> guard: array<atomic<u32>>;
 // Cell vertices in their body frames at unit scale, xyz; from prm.geom_planes the cell faces'
 // planes (outward normal xyz, offset w at unit scale), in the faces' order.
@@ -216,9 +219,7 @@ struct Node {
 @group(0) @binding(10) var<storage, read_write> hist: array<vec4<f32>>;
 @group(0) @binding(11) var<storage, read_write> machine: Machine;
 
-const MAX_PAIRS: u32 = 12u;
 const SLOT: u32 = 3u;
-const MAX_CANDIDATES: u32 = 48u;
 const MAX_POLY: u32 = 40u;
 
 // The part of a body's displacement since upload below a POS_QUANTUM, m (kept in three
@@ -298,7 +299,7 @@ fn half_kick(b: ptr<function, Body>, h: f32) {
 // (llvmpipe, lavapipe's compiler: 65,535 iterations an invocation, shared by all its loops),
 // with no error: a cell with many candidates then leaves the rest of them, and a clip its
 // last faces, undone. Called after an invocation's loops, this loop stops short only if the
-// budget is spent, and then guard[1] says so (3), so whatever was cut is known.
+// budget is spent, and then guard[1] says so (GUARD_LOOPS_CUT), so whatever was cut is known.
 fn flag_if_loops_cut() {
     let want = min(prm.n_bodies, 2u);
     var done = 0u;
@@ -309,6 +310,6 @@ fn flag_if_loops_cut() {
         }
     }
     if (done < want) {
-        atomicMax(&guard[1], 3u);
+        atomicOr(&guard[1], GUARD_LOOPS_CUT);
     }
 }

@@ -266,7 +266,7 @@ fn bonded_intact(k: u32, j: u32) -> bool {
 // ascending index so that sums over them have a fixed order: with `upper`, those of larger
 // index that no intact bond joins to k (the pairs k computes); otherwise those of smaller
 // index (the pairs that hold k's share). `slack` widens the reach. Returns how many.
-fn neighbours(k: u32, upper: bool, slack: f32, cand: ptr<function, array<u32, 48>>) -> u32 {
+fn neighbours(k: u32, upper: bool, slack: f32, cand: ptr<function, array<u32, MAX_CANDIDATES>>) -> u32 {
     let me = bodies[k];
     let m = m_buckets();
     var nc = 0u;
@@ -317,7 +317,7 @@ fn neighbours(k: u32, upper: bool, slack: f32, cand: ptr<function, array<u32, 48
                         (*cand)[at] = j;
                         nc++;
                     } else {
-                        atomicMax(&guard[1], 1u);
+                        atomicOr(&guard[1], GUARD_CANDIDATES);
                     }
                 }
             }
@@ -338,10 +338,10 @@ fn pairs_stage(@builtin(global_invocation_id) id: vec3<u32>) {
     if (k >= prm.n_bodies) {
         return;
     }
-    var cand: array<u32, 48>;
+    var cand: array<u32, MAX_CANDIDATES>;
     let nc = neighbours(k, true, 1.0, &cand);
     // Old springs, then the touching partners into the slots.
-    var old_ft: array<vec4<f32>, 12>;
+    var old_ft: array<vec4<f32>, MAX_PAIRS>;
     for (var t = 0u; t < MAX_PAIRS; t++) {
         old_ft[t] = hist[(k * MAX_PAIRS + t) * SLOT];
     }
@@ -363,7 +363,7 @@ fn pairs_stage(@builtin(global_invocation_id) id: vec3<u32>) {
             continue;
         }
         if (used == MAX_PAIRS) {
-            atomicMax(&guard[1], 2u);
+            atomicOr(&guard[1], GUARD_CONTACTS);
             continue;
         }
         let s = (k * MAX_PAIRS + used) * SLOT;
@@ -395,7 +395,7 @@ fn contacts_stage(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     // A pair in contact has its centres within reach; the slack keeps every such pair among
     // the candidates whatever the rounding of the reach test here.
-    var cand: array<u32, 48>;
+    var cand: array<u32, MAX_CANDIDATES>;
     let nc = neighbours(k, false, 1.01, &cand);
     var f = bodies[k].cforce;
     var torque = bodies[k].ctorque.xyz;
