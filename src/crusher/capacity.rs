@@ -4,6 +4,9 @@
 //! rock), split over the feed's size classes by mass, each class's rocks of volume π d³/6 at
 //! the class's geometric-mean size d, with the scene's cells per rock (one cell below the
 //! smallest tessellated size). Breakage does not change it: fragments keep their cells.
+//! Refinement does (the steady CH660 at 8, 16 and 24 cells per rock held up to 2.3, 1.5 and
+//! 1.4 times the cells without it: VALIDATION.md), and the estimate leaves it out because a
+//! scene that refines runs on the CPU whatever the count (`backend.rs`).
 
 use super::machine::Machine;
 use super::scene::Scene;
