@@ -194,6 +194,17 @@ fn wine_once(steps: usize, backend: &str, env: &[(&str, &str)]) -> Result<Output
     let start = Instant::now();
     loop {
         if let Some(status) = child.try_wait().expect("wine's status") {
+            // A process wine started on the way (its debugger, after a crash) may hold the
+            // pipes open past the importer's end: past a grace period the prefix's wine
+            // server goes, and the pipes with it.
+            let ended = Instant::now();
+            while !(out_reader.is_finished() && err_reader.is_finished()) {
+                if ended.elapsed() > Duration::from_secs(PIPE_GRACE_S) {
+                    kill_wineserver(&s.wine, &prefix);
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(50));
+            }
             let _ = (out_reader.join(), err_reader.join());
             return Ok(Output {
                 status,
@@ -204,21 +215,28 @@ fn wine_once(steps: usize, backend: &str, env: &[(&str, &str)]) -> Result<Output
         if start.elapsed() > Duration::from_secs(WINE_DEADLINE_S) {
             let _ = child.kill();
             let _ = child.wait();
-            // The wine server of the prefix, wherever this wine keeps it; its end closes the
-            // pipes of whatever wine started.
-            for server in [
-                s.wine.with_file_name("wineserver"),
-                s.wine.with_file_name("wineserver64"),
-                PathBuf::from("wineserver"),
-            ] {
-                let _ = Command::new(server)
-                    .arg("-k")
-                    .env("WINEPREFIX", &prefix)
-                    .status();
-            }
+            kill_wineserver(&s.wine, &prefix);
             return Err(String::from_utf8_lossy(&taken(&err)).into_owned());
         }
         std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// How long the importer's pipes may stay open after it ends, s.
+const PIPE_GRACE_S: u64 = 30;
+
+/// End the wine server of `prefix`, wherever this `wine` keeps it: its end ends whatever wine
+/// started there, and closes their pipes.
+fn kill_wineserver(wine: &Path, prefix: &Path) {
+    for server in [
+        wine.with_file_name("wineserver"),
+        wine.with_file_name("wineserver64"),
+        PathBuf::from("wineserver"),
+    ] {
+        let _ = Command::new(server)
+            .arg("-k")
+            .env("WINEPREFIX", prefix)
+            .status();
     }
 }
 
@@ -243,10 +261,15 @@ fn the_windows_dll_under_wine_reads_what_the_linux_library_reads() {
             .expect("the Linux importer runs"),
         "the Linux importer",
     );
-    let windows = rows(
-        &under_wine(STEPS, "cpu", &[]),
-        "the Windows importer under wine",
+    let run = under_wine(STEPS, "cpu", &[]);
+    // The library pins itself: its pools' threads run its code after the importer's
+    // FreeLibrary (src/fmi/exports/resident.rs), and unmapped under them they fault.
+    let log = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        log.contains("library loaded after FreeLibrary: yes"),
+        "the DLL was unloaded under its threads:\n{log}"
     );
+    let windows = rows(&run, "the Windows importer under wine");
     assert_eq!(linux.len(), STEPS);
     assert_eq!(windows.len(), STEPS);
     // Product has left the chamber by the end: the comparison covers the discharge too.

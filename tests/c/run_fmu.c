@@ -16,6 +16,14 @@ static Library open_library(const char *path) {
 static void *symbol(Library lib, const char *name) { return (void *)GetProcAddress(lib, name); }
 static void close_library(Library lib) { FreeLibrary(lib); }
 static const char *library_error(void) { return "LoadLibraryEx failed"; }
+/* Whether the module holding address `a` is still loaded (after FreeLibrary: whether the
+ * library keeps itself loaded, as its threads need). */
+static int still_loaded(void *a) {
+    HMODULE m;
+    return GetModuleHandleExA(GET_MODULE_HANDLE_EX_FLAG_FROM_ADDRESS |
+                                  GET_MODULE_HANDLE_EX_FLAG_UNCHANGED_REFCOUNT,
+                              (LPCSTR)a, &m) != 0;
+}
 #else
 #include <dlfcn.h>
 typedef void *Library;
@@ -129,5 +137,9 @@ int main(int argc, char **argv) {
     CHECK(terminate(inst));
     freeInstance(inst);
     close_library(lib);
+#ifdef _WIN32
+    fprintf(stderr, "library loaded after FreeLibrary: %s\n",
+            still_loaded((void *)getVersion) ? "yes" : "no");
+#endif
     return 0;
 }

@@ -8,6 +8,7 @@
 #![allow(clippy::missing_safety_doc)]
 
 mod fmu_state;
+mod resident;
 mod unsupported;
 mod values;
 
@@ -234,6 +235,9 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
         let inst = Instance::new(&name, &token, &resources_dir(&res))
             .map_err(|e| format!("{name}: {e}"))?;
         let log = Logger::new(logMessage, instanceEnvironment, loggingOn);
+        if let Err(e) = resident::pin() {
+            log.log(WARNING, Logger::category(WARNING), &format!("{name}: {e}"));
+        }
         log.event(&format!(
             "{name}: instantiated with scene {}",
             inst.model().settings.scene
