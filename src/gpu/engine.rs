@@ -447,8 +447,8 @@ impl DeviceEngine {
     /// The guard flags: an error for a cell with more partners than the device keeps and for
     /// a non-finite body; `Ok(true)` when a contact stage's loops were cut short (reported
     /// after the energy guard, whose message then says so too: see [`LOOPS_CUT`]). Each kind
-    /// of trouble has its own bit (`GUARD_*` in shaders/step/common.wgsl), so every one found
-    /// is named.
+    /// of trouble has its own bit ([`GUARD_CANDIDATES`] and the two after it, which
+    /// [`shader`] writes into the WGSL), so every one found is named.
     fn check_flags(&self) -> Result<bool, String> {
         let flag = self.gpu.download(&self.l()?.guard, 8)?;
         let first = u32::from_le_bytes([flag[0], flag[1], flag[2], flag[3]]);
