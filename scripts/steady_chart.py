@@ -22,6 +22,7 @@ import argparse
 import csv
 import json
 import math
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -29,6 +30,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from resolution_table import variant  # noqa: E402  (the variants' names, as its table writes them)
 
 # (column, its standard error's column or None, panel title, unit)
 RESPONSES = [
@@ -43,16 +47,6 @@ RESPONSES = [
 COST = "cell_steps_per_sim_s"
 NUMERIC = [COST, "cells_max"] + [c for r in RESPONSES for c in r[:2] if c]
 STYLE = {"neither": "C0", "whole": "C2"}
-
-
-def variant(summary):
-    """The variant's name as scripts/resolution_table.py writes it."""
-    words = []
-    if summary.get("whole_rocks"):
-        words.append("whole")
-    if summary.get("refine_into", 0) > 0:
-        words.append(f"refine {summary['refine_into']}")
-    return " + ".join(words) or "neither"
 
 
 def from_summary(s):
