@@ -32,6 +32,17 @@ def variant(s):
     return " + ".join(words) or "neither"
 
 
+def work(s):
+    """Cell-steps per simulated second: cell-steps per wall second times wall seconds per
+    simulated second."""
+    return s["cell_steps_per_s"] * s["wall_s"] / s["sim_s"]
+
+
+def fines_share(s):
+    """The fines' share of the product's mass (0 before any product)."""
+    return s["fines_kg"] / s["product_kg"] if s["product_kg"] > 0 else 0.0
+
+
 def rows(paths):
     for p in paths:
         with open(p) as f:
@@ -53,14 +64,14 @@ def main(paths):
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for s in rows(paths):
-        work = s["power_kw"] * 1e3 * s["sim_s"]
-        share = s["fines_kg"] / s["product_kg"] if s["product_kg"] > 0 else 0.0
+        energy = s["power_kw"] * 1e3 * s["sim_s"]
+        share = fines_share(s)
         swap = s.get("swap_energy_j", 0.0)
         cells = [
             variant(s),
             str(s["cells_per_rock"]),
             f"{s['wall_s'] / s['sim_s']:.0f}",
-            f"{s['cell_steps_per_s'] * s['wall_s'] / s['sim_s']:.3g}",
+            f"{work(s):.3g}",
             str(s["cells_max"]),
             f"{share:.2f}",
             pm(s["p80_mm"], s.get("p80_mm_se"), 1),
@@ -76,7 +87,7 @@ def main(paths):
             str(s.get("rocks_swapped", 0)),
             str(s.get("cells_refined", 0)),
             str(s.get("refinements_refused", 0)),
-            f"{swap / work:.3f}" if work > 0 else "",
+            f"{swap / energy:.3f}" if energy > 0 else "",
         ]
         print("| " + " | ".join(cells) + " |")
     return 0

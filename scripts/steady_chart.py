@@ -32,7 +32,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from resolution_table import variant  # noqa: E402  (the variants' names, as its table writes them)
+# The variants' names, the work and the fines share, as its table gives them.
+from resolution_table import fines_share, variant, work  # noqa: E402
 
 # (column, its standard error's column or None, panel title, unit)
 RESPONSES = [
@@ -50,15 +51,14 @@ STYLE = {"neither": "C0", "whole": "C2"}
 
 
 def from_summary(s):
-    """One run's row from its summary.json: the work is cell-steps per wall second times wall
-    seconds per simulated second, the fines share the fines' mass over the product's."""
+    """One run's row from its summary.json."""
     row = {
         "variant": variant(s),
         "cells_per_rock": int(s["cells_per_rock"]),
         "seed": int(s["seed"]),
-        COST: s["cell_steps_per_s"] * s["wall_s"] / s["sim_s"],
+        COST: work(s),
         "cells_max": float(s["cells_max"]),
-        "fines_share": s["fines_kg"] / s["product_kg"] if s["product_kg"] > 0 else 0.0,
+        "fines_share": fines_share(s),
     }
     for col, se, _, _ in RESPONSES:
         if col in s:
@@ -115,8 +115,8 @@ def pool(rows):
             if len(xs) >= 2:
                 var = sum((x - m) ** 2 for x in xs) / (len(xs) - 1)
                 e = math.sqrt(var / len(xs))
-                own = [r[se] for r in rs if se and se in r]
-                if se and len(own) == len(xs):
+                own = [r[se] for r in rs if se in r] if se else []
+                if own and len(own) == len(xs):
                     e = max(e, math.sqrt(sum(v * v for v in own)) / len(xs))
             else:
                 e = rs[0].get(se) if se else None
@@ -170,8 +170,11 @@ def chart(pooled, out, feed_tph=None, p80_band=None, title=None):
     key = axes.flat[len(RESPONSES)]
     key.axis("off")
     key.legend(handles, labels, loc="upper left", fontsize=10, frameon=False)
-    key.text(0.0, 0.35, "label: cells per rock, ×n seeds\nfilled: mean of n seeds, bar s/√n (at least\nthe runs' own errors carried, √Σe²/n)\n"
-             "hollow: one seed, bar its run's own\nstandard error (blind to the seed scatter)",
+    key.text(0.0, 0.35, "label: cells per rock, ×n seeds\n"
+             "filled: mean of n seeds, bar s/√n (at least\n"
+             "the runs' own errors carried, √Σe²/n)\n"
+             "hollow: one seed, bar its run's own\n"
+             "standard error (blind to the seed scatter)",
              fontsize=9, va="top", transform=key.transAxes)
     if title:
         fig.suptitle(title)
