@@ -82,25 +82,28 @@ def parse_addr2line(text):
     return chains
 
 
+def in_crate(func, crate):
+    """Whether a demangled frame name is the crate's (its own or a generic instantiated there)."""
+    return crate + "::" in func
+
+
+def source(loc):
+    """`file:line` of an addr2line location, from the source folder down."""
+    return loc.split(" ")[0].split("/src/")[-1]
+
+
 def book(chain, perf_name, crate):
     """The frame a sample is booked to: the outermost frame in the crate, else perf's name."""
-    prefix = crate + "::"
-    for func, _ in reversed(chain or []):
-        if prefix in func:
-            return func
-    return perf_name
+    return next((f for f, _ in reversed(chain or []) if in_crate(f, crate)), perf_name)
 
 
 def within(chain, name, crate):
     """(innermost frame in the crate, its source line) where the chain has a frame ending in
-    `name`, else None."""
+    `name`, else None; the innermost frame where none is the crate's."""
     if not chain or not any(f.endswith(name) for f, _ in chain):
         return None
-    prefix = crate + "::"
-    for func, loc in chain:
-        if prefix in func:
-            return func, loc.split(" ")[0].split("/src/")[-1]
-    return chain[0][0], chain[0][1]
+    func, loc = next(((f, l) for f, l in chain if in_crate(f, crate)), chain[0])
+    return func, source(loc)
 
 
 def fold(samples, chains, crate, name=None):
