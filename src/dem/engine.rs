@@ -111,6 +111,11 @@ pub struct Engine {
     /// The part of `overlap` with other bodies (the rest is with walls), m³.
     #[serde(default)]
     pub cell_overlap: Vec<f64>,
+    /// Contact evaluations, over the run, of a pair one of whose cells was (nearly) inside
+    /// the other ([`super::contact::narrow::NESTED_RATIO`]): a sign of overlaps too deep for
+    /// the contact law, whose energy there is a Winkler estimate.
+    #[serde(default)]
+    pub nested_contacts: u64,
     #[serde(skip, default = "unlinked_law")]
     pub(in crate::dem) law: &'static dyn BondLaw,
     pub(in crate::dem) bond_material: BondMaterial,
@@ -193,6 +198,7 @@ impl Engine {
             active_contacts: 0,
             overlap: Vec::new(),
             cell_overlap: Vec::new(),
+            nested_contacts: 0,
             law,
             bond_material,
             zeta,

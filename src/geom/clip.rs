@@ -70,6 +70,23 @@ impl FlatPoly {
             .sum()
     }
 
+    /// In one pass over the faces: the sum of the area vectors of the faces tagged `tag`
+    /// (as [`FlatPoly::area_vector_of_tag`], to the bit), and the total areas of the faces
+    /// tagged `tag` and of the others, m².
+    pub fn tag_areas(&self, tag: i64) -> (V3, f64, f64) {
+        let (mut vector, mut tagged, mut other) = (V3::zeros(), 0.0, 0.0);
+        for f in &self.faces {
+            let s = fan_area_vector(&self.vertices, self.face_loop(f));
+            if f.tag == tag {
+                vector += s;
+                tagged += s.norm();
+            } else {
+                other += s.norm();
+            }
+        }
+        (vector, tagged, other)
+    }
+
     /// Volume, centroid and inertia per unit density (see [`super::mass_properties`]).
     pub fn mass_properties(&self) -> super::MassProps {
         super::mass::mass_of_loops(&self.vertices, self.faces.iter().map(|f| self.face_loop(f)))

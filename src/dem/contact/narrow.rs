@@ -11,7 +11,7 @@
 //! foundation: pressure k_v × depth), with stored energy k_v V d_c, d_c the centroid's depth.
 
 use crate::dem::shapes::Shape;
-use crate::geom::clip::{clip_all_into, cut_into, CutKind, CutScratch, FlatPoly};
+use crate::geom::clip::{clip_all_into, cut_into, fan_area_vector, CutKind, CutScratch, FlatPoly};
 use crate::geom::{Face, Plane, Polyhedron, M3, V3};
 use std::cell::RefCell;
 
@@ -31,6 +31,8 @@ pub struct ContactGeometry {
     pub area: f64,
     /// Length such that the normal spring stores k_v V × elastic_factor (J), m.
     pub elastic_factor: f64,
+    /// One cell is (nearly) inside the other: the geometry is [`nested_geometry`]'s.
+    pub nested: bool,
 }
 
 /// A cell placed in the world: vertices and face planes in world coordinates.
@@ -224,6 +226,7 @@ pub fn poly_poly(a: &WorldPoly, b: &WorldPoly) -> Option<ContactGeometry> {
         &FlatPoly::from(&a.poly),
         &b.poly.vertices,
         &planes,
+        || b.poly.planes(TAG_B),
         &(b.center - a.center),
         &mut clipped,
         &mut CutScratch::default(),
@@ -260,10 +263,27 @@ pub fn poly_poly_placed(a: &Placed, b: &Placed) -> Option<ContactGeometry> {
                 });
             }
         }
+        let b_vertices = &buf.b_vertices;
+        let all_b_planes = || {
+            b.shape
+                .poly
+                .faces
+                .iter()
+                .map(|f| {
+                    let (normal, offset) = place_plane(f, &b.rot, b_vertices);
+                    Plane {
+                        normal,
+                        offset,
+                        tag: TAG_B,
+                    }
+                })
+                .collect()
+        };
         overlap_geometry(
             &buf.a,
-            &buf.b_vertices,
+            b_vertices,
             &buf.planes,
+            all_b_planes,
             &d,
             &mut buf.clipped,
             &mut buf.scratch,
@@ -287,11 +307,13 @@ fn place_flat(p: &Placed, out: &mut FlatPoly) {
 }
 
 /// The overlap of `a` (faces tagged a's) with the cell whose world vertices are `b_vertices`
-/// and face planes `b_planes` (tagged b's), `d` the line from a's centre to b's.
+/// and face planes `b_planes` (tagged b's: those that may cut a; `all_b_planes` gives every
+/// one), `d` the line from a's centre to b's.
 fn overlap_geometry(
     a: &FlatPoly,
     b_vertices: &[V3],
     b_planes: &[Plane],
+    all_b_planes: impl FnOnce() -> Vec<Plane>,
     d: &V3,
     clipped: &mut [FlatPoly; 2],
     scratch: &mut CutScratch,
@@ -318,9 +340,21 @@ fn overlap_geometry(
     if mp.volume <= 0.0 || mp.volume.is_nan() {
         return None;
     }
-    let s_a = overlap.area_vector_of_tag(TAG_A);
+    let (s_a, on_a, on_b) = overlap.tag_areas(TAG_A);
     let area = s_a.norm();
-    if area <= 0.0 || area.is_nan() {
+    if area.is_nan() {
+        return None;
+    }
+    let surface = on_a.max(on_b);
+    if area < NESTED_RATIO * surface {
+        let planes = if on_a >= on_b {
+            Nest::AInB(all_b_planes())
+        } else {
+            Nest::BInA(planes_of(a))
+        };
+        return nested_geometry(&mp, &s_a, surface, &planes);
+    }
+    if area <= 0.0 {
         return None;
     }
     Some(ContactGeometry {
@@ -329,6 +363,104 @@ fn overlap_geometry(
         volume: mp.volume,
         area,
         elastic_factor: 0.5 * mp.volume / area,
+        nested: false,
+    })
+}
+
+/// Below this ratio of the overlap's crossing area |S_a| to the larger of the two cells'
+/// surfaces inside it, one cell is taken to be (nearly) inside the other
+/// ([`nested_geometry`]). A face, edge or vertex of one convex cell pressed into another
+/// makes a ratio of about 0.5 or more (a cube's corner: 0.58, a 60° edge: 0.5); it falls
+/// below 0.3 only once much of a cell is inside the other. There the crossing area closes
+/// while the volume does not, and the Winkler depth 0.5 V/A overtakes the depth of the
+/// overlap's centroid below the outer face (a turned 0.2 cube sunk into a face crosses over
+/// at a ratio of 0.30 to 0.33, `a_turned_cube_sinking_...` in the tests), then grows without
+/// bound.
+pub const NESTED_RATIO: f64 = 0.3;
+
+/// Which cell of a nested pair is inside, with the face planes of the one around it.
+enum Nest {
+    /// a is (nearly) inside b; b's planes.
+    AInB(Vec<Plane>),
+    /// b is (nearly) inside a; a's planes.
+    BInA(Vec<Plane>),
+}
+
+/// The face planes of `a` (unclipped, faces tagged a's), outward.
+fn planes_of(a: &FlatPoly) -> Vec<Plane> {
+    a.faces
+        .iter()
+        .filter_map(|f| {
+            let s = fan_area_vector(&a.vertices, a.face_loop(f));
+            let n = s.norm();
+            (n > 0.0).then(|| {
+                let normal = s / n;
+                Plane {
+                    normal,
+                    offset: normal.dot(&a.vertices[a.face_loop(f)[0]]),
+                    tag: TAG_A,
+                }
+            })
+        })
+        .collect()
+}
+
+/// The contact of a pair one of whose cells is (nearly) inside the other: the overlap's
+/// crossing area vector `s_a` (m²) is below [`NESTED_RATIO`] of the larger cell surface in it,
+/// `surface` (m²). Fully inside, the inner cell meets the face of the outer nearest the
+/// overlap's centroid as a wall: the normal is that face's, and the spring stores the Winkler
+/// energy k_v V h_c, h_c the centroid's depth below that face (as [`poly_halfspace`]), so the
+/// force k_v V pushes the inner cell out through the nearest face and is conservative while
+/// that face stays the nearest. Between, with r = |S_a| / surface and λ = (r / NESTED_RATIO)²,
+/// the normal blends λ S_a/|S_a| + (1 − λ) n_face and the depth λ 0.5 V/|S_a| + (1 − λ) h_c, so
+/// both are continuous at NESTED_RATIO, and the depth is bounded by the face's h_c as the
+/// crossing area vanishes, where 0.5 V/|S_a| is not. The area is V / (2 depth), the slab's.
+/// Approximation named: the Winkler depth of a nested cell is that of the outer cell's
+/// nearest face alone, and the nearest face can change in one step (the energy does not jump
+/// there, the normal does).
+fn nested_geometry(
+    mp: &crate::geom::MassProps,
+    s_a: &V3,
+    surface: f64,
+    nest: &Nest,
+) -> Option<ContactGeometry> {
+    let c = mp.centroid;
+    // The outer cell's face nearest the centroid: its outward normal and the depth below it.
+    let (planes, sign) = match nest {
+        Nest::AInB(p) => (p, -1.0),
+        Nest::BInA(p) => (p, 1.0),
+    };
+    let (n_face, depth) = planes
+        .iter()
+        .map(|p| (p.normal, p.offset - p.normal.dot(&c)))
+        .min_by(|x, y| x.1.total_cmp(&y.1))?;
+    let n_face = n_face * sign;
+    let depth = depth.max(0.0);
+    // λ/|S_a|, written so that it stays finite as |S_a| → 0.
+    let per_area = s_a.norm() / (NESTED_RATIO * NESTED_RATIO * surface * surface);
+    let lambda = (s_a.norm() * per_area).min(1.0);
+    let blended = s_a * per_area + n_face * (1.0 - lambda);
+    let normal = if blended.norm() > 0.0 {
+        blended / blended.norm()
+    } else {
+        n_face
+    };
+    let elastic_factor = 0.5 * mp.volume * per_area + (1.0 - lambda) * depth;
+    if !elastic_factor.is_finite() || !normal.iter().all(|x| x.is_finite()) {
+        return None;
+    }
+    let area = if elastic_factor > 0.0 {
+        0.5 * mp.volume / elastic_factor
+    } else {
+        s_a.norm()
+    };
+    Some(ContactGeometry {
+        normal,
+        point: c,
+        volume: mp.volume,
+        area,
+        elastic_factor,
+        nested: true,
     })
 }
 
@@ -392,6 +524,7 @@ fn wall_geometry(
         volume: mp.volume,
         area,
         elastic_factor: (n.dot(p) - n.dot(&mp.centroid)).max(0.0),
+        nested: false,
     })
 }
 

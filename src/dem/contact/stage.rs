@@ -171,6 +171,7 @@ impl Engine {
         let mut cell_overlap = vec![0.0; self.bodies.len()];
         for hit in body_hits.into_iter().chain(wall_hits).flatten() {
             let (key, a, bb, g, out, xi) = *hit;
+            self.nested_contacts += u64::from(g.nested);
             match bb {
                 Some(bj) => {
                     self.bodies.force[bj] += out.force;

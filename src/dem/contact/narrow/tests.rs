@@ -260,6 +260,7 @@ fn planes_clear_of_the_bounding_ball_leave_the_overlap_to_the_bit() {
             &FlatPoly::from(&wa.poly),
             &wb.poly.vertices,
             &all,
+            || all.clone(),
             &(b.pos - a.pos),
             &mut Default::default(),
             &mut CutScratch::default(),
@@ -306,4 +307,89 @@ fn placed_turned_cubes_give_the_slab() {
     assert!((g.normal - rot * V3::x()).norm() < 1e-12);
     assert!((g.area - 0.36).abs() < 1e-12);
     assert!((g.point - (at + rot * V3::new(0.475, 0.1, 0.0))).norm() < 1e-12);
+}
+
+/// A cube of half-size `half` turned by `rot` about its centre `center`.
+fn turned_cube(center: V3, half: f64, rot: &M3) -> WorldPoly {
+    let s = Shape::new(Polyhedron::cuboid(-V3::repeat(half), V3::repeat(half), 0));
+    WorldPoly::new(&s, &center, rot, 1.0)
+}
+
+#[test]
+fn a_cube_inside_another_meets_its_nearest_face_as_a_winkler_wall() {
+    // A 0.2 cube wholly inside a unit cube, its centre 0.2 below the top face and farther
+    // from every other: the Winkler energy against that face is k_v V h_c, h_c = 0.2.
+    let rot = nalgebra::Rotation3::from_euler_angles(0.3, 0.5, 0.2).into_inner();
+    let small = turned_cube(V3::new(0.05, -0.1, 0.3), 0.1, &rot);
+    let big = cube(V3::zeros(), 0.5);
+    let g = poly_poly(&small, &big).expect("a cell inside another is in contact");
+    assert!(g.nested);
+    assert!((g.volume - 0.008).abs() < 1e-12);
+    assert!((g.elastic_factor - 0.2).abs() < 1e-12);
+    // The force k_v V on the small cube (−normal) points out through the top face.
+    assert!((g.normal + V3::z()).norm() < 1e-12);
+    assert!((g.area - 0.008 / 0.4).abs() < 1e-12);
+    // The other way round: the same energy, the normal from the big cube to the small one.
+    let h = poly_poly(&big, &small).unwrap();
+    assert!((h.elastic_factor - 0.2).abs() < 1e-12);
+    assert!((h.normal - V3::z()).norm() < 1e-12);
+}
+
+#[test]
+fn a_turned_cube_sinking_through_a_face_stores_energy_bounded_and_continuous() {
+    // A 0.2 cube, turned (three ways) so that its last corner leaves the top face of a unit
+    // cube alone, is moved down through that face in steps of 0.1 mm until it is wholly inside. The
+    // force is k_v V (k_v = 1 here), so between two positions dz apart a Winkler wall's
+    // energy changes by V dz (0.5 V/A, exact for a slab, runs up to 1.5 × faster for the
+    // pyramids and frusta of a turned cube; 2 × is allowed); it never exceeds the Winkler energy of the whole cube at
+    // its deepest point, V times the depth of its lowest vertex. Without the nested
+    // geometry the Winkler depth 0.5 V/A grows without bound as the crossing area A closes.
+    for (roll, pitch, yaw) in [(0.4, 0.7, 0.1), (0.9, 0.2, 0.5), (0.1, 0.3, 1.2)] {
+        let rot = nalgebra::Rotation3::from_euler_angles(roll, pitch, yaw).into_inner();
+        sink_through_the_top_face(&rot);
+    }
+}
+
+/// The sinking of [`a_turned_cube_sinking_through_a_face_stores_energy_bounded_and_continuous`]
+/// for one turn `rot` of the small cube.
+fn sink_through_the_top_face(rot: &M3) {
+    let big = cube(V3::zeros(), 0.5);
+    let reach = (0..8)
+        .map(|k| {
+            let c = V3::new(
+                if k & 1 == 0 { -0.1 } else { 0.1 },
+                if k & 2 == 0 { -0.1 } else { 0.1 },
+                if k & 4 == 0 { -0.1 } else { 0.1 },
+            );
+            (rot * c).z
+        })
+        .fold(0.0, f64::max);
+    let dz = 1e-4;
+    let (mut last, mut nested, mut plain) = (None::<(f64, f64)>, 0, 0);
+    let mut z = 0.5 + reach - dz;
+    while z > 0.5 - reach - 0.02 {
+        let small = turned_cube(V3::new(0.1, 0.0, z), 0.1, rot);
+        let g = poly_poly(&small, &big).expect("touching");
+        let energy = g.volume * g.elastic_factor;
+        let lowest = 0.5 - (z - reach);
+        assert!(
+            energy.is_finite() && energy <= g.volume * lowest + 1e-15,
+            "z {z}"
+        );
+        assert!(g.normal.z < 0.0, "z {z}: the small cube is pushed up");
+        if let Some((e0, v0)) = last {
+            assert!(
+                (energy - e0).abs() <= 2.0 * v0.max(g.volume) * dz + 1e-15,
+                "z {z}: energy {e0} → {energy}"
+            );
+        }
+        nested += usize::from(g.nested);
+        plain += usize::from(!g.nested);
+        last = Some((energy, g.volume));
+        z -= dz;
+    }
+    assert!(nested > 10 && plain > 10, "{nested} nested, {plain} plain");
+    // Wholly inside, the energy is the Winkler wall's: V times the centroid's depth.
+    let (e, _) = last.unwrap();
+    assert!((e - 0.008 * (0.5 - (z + dz))).abs() < 1e-12);
 }
