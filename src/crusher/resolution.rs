@@ -27,7 +27,11 @@
 //!   elastic energy, 28 % of the mantle's work in a CH660 run (VALIDATION.md).
 //!
 //! Both keep mass, momentum and angular momentum; the elastic energy a swap adds or removes
-//! is booked in the engine's ledger (`swapped`).
+//! is booked in the engine's ledger (`swapped`). A refinement whose sub-cells' contacts would
+//! store more than [`REFINE_ENERGY_FACTOR`] times what the refined cells' own stored is undone
+//! and the cells crumble to fines, so no swap books energy the contact law cannot account for;
+//! sub-cells born inside a neighbour meet it as a Winkler wall
+//! (`dem::contact::narrow::nested_geometry`), bounded by the overlap they came from.
 
 use super::feed::Library;
 use crate::dem::swap::Swap;
@@ -89,7 +93,20 @@ pub struct Resolution {
     /// Crumbling cells left to crumble to fines because the time step cannot resolve their
     /// sub-cells (or their shape would not tessellate).
     pub not_resolvable: u64,
+    /// Crumbling cells left to crumble to fines because their sub-cells' contacts would have
+    /// stored more than [`REFINE_ENERGY_FACTOR`] times their own (the cells of one discharge
+    /// pass are refined together, or not at all).
+    #[serde(default)]
+    pub over_energy_bound: u64,
 }
+
+/// The most a refinement's sub-cells' contacts may store, as a multiple of what the refined
+/// cells' own contacts stored just before; above it the cells crumble to fines instead
+/// ([`crate::dem::Engine::swap_bounded`]). Sub-cells that divide a face contact's overlap
+/// among them store what it did (1 ×), those under a cell's edge or corner up to about 4/3 ×
+/// (the overlap's depth varies across them; Σ V_k²/A_k ≥ (Σ V_k)²/Σ A_k); 2 leaves room for
+/// both and refuses what the contact law cannot account for.
+pub const REFINE_ENERGY_FACTOR: f64 = 2.0;
 
 impl Resolution {
     /// Rocks travelling whole now.
@@ -195,9 +212,13 @@ impl Resolution {
             .iter()
             .map(|&i| swap_of(i, &self.subcells[&engine.bodies.shape[i]]))
             .collect();
-        let out = engine
-            .swap(&swaps, &mut Rng::new(rule.seed))
-            .map_err(|e| format!("refining crumbling cells: {e}"))?;
+        let Some(out) = engine
+            .swap_bounded(&swaps, &mut Rng::new(rule.seed), REFINE_ENERGY_FACTOR)
+            .map_err(|e| format!("refining crumbling cells: {e}"))?
+        else {
+            self.over_energy_bound += chosen.len() as u64;
+            return Ok(flags.to_vec());
+        };
         self.cells_refined += out.replaced as u64;
         let mut after = vec![false; engine.bodies.len()];
         for (old, &new) in out.map.iter().enumerate() {

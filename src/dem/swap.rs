@@ -88,6 +88,9 @@ pub struct SwapOutcome {
     pub cells: usize,
     /// Elastic energy the swaps added (negative: removed), J.
     pub energy_j: f64,
+    /// Elastic energy of the contacts the cells put in make, right after the swap, J (0 when
+    /// the engine had not been prepared).
+    pub cells_contact_j: f64,
     /// The new index of every body there was before the swaps (`u32::MAX` for a replaced
     /// one); the cells follow the bodies kept.
     pub map: Vec<u32>,
@@ -219,8 +222,45 @@ impl Engine {
         out.map = map;
         if self.ready {
             out.energy_j = self.evaluate_after_swap()?;
+            let first_cell = self.bodies.len() - out.cells;
+            out.cells_contact_j = self.contact_elastic_of(|i| i >= first_cell);
         }
         Ok(out)
+    }
+
+    /// [`Engine::swap`] of crumbling cells, undone when their cells' contacts would store
+    /// more than `factor` times what the replaced bodies' own contacts stored just before
+    /// ([`Engine::contact_elastic_of`]): `None` then, and the engine is as it was. The
+    /// bound holds where the cells divide their parents' overlaps among them (a parent pressed
+    /// on a face gives 1 × with its levers, tests/swap.rs); it stops energy the contact law
+    /// cannot account for from entering the ledger.
+    pub fn swap_bounded(
+        &mut self,
+        swaps: &[Swap],
+        rng: &mut Rng,
+        factor: f64,
+    ) -> Result<Option<SwapOutcome>, DemError> {
+        let parents: Vec<usize> = swaps.iter().map(|s| s.body).collect();
+        let before = self.contact_elastic_of(|i| parents.contains(&i));
+        let saved = self.clone();
+        let out = self.swap(swaps, rng)?;
+        if out.cells_contact_j > factor * before {
+            *self = saved;
+            return Ok(None);
+        }
+        Ok(Some(out))
+    }
+
+    /// Elastic energy of the contacts (with bodies and walls) of the bodies `has` picks, at
+    /// the last force evaluation, J, each contact once.
+    pub fn contact_elastic_of(&self, has: impl Fn(usize) -> bool) -> f64 {
+        self.settle
+            .iter()
+            .filter(|(a, partner, _, _)| {
+                has(*a) || matches!(partner, super::contact::stage::Partner::Body(j) if has(*j))
+            })
+            .map(|(_, _, _, out)| out.elastic)
+            .sum()
     }
 
     /// Evaluate the forces at the present positions on a copy of the engine (so that no
@@ -243,6 +283,10 @@ impl Engine {
         }
         self.energy.bond_elastic = probe.energy.bond_elastic;
         self.energy.contact_elastic = probe.energy.contact_elastic;
+        // The contacts as they are now (the swap's removal emptied the list), for
+        // `contact_elastic_of`; the next step evaluates them again before settling them.
+        self.settle = probe.settle;
+        self.nested_contacts = probe.nested_contacts;
         self.energy.swapped += after - before;
         self.energy.kinetic = self.kinetic();
         self.energy.potential = self.potential_raw() - self.potential_ref;
