@@ -421,6 +421,15 @@ pub fn simulate(
     s.backend = selection.backend.to_string();
     s.adapter = selection.adapter.clone();
     s.backend_note = selection.note.clone();
+    if s.nested_contacts > 0 {
+        eprintln!(
+            "warning: {} contact evaluations found a cell (nearly) inside another (a refined \
+             cell's sub-cell born inside a neighbour, or a contact too soft for its load): \
+             their energy is the Winkler estimate against the outer cell's nearest face, not \
+             the contact law's (DESIGN.md, contact)",
+            s.nested_contacts
+        );
+    }
     let text = serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?;
     std::fs::write(out.join("summary.json"), text + "\n")
         .map_err(|e| format!("cannot write summary.json: {e}"))?;

@@ -193,12 +193,22 @@ pub struct Summary {
     #[serde(default)]
     pub cells_refined: u64,
     /// Crumbling cells that crumbled to fines although refinement was on: their sub-cells
-    /// would have been smaller than the smallest fragment, or not resolvable by the step.
+    /// would have been smaller than the smallest fragment, not resolvable by the step, or
+    /// over the energy bound (next).
     #[serde(default)]
     pub refinements_refused: u64,
+    /// The part of `refinements_refused` whose sub-cells' contacts would have stored more than
+    /// `crusher::resolution::REFINE_ENERGY_FACTOR` times the cells' own.
+    #[serde(default)]
+    pub refinements_over_energy_bound: u64,
     /// Elastic energy the swaps and refinements added (negative: removed), J.
     #[serde(default)]
     pub swap_energy_j: f64,
+    /// Contact evaluations of a cell (nearly) inside another (see
+    /// `dem::contact::narrow::NESTED_RATIO`): overlaps too deep for the contact law, which
+    /// the run warns of.
+    #[serde(default)]
+    pub nested_contacts: u64,
 }
 
 impl Summary {
@@ -358,8 +368,11 @@ impl Crusher {
             rocks_swapped: self.resolution.rocks_swapped,
             cells_refined: self.resolution.cells_refined,
             refinements_refused: self.resolution.below_min_fragment
-                + self.resolution.not_resolvable,
+                + self.resolution.not_resolvable
+                + self.resolution.over_energy_bound,
+            refinements_over_energy_bound: self.resolution.over_energy_bound,
             swap_energy_j: self.engine.energy.swapped,
+            nested_contacts: self.engine.nested_contacts,
         }
     }
 

@@ -107,6 +107,8 @@ pub fn surrogate_summary(
         rocks_swapped: 0,
         cells_refined: 0,
         refinements_refused: 0,
+        refinements_over_energy_bound: 0,
         swap_energy_j: 0.0,
+        nested_contacts: 0,
     })
 }
