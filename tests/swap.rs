@@ -2,11 +2,14 @@
 //! crumbling cell for its Voronoi sub-cells keep mass, linear and angular momentum and kinetic
 //! energy, and the elastic energy a swap adds is booked in the ledger and bounded.
 
+mod common;
+
+use common::refine::{cell_over, refinement};
 use conecrusher::bench::{bench_engine, template};
 use conecrusher::dem::contact::LEVER_RATIO;
 use conecrusher::dem::swap::Swap;
 use conecrusher::dem::walls::Wall;
-use conecrusher::dem::{Engine, Material, Motion};
+use conecrusher::dem::{Engine, Material};
 use conecrusher::geom::V3;
 use conecrusher::rng::Rng;
 use conecrusher::rock::{HullSpec, RockTemplate, Seeding};
@@ -123,40 +126,14 @@ fn a_swap_keeps_mass_momentum_angular_momentum_and_kinetic_energy() {
 /// engine after the swap, the energy booked, the contact energy before and the bound
 /// max k_v · V · δ on what the sub-cells can store.
 fn pressed_cell_refined(inherit: bool) -> (Engine, f64, f64, f64) {
-    let t = template(&HullSpec::irregular(0.05), 8, 5).unwrap();
-    let mut e = bench_engine("linear-softening", 0.2, &Material::granite()).unwrap();
-    let first = e.register_template(&t);
-    let shape = first + 2;
-    let poly = e.shapes.shapes[shape as usize].poly.clone();
-    let size = 2.0 * e.shapes.shapes[shape as usize].r_eq;
-    let lowest = poly
-        .vertices
-        .iter()
-        .map(|v| v.z)
-        .fold(f64::INFINITY, f64::min);
-    let depth = 0.05 * size;
-    e.add_wall(Wall::plane("floor", V3::zeros(), V3::z()));
-    let at = V3::new(0.0, 0.0, -lowest - depth);
-    let i = e.add_body(shape, at, UnitQuaternion::identity(), 1.0, Motion::Dynamic);
-    e.prepare().unwrap();
+    let floor = |e: &mut Engine| {
+        e.add_wall(Wall::plane("floor", V3::zeros(), V3::z()));
+    };
+    let (mut e, i, sub, sub_first, depth) = cell_over(0.05, 8, inherit, floor);
     let (overlap, elastic_before, gain_before) =
         (e.overlap[i], e.energy.contact_elastic, e.energy.gain());
     assert!(overlap > 0.0 && elastic_before > 0.0);
-    let sub = RockTemplate::build(&poly, 8, Seeding::default(), &mut Rng::new(6)).unwrap();
-    let sub_first = e.register_template(&sub);
-    if inherit {
-        let lever = e.shapes.shapes[shape as usize].lever_radius();
-        for s in &mut e.shapes.shapes[sub_first as usize..] {
-            s.lever_r = Some(lever);
-        }
-    }
-    let s = Swap {
-        body: i,
-        template: &sub,
-        first_shape: sub_first,
-        frame: UnitQuaternion::identity(),
-        bonded: false,
-    };
+    let s = refinement(i, &sub, sub_first);
     assert!(
         e.swap_step_limit(&s) >= e.dt(),
         "the step resolves the sub-cells"

@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 pub mod importer;
+pub mod refine;
 
 use conecrusher::dem::Material;
 use conecrusher::geom::V3;
