@@ -426,7 +426,7 @@ pub fn simulate(
             "warning: {} contact evaluations found a cell (nearly) inside another (a refined \
              cell's sub-cell born inside a neighbour, or a contact too soft for its load): \
              their energy is the Winkler estimate against the outer cell's nearest face, not \
-             the contact law's (DESIGN.md, contact)",
+             the contact law's (docs/physics.md, contact)",
             s.nested_contacts
         );
     }
