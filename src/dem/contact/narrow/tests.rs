@@ -338,12 +338,13 @@ fn a_cube_inside_another_meets_its_nearest_face_as_a_winkler_wall() {
 #[test]
 fn a_turned_cube_sinking_through_a_face_stores_energy_bounded_and_continuous() {
     // A 0.2 cube, turned (three ways) so that its last corner leaves the top face of a unit
-    // cube alone, is moved down through that face in steps of 0.1 mm until it is wholly inside. The
-    // force is k_v V (k_v = 1 here), so between two positions dz apart a Winkler wall's
-    // energy changes by V dz (0.5 V/A, exact for a slab, runs up to 1.5 × faster for the
-    // pyramids and frusta of a turned cube; 2 × is allowed); it never exceeds the Winkler energy of the whole cube at
-    // its deepest point, V times the depth of its lowest vertex. Without the nested
-    // geometry the Winkler depth 0.5 V/A grows without bound as the crossing area A closes.
+    // cube alone, is moved down through that face in steps of 0.1 mm until it is wholly
+    // inside. The force is k_v V (k_v = 1 here), so between two positions dz apart a
+    // Winkler wall's energy changes by V dz (0.5 V/A, exact for a slab, runs up to 1.5 ×
+    // faster for the pyramids and frusta of a turned cube; 2 × is allowed); it never exceeds
+    // the Winkler energy of the whole cube at its deepest point, V times the depth of its
+    // lowest vertex. Without the nested geometry the Winkler depth 0.5 V/A grows without
+    // bound as the crossing area A closes.
     for (roll, pitch, yaw) in [(0.4, 0.7, 0.1), (0.9, 0.2, 0.5), (0.1, 0.3, 1.2)] {
         let rot = nalgebra::Rotation3::from_euler_angles(roll, pitch, yaw).into_inner();
         sink_through_the_top_face(&rot);
